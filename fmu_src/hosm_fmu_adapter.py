@@ -1,9 +1,9 @@
 """FMI plumbing shared by the project's FMUs, written once: FMI variables <-> a hosm_core component.
 
 A :class:`CoreSlave` subclass names one component of :mod:`hosm_core.components` (which holds all
-the equations). This module registers one FMI variable per entry of the component's
-``PARAMETERS`` / ``INPUTS`` / ``OUTPUTS`` (same names; the type follows the default: bool ->
-Boolean, int -> Integer, float -> Real), builds the component in ``exit_initialization_mode``,
+the equations). This module registers one FMI variable per row of the model's interface table
+(``fmu_src/<Model>/interface.csv``, read by :mod:`hosm_core.interface`: name, causality,
+variability, type, start and description), builds the component in ``exit_initialization_mode``,
 calls ``component.do_step(t, tau, inputs)`` in ``do_step`` and copies the outputs back.
 
 Behaviour of pythonfmu 0.7.0 that this module is built around (read from its sources and checked
@@ -89,6 +89,7 @@ def _core_package():
 hosm_core = _core_package()
 components = importlib.import_module(hosm_core.__name__ + ".components")
 errors = importlib.import_module(hosm_core.__name__ + ".errors")
+interface = importlib.import_module(hosm_core.__name__ + ".interface")
 validation = importlib.import_module(hosm_core.__name__ + ".validation")
 
 
@@ -96,23 +97,22 @@ class FmiCallFailed(RuntimeError):
     """Raised out of an FMI call to make the C wrapper return fmi2Fatal (the reason is logged)."""
 
 
-def _fmi_type(default):
-    if isinstance(default, bool):
-        return Boolean
-    if isinstance(default, int):
-        return Integer
-    return Real
+_FMI_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+_VARIABILITY = {"fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable,
+                "continuous": Fmi2Variability.continuous,
+                "discrete": Fmi2Variability.discrete}
 
 
 class CoreSlave(Fmi2Slave):
     """An FMI 2.0 co-simulation slave that delegates to one hosm_core component.
 
-    Subclasses set :attr:`component` (a key of ``hosm_core.components.COMPONENTS``) and
-    :attr:`descriptions` (variable name -> meaning with unit, for modelDescription.xml).
+    Subclasses set :attr:`component`, a key of ``hosm_core.components.COMPONENTS``. The
+    variables are the rows of that model's interface table (``interface.csv``), registered in
+    table order: parameters with the table's start value, inputs, then outputs with the
+    component's output at the parameter defaults as their start.
     """
 
     component = None
-    descriptions = {}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -124,27 +124,24 @@ class CoreSlave(Fmi2Slave):
         self._core_class = cls = components.COMPONENTS[self.component]
         self._names = tuple(cls.PARAMETERS) + tuple(cls.INPUTS) + tuple(cls.OUTPUTS)
         self._nan_outputs = dict.fromkeys(cls.OUTPUTS, math.nan)
-        parameter_refs = {}
-        for name, default in cls.PARAMETERS.items():
-            setattr(self, name, default)
-            var = _fmi_type(default)(name, causality=Fmi2Causality.parameter,
-                                     variability=Fmi2Variability.fixed,
-                                     description=self.descriptions.get(name))
-            self.register_variable(var)
-            parameter_refs[var.value_reference] = name
-        self._parameter_refs = parameter_refs
-        for name in cls.INPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(Real(name, causality=Fmi2Causality.input,
-                                        variability=Fmi2Variability.continuous,
-                                        description=self.descriptions.get(name)))
         self.core = cls()  # the defaults give the outputs' start values
         self._publish(self.core.outputs())
-        for name in cls.OUTPUTS:
-            self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous,
-                                        initial=Fmi2Initial.exact,
-                                        description=self.descriptions.get(name)))
+        parameter_refs = {}
+        for row in interface.variables(self.component):
+            if row.causality == "output":
+                var = Real(row.name, causality=Fmi2Causality.output,
+                           variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
+                           description=row.description)
+            else:
+                setattr(self, row.name, row.start)
+                causality = getattr(Fmi2Causality, row.causality)
+                var = _FMI_TYPES[row.type](row.name, causality=causality,
+                                           variability=_VARIABILITY[row.variability],
+                                           description=row.description)
+            self.register_variable(var)
+            if row.causality == "parameter":
+                parameter_refs[var.value_reference] = row.name
+        self._parameter_refs = parameter_refs
 
     # --- life cycle -------------------------------------------------------------------------
 

@@ -1,10 +1,13 @@
 """Build the project's FMUs with pythonfmu, reproducibly: ``python -m hosm.build [--force]``.
 
-Each FMU is ``python -m pythonfmu build -f fmu_src/<script> -d <dest> --handle-state
-<extra files>`` run with this interpreter, where the extra files are the shared adapter
-``fmu_src/hosm_fmu_adapter.py`` and the ``hosm_core`` folder (both land in the FMU's
-``resources/``, so the FMU runs from any directory with only numpy and pythonfmu's runtime on the
-host). TrivialFloor, the benchmark floor, is bare pythonfmu and bundles nothing.
+Each FMU is ``python -m pythonfmu build -f fmu_src/<Model>/<script> -d <dest> --handle-state
+<extra files>`` run with this interpreter. The extra files land in the FMU's ``resources/``:
+the loader and the shared adapter (``fmu_src/hosm_fmu_loader.py``,
+``fmu_src/hosm_fmu_adapter.py``), the modules of ``hosm_core`` (the research tools live in
+``hosm.studies`` and are never bundled) and the model's interface
+table as ``fmu_src/<Model>/interface.csv``, so the FMU runs from any directory with only numpy
+and pythonfmu's runtime on the host. TrivialFloor, the benchmark floor, is bare pythonfmu and
+bundles nothing.
 
 Reproducible: the FMU's GUID is a hash of everything that goes into it (the script, the bundled
 files, the pythonfmu version and the build flags), the generation date comes from
@@ -34,15 +37,14 @@ FMU_SRC = REPO / "fmu_src"
 CORE = REPO / "hosm_core"
 DEFAULT_DEST = REPO / "build"
 
-ADAPTER = FMU_SRC / "hosm_fmu_adapter.py"
-
-#: model name -> (script in fmu_src/, extra files bundled into resources/)
+#: model name -> (script in fmu_src/<Model>/, does it bundle the adapter and hosm_core)
 FMUS = {
-    "HosmController": ("hosm_controller_fmu.py", (ADAPTER, CORE)),
-    "KinematicCar": ("kinematic_car_fmu.py", (ADAPTER, CORE)),
-    "IntegratorChain": ("integrator_chain_fmu.py", (ADAPTER, CORE)),
-    "TrivialFloor": ("trivial_floor_fmu.py", ()),
+    "HosmController": ("hosm_controller_fmu.py", True),
+    "KinematicCar": ("kinematic_car_fmu.py", True),
+    "IntegratorChain": ("integrator_chain_fmu.py", True),
+    "TrivialFloor": ("trivial_floor_fmu.py", False),
 }
+
 
 #: canGetAndSetFMUstate = true. Not set: --serialize-state (no byte form of the state),
 #: --no-external-tool (the FMU needs a Python interpreter), --only-one-per-process (two
@@ -56,25 +58,30 @@ class BuildError(HosmError, RuntimeError):
     """pythonfmu failed to build an FMU, or the FMU it built does not validate."""
 
 
-def _files(path):
-    """The files under ``path`` (or ``path`` itself) that go into an FMU, in a stable order."""
-    if path.is_file():
-        return [path]
-    return sorted(p for p in path.rglob("*")
-                  if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
+def script_path(name):
+    """The pythonfmu script of model ``name``: ``fmu_src/<name>/<script>``."""
+    return FMU_SRC / name / FMUS[name][0]
+
+
+def bundle(name):
+    """What goes into FMU ``name`` beside its script: (source file, path under resources/)."""
+    if not FMUS[name][1]:
+        return []
+    files = [(FMU_SRC / f, f) for f in ("hosm_fmu_loader.py", "hosm_fmu_adapter.py")]
+    files += [(f, f"hosm_core/{f.name}") for f in sorted(CORE.glob("*.py"))]
+    files.append((FMU_SRC / name / "interface.csv", f"fmu_src/{name}/interface.csv"))
+    return files
 
 
 def source_hash(name):
     """SHA-256 (hex) of everything that goes into FMU ``name``: its script, bundled files,
     the pythonfmu version and the build flags."""
     import pythonfmu
-    script, extras = FMUS[name]
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}\0{' '.join(BUILD_FLAGS)}\0".encode())
-    for root in (FMU_SRC / script, *extras):
-        for f in _files(root):
-            h.update(f.relative_to(root.parent).as_posix().encode() + b"\0")
-            h.update(f.read_bytes() + b"\0")
+    for src, rel in [(script_path(name), script_path(name).name), *bundle(name)]:
+        h.update(rel.encode() + b"\0")
+        h.update(src.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -122,9 +129,19 @@ def _normalize(built, target, guid):
     os.replace(tmp, target)
 
 
+def _stage(name, workdir):
+    """Copy the bundle into ``workdir/stage``; return its top-level entries (pythonfmu copies
+    each extra file or folder whole into ``resources/``)."""
+    stage = Path(workdir) / "stage"
+    for src, rel in bundle(name):
+        (stage / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(src, stage / rel)
+    return sorted(stage.iterdir()) if stage.is_dir() else []
+
+
 def _pythonfmu_build(name, workdir):
-    script, extras = FMUS[name]
-    cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(FMU_SRC / script),
+    extras = _stage(name, workdir)
+    cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script_path(name)),
            "-d", str(workdir), *BUILD_FLAGS, *(str(p) for p in extras)]
     env = dict(os.environ)
     # the builder imports the script from fmu_src/, which imports hosm_core from the repository
@@ -134,7 +151,7 @@ def _pythonfmu_build(name, workdir):
     built = Path(workdir) / f"{name}.fmu"
     if proc.returncode != 0 or not built.is_file():
         tail = "\n".join((proc.stderr or proc.stdout or "").strip().splitlines()[-15:])
-        raise BuildError(f"pythonfmu failed to build {name} from fmu_src/{script} "
+        raise BuildError(f"pythonfmu failed to build {name} from {script_path(name)} "
                          f"(exit status {proc.returncode}):\n{tail}")
     return built
 

@@ -1,5 +1,9 @@
 """Co-simulation components: what each FMU wraps, and what the in-process loop couples.
 
+A component's variables are not declared here: ``PARAMETERS`` (name -> default), ``INPUTS``
+and ``OUTPUTS`` are read from its model's interface table, ``fmu_src/<Model>/interface.csv``
+(see :mod:`hosm_core.interface`).
+
 Each component has the same small interface, the shape of an FMI 2.0 co-simulation slave:
 
 - ``PARAMETERS``: name -> default (the FMU's parameters, same names);
@@ -20,6 +24,7 @@ from . import differentiators as diff
 from . import laws
 from .controller import SlidingController
 from .errors import MeasurementError, ParameterError
+from .interface import Interface
 from .plants import IntegratorChain, KinematicCar
 from .validation import as_choice, as_int, as_nonnegative, as_positive, as_real
 
@@ -52,17 +57,9 @@ class ControllerCore:
     means the default.
     """
 
-    PARAMETERS = dict(
-        r=3, law=0, alpha=1.0, p=0.0, lambda_time=1.0, discrete_delta=False,
-        derivative_source=INTERNAL, differentiator=CASCADE, differentiator_gain=1.0,
-        differentiator_order=0, discretization=diff.EULER, control_integrators=0,
-        t_enable=0.0,
-        **{f"beta_{j}": 0.0 for j in range(1, MAX_DERIVATIVES + 1)},
-        **{f"cascade_lambda_{j}": 0.0 for j in range(1, MAX_DERIVATIVES + 1)},
-        **{f"cascade_mu_{j}": 0.0 for j in range(1, MAX_DERIVATIVES + 1)},
-    )
-    INPUTS = _MEASURED
-    OUTPUTS = ("u", "phi") + _ESTIMATES
+    PARAMETERS = Interface("HosmController", "parameter")
+    INPUTS = Interface("HosmController", "input")
+    OUTPUTS = Interface("HosmController", "output")
 
     def __init__(self, **params):
         q = _with_defaults("controller", self.PARAMETERS, params)
@@ -146,11 +143,9 @@ class ControllerCore:
 class CarCore:
     """The paper's kinematic car (wrapped by the ``KinematicCar`` FMU)."""
 
-    PARAMETERS = dict(v=10.0, l=5.0, path_amplitude=10.0, path_wavenumber=0.05,
-                      path_offset=5.0, x0=0.0, y0=0.0, phi0=0.0, theta0=0.0, solver=0,
-                      substeps=1)
-    INPUTS = ("u",)
-    OUTPUTS = ("x", "y", "phi", "theta", "sigma", "sigma_d1", "sigma_d2", "sigma_d3")
+    PARAMETERS = Interface("KinematicCar", "parameter")
+    INPUTS = Interface("KinematicCar", "input")
+    OUTPUTS = Interface("KinematicCar", "output")
 
     def __init__(self, **params):
         self.car = KinematicCar(**_with_defaults("car", self.PARAMETERS, params))
@@ -172,10 +167,9 @@ class CarCore:
 class ChainCore:
     """x^(n) = u + d(t), sigma = x - z(t) (wrapped by the ``IntegratorChain`` FMU)."""
 
-    PARAMETERS = dict(n=4, reference=0, disturbance_amplitude=0.0, disturbance_frequency=1.0,
-                      **{f"x0_{j}": 0.0 for j in range(MAX_DERIVATIVES + 1)})
-    INPUTS = ("u",)
-    OUTPUTS = ("sigma",) + tuple(f"sigma_d{j}" for j in range(1, MAX_DERIVATIVES + 1))
+    PARAMETERS = Interface("IntegratorChain", "parameter")
+    INPUTS = Interface("IntegratorChain", "input")
+    OUTPUTS = Interface("IntegratorChain", "output")
 
     def __init__(self, **params):
         q = _with_defaults("chain", self.PARAMETERS, params)

@@ -24,7 +24,7 @@ LAW_NAMES = {NESTED: "nested", QUASI_CONTINUOUS: "quasi-continuous"}
 
 #: Default beta_1..beta_{r-1} of the nested law, eq. (3). r = 2, 3, 4 are the paper's
 #: tested controllers [L01]. r >= 5 (the paper gives none) come from this project's gain
-#: search, ``python -m hosm_core.gain_search``, on x^(r) = u + d, |d| <= 1, from the
+#: search, ``python -m hosm.studies.gain_search``, on x^(r) = u + d, |d| <= 1, from the
 #: homogeneous unit sphere of initial states (alpha scales with the bound of d):
 #: r = 5 converged at alpha = 50..1000 (suggested 100; alpha = 30 diverges);
 #: r = 6 at alpha = 300 and 1000 (suggested 1000; convergence takes 40 to 90 s);
@@ -47,7 +47,7 @@ NESTED_BETA = {
 #: geometric beta_i = b q^(i-1): r = 5 b = 0.25, q = 2 (converged at alpha = 10..1000,
 #: suggested 50); r = 6 b = 0.15, q = 2 (alpha = 20..200, suggested 100); r = 7 b = 0.15,
 #: q = 1.75 (alpha = 50..1000, suggested 300); r = 8 b = 0.1, q = 1.85 (alpha = 300..3000,
-#: suggested 1000). ``hosm_core.gain_search.SUGGESTED_ALPHA`` holds the suggestions.
+#: suggested 1000). ``hosm.studies.gain_search.SUGGESTED_ALPHA`` holds the suggestions.
 QC_BETA = {
     1: (),
     2: (1.0,),

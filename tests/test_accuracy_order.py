@@ -5,9 +5,9 @@ slope of log sup |sigma^(j)| against log tau is within 0.5 of r - j, for the nes
 (eq. (3)), the quasi-continuous law (Levant 2005) and, for r = 2..5, the nested law's
 discrete-measurement modification (eq. (4)). Derivatives are measured exactly
 (``derivative_source = 1``), through the FMUs' components and the in-process loop
-(:func:`hosm_core.accuracy.run_chain`). The figures are those of
-:func:`hosm_core.accuracy.accuracy_table` with the settings of
-:data:`hosm_core.accuracy.ACCURACY_CASES`, which ``python -m hosm_core.accuracy --r R --law L
+(:func:`hosm.studies.accuracy.run_chain`). The figures are those of
+:func:`hosm.studies.accuracy.accuracy_table` with the settings of
+:data:`hosm.studies.accuracy.ACCURACY_CASES`, which ``python -m hosm.studies.accuracy --r R --law L
 [--discrete]`` prints.
 
 Settings common to every case: x0 = (1, 0, ..., 0), d(t) = cos t, default beta, window the
@@ -23,12 +23,12 @@ second half of the horizon, a factor-2 ladder of tau:
 
 Eq. (4) uses the nested alphas. The sup over a window is a noisy figure (bursts of the
 sampled mode, the phase of d): over x0 = 1 +- 1e-4 the nested r = 5 sigma slope ranges
-4.56..4.84 (eq. (3)) and 4.58..4.92 (eq. (4)); see ``hosm_core.accuracy.ACCURACY_CASES``.
+4.56..4.84 (eq. (3)) and 4.58..4.92 (eq. (4)); see ``hosm.studies.accuracy.ACCURACY_CASES``.
 """
 import pytest
 
 from hosm_core import laws
-from hosm_core.accuracy import ACCURACY_CASES, accuracy_case, accuracy_table
+from hosm.studies.accuracy import ACCURACY_CASES, accuracy_case, accuracy_table
 
 TOLERANCE = 0.5
 

@@ -2,10 +2,10 @@
 
 Problem for every test: x^(r) = u + d(t), sigma = x, exact derivatives sampled with step tau,
 the control held over the step and applied to the same sample (no extra delay), the chain
-integrated exactly (:func:`hosm_core.gain_search.run_case`). beta is the law's default
-(:mod:`hosm_core.laws`), alpha is :data:`hosm_core.gain_search.SUGGESTED_ALPHA` (disturbance
+integrated exactly (:func:`hosm.studies.gain_search.run_case`). beta is the law's default
+(:mod:`hosm_core.laws`), alpha is :data:`hosm.studies.gain_search.SUGGESTED_ALPHA` (disturbance
 bound C = 1). Initial conditions are points of the homogeneous unit sphere
-max_j |x^(j)(0)|^(1/(r-j)) = 1 (:func:`~hosm_core.gain_search.sphere_points`); by the
+max_j |x^(j)(0)|^(1/(r-j)) = 1 (:func:`~hosm.studies.gain_search.sphere_points`); by the
 dilation symmetry of the loop this covers every initial state up to a time scaling.
 
 Converged means: over the late window (the last quarter of the horizon) the homogeneous
@@ -17,7 +17,7 @@ beta = (1, 2, 3, 5) for r = 5 ends with sup |sigma| ~ 1e4 (tested below).
 import pytest
 
 from hosm_core import laws
-from hosm_core.gain_search import run_case, sphere_points, suggested_alpha
+from hosm.studies.gain_search import run_case, sphere_points, suggested_alpha
 
 NESTED, QC = laws.NESTED, laws.QUASI_CONTINUOUS
 

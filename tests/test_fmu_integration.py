@@ -31,6 +31,7 @@ from hosm_core.components import COMPONENTS
 pytestmark = pytest.mark.integration
 
 MODELS = ("HosmController", "KinematicCar", "IntegratorChain")
+REPO = build.REPO
 H = 2.0 ** -7
 FATAL = 4
 ERROR = 3
@@ -166,14 +167,25 @@ def test_build_is_reproducible(fmus, tmp_path):
         names = z.namelist()
     assert "resources/hosm_core/components.py" in names
     assert "resources/hosm_fmu_adapter.py" in names
+    assert "resources/fmu_src/IntegratorChain/interface.csv" in names
+
+
+def test_controller_fmu_bundles_only_what_it_runs(fmus):
+    with zipfile.ZipFile(fmus["HosmController"]) as z:
+        resources = sorted(n for n in z.namelist() if n.startswith("resources/"))
+    core = sorted(f"resources/hosm_core/{p.name}" for p in (REPO / "hosm_core").glob("*.py"))
+    assert [n for n in resources if n.startswith("resources/hosm_core/")] == core
+    for research in ("gain_search", "accuracy", "car_study", "sweep", "studies"):
+        assert not any(research in n for n in resources), research
+    assert "resources/fmu_src/HosmController/interface.csv" in resources
 
 
 def test_pythonfmu_failure_raises_build_error_with_its_output(tmp_path, monkeypatch):
     src = tmp_path / "fmu_src"
-    src.mkdir()
-    (src / "broken_fmu.py").write_text("raise RuntimeError('this script is broken on purpose')\n")
+    (src / "Broken").mkdir(parents=True)
+    (src / "Broken" / "broken_fmu.py").write_text("raise RuntimeError('this script is broken on purpose')\n")
     monkeypatch.setattr(build, "FMU_SRC", src)
-    monkeypatch.setattr(build, "FMUS", {"Broken": ("broken_fmu.py", ())})
+    monkeypatch.setattr(build, "FMUS", {"Broken": ("broken_fmu.py", False)})
     with pytest.raises(build.BuildError, match="(?s)pythonfmu failed to build Broken.*broken on purpose"):
         build.build_fmus(tmp_path / "out", quiet=True)
     with pytest.raises(build.BuildError, match="unknown FMU name"):

@@ -28,7 +28,7 @@ _modules = {}
 def slave_class(model):
     if model not in _modules:
         name = "_test_fmu_src_" + SCRIPTS[model]
-        spec = importlib.util.spec_from_file_location(name, FMU_SRC / f"{SCRIPTS[model]}.py")
+        spec = importlib.util.spec_from_file_location(name, FMU_SRC / model / f"{SCRIPTS[model]}.py")
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         _modules[model] = module
@@ -364,7 +364,7 @@ def test_two_instances_are_independent():
 
 @pytest.mark.parametrize("model", MODELS)
 def test_markdown_table_matches_the_variables(model):
-    text = (FMU_SRC / f"{model}.md").read_text()
+    text = (FMU_SRC / model / "README.md").read_text()
     rows = re.findall(r"^\| `(\w+)` \| (\w+) \| (\w+) \| (\w+) \| ([^|]+) \|", text, re.M)
     s = slave_class(model)(instance_name="x", resources=str(FMU_SRC))
     s.to_xml()

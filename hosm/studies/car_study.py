@@ -1,6 +1,6 @@
 """Study of the kinematic-car settings that Levant (2001) leaves open.
 
-Run ``python -m hosm.car_study [--quick]``; every table is printed as Markdown. The study uses
+Run ``python -m hosm.studies.car_study [--quick]``; every table is printed as Markdown. The study uses
 :mod:`hosm_core` only (the in-process reference loop :func:`hosm_core.closed_loop.simulate`),
 with the paper's car (v = 10 m/s, l = 5 m, g(x) = 10 sin(0.05 x) + 5, x = y = phi = theta = 0)
 and the paper's controllers:
@@ -479,7 +479,7 @@ def car4_study(quick):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m hosm.car_study",
+    ap = argparse.ArgumentParser(prog="python -m hosm.studies.car_study",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="skip the tau = 2e-5 and 1e-5 runs and trim the variants "

@@ -88,10 +88,10 @@ import time
 
 import numpy as np
 
-from . import laws
-from .controller import SlidingController
-from .plants import IntegratorChain
-from .validation import as_int, as_positive
+from hosm_core import laws
+from hosm_core.controller import SlidingController
+from hosm_core.plants import IntegratorChain
+from hosm_core.validation import as_int, as_positive
 
 #: d(t) = a cos(w t) as (a, w), all with |d| <= C = 1; w = 0 is the constant d = a.
 DISTURBANCES = ((1.0, 1.0), (-1.0, 1.0), (1.0, 0.0), (1.0, 4.0))
@@ -421,13 +421,13 @@ def _floats(text):
 
 
 def main(argv=None):
-    """``python -m hosm_core.gain_search [--r 5] [--law nested|qc] [--beta ...] [--search]``.
+    """``python -m hosm.studies.gain_search [--r 5] [--law nested|qc] [--beta ...] [--search]``.
 
     Without ``--search``: evaluate ``--beta`` (default: the law's default) at ``--alpha``
     (default: :data:`SUGGESTED_ALPHA`). With ``--search``: run :func:`search` at ``--alpha``
     and print the confirmed candidates.
     """
-    ap = argparse.ArgumentParser(prog="python -m hosm_core.gain_search", description=__doc__
+    ap = argparse.ArgumentParser(prog="python -m hosm.studies.gain_search", description=__doc__
                                  .split("\n")[0])
     ap.add_argument("--r", type=int, default=5)
     ap.add_argument("--law", default="nested", help="nested | qc (quasi-continuous)")
@@ -456,7 +456,7 @@ def main(argv=None):
     alpha = suggested_alpha(r, law) if args.alpha is None else args.alpha
     options = dict(tau=args.tau, horizon=args.horizon, p=args.p)
     start = time.time()
-    print(f"# python -m hosm_core.gain_search {' '.join(argv if argv is not None else sys.argv[1:])}")
+    print(f"# python -m hosm.studies.gain_search {' '.join(argv if argv is not None else sys.argv[1:])}")
     print(f"# x^({r}) = u + d(t), ICs on the homogeneous unit sphere (n={args.n_ics}, "
           f"seed={args.seed}), d in {DISTURBANCES} as (a, w) of a cos(w t), tau={args.tau:g}, "
           f"horizon={args.horizon:g} s, late window = last quarter, converged: h <= "

@@ -6,7 +6,7 @@ x^(r) = u + a cos(w t) (exact under zero-order hold) closed through the same com
 the FMUs wrap (:mod:`hosm_core.components`, derivatives measured exactly,
 ``derivative_source = 1``) and the in-process loop :func:`hosm_core.closed_loop.simulate`, and
 fits the log-log slope of sup |sigma^(j)| over a late window against tau. The test of the
-acceptance criterion (slope within 0.5 of r - j) and ``python -m hosm_core.accuracy`` both
+acceptance criterion (slope within 0.5 of r - j) and ``python -m hosm.studies.accuracy`` both
 print the figures of this one function, with the settings of :func:`accuracy_case`.
 
 References
@@ -23,12 +23,12 @@ import time
 
 import numpy as np
 
-from . import laws
-from .closed_loop import simulate
-from .components import MEASURED, ChainCore, ControllerCore
-from .errors import ParameterError
-from .metrics import loglog_slope, sup_abs
-from .validation import as_positive
+from hosm_core import laws
+from hosm_core.closed_loop import simulate
+from hosm_core.components import MEASURED, ChainCore, ControllerCore
+from hosm_core.errors import ParameterError
+from hosm_core.metrics import loglog_slope, sup_abs
+from hosm_core.validation import as_positive
 
 DEFAULT_DISTURBANCE = (1.0, 1.0)  # d(t) = cos t
 
@@ -163,7 +163,7 @@ def accuracy_case(r, law, discrete=False):
 
 
 def format_table(table):
-    """The lines ``python -m hosm_core.accuracy`` prints for an :func:`accuracy_table` dict."""
+    """The lines ``python -m hosm.studies.accuracy`` prints for an :func:`accuracy_table` dict."""
     r = table["r"]
     a, w = table["disturbance"]
     eq = "(4)" if table["discrete"] else ("(3)" if table["law"] == laws.NESTED else "[L05]")
@@ -183,8 +183,8 @@ def _floats(text):
 
 
 def main(argv=None):
-    """``python -m hosm_core.accuracy --r 3 --law qc [--discrete] [--taus ...] ...``."""
-    ap = argparse.ArgumentParser(prog="python -m hosm_core.accuracy",
+    """``python -m hosm.studies.accuracy --r 3 --law qc [--discrete] [--taus ...] ...``."""
+    ap = argparse.ArgumentParser(prog="python -m hosm.studies.accuracy",
                                  description="sup |sigma^(j)| against tau, and the slopes")
     ap.add_argument("--r", type=int, default=3)
     ap.add_argument("--law", default="nested", help="nested | qc (quasi-continuous)")

@@ -1,0 +1,29 @@
+"""KinematicCar FMU: the kinematic car of Levant (2001), Section III, following y = g(x).
+
+No equations here: the FMU is :class:`hosm_core.components.CarCore` behind FMI 2.0
+co-simulation (plumbing in ``hosm_fmu_adapter.py``). Variables, equations and a reference
+result: ``README.md`` next to this file; the variables
+are declared in ``interface.csv``.
+
+References
+----------
+A. Levant, IEEE Trans. Automat. Contr. 46(9):1447-1451, 2001, Section III.
+"""
+import pathlib as _pathlib
+import runpy as _runpy
+
+# the one loader (fmu_src/hosm_fmu_loader.py) gives this FMU its private copy of the shared
+# adapter; it is found at the first execution only (pythonfmu re-executes this file with a
+# __file__ that may no longer exist)
+if "_hosm_fmu_load" not in globals():
+    _here = _pathlib.Path(__file__).resolve().parent
+    _loader = next(p for p in (_here, _here.parent) if (p / "hosm_fmu_loader.py").is_file())
+    _hosm_fmu_load = _runpy.run_path(str(_loader / "hosm_fmu_loader.py"))["load"]
+_fmu = _hosm_fmu_load(globals(), locals())
+
+
+class KinematicCar(_fmu.CoreSlave):
+    """FMI 2.0 co-simulation slave of ``CarCore`` (see README.md)."""
+
+    component = "KinematicCar"
+    description = "Kinematic car of Levant (2001), Sec. III, with sigma = y - g(x)"
