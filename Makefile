@@ -26,8 +26,8 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(HOSM) bench
-	$(PY) -m hosm.bench_fmu
-	$(PY) -m hosm.sweep_bench
+	$(PY) -m benchmarks.fmu_calls
+	$(PY) -m benchmarks.sweep_workers
 
 clean:
 	rm -rf build/*.fmu out .pytest_cache

@@ -73,7 +73,7 @@ def _write_csv(result, path, max_rows):
 
 def cmd_build(args):
     from .build import build_fmus
-    from .toolchain import build_extras
+    from .toolchains.compare import build_extras
     paths = build_fmus(args.build_dir, force=args.force, quiet=args.quiet)
     for name, p in paths.items():
         print(f"{name:<16} {p}")
@@ -222,7 +222,7 @@ def parser():
     be.add_argument("--steps", type=int, default=20_000, help="steps per measurement")
     be.set_defaults(func=cmd_bench)
 
-    from .toolchain import add_subcommands as toolchain_subcommands
+    from .toolchains.compare import add_subcommands as toolchain_subcommands
     toolchain_subcommands(sub)  # crosscheck, ssp
 
     from .sweep import add_arguments as sweep_arguments

@@ -1,9 +1,9 @@
-"""Smoke test of hosm.external_masters on two trivial pythonfmu FMUs.
+"""Smoke test of hosm.toolchains.masters on two trivial pythonfmu FMUs.
 
 A plain Jacobi loop on fmpy.fmi2.FMU2Slave is the reference. libcosim, Ecos (Python API),
 the Ecos command-line tool on an SSP file and fmpy's simulate_ssp must agree with it to
 1e-12, each with its documented offsets (see the module docstring of
-hosm.external_masters). libcosimpy and ecospy are installed by `make test`
+hosm.toolchains.masters). libcosimpy and ecospy are installed by `make test`
 (tools/install_external_masters.sh); where they are missing these tests fail, naming the
 install script.
 """
@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
     sys.path.insert(0, str(ROOT))
 
-from hosm import external_masters as em  # noqa: E402
+from hosm.toolchains import masters as em  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

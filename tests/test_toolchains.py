@@ -1,4 +1,4 @@
-"""The project's FMUs in tools we did not write (hosm.toolchain; README, "Independent masters and tool chains").
+"""The project's FMUs in tools we did not write (hosm.toolchains.compare; README, "Independent masters and tool chains").
 
 1. car3 and chain4 under libcosim (libcosimpy) and Ecos (ecospy) against hosm.master, all in
    Jacobi order: max |sigma difference| over the run <= 1e-9. Every difference that is not
@@ -31,9 +31,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
     sys.path.insert(0, str(ROOT))
 
-from hosm import external_masters as em  # noqa: E402
+from hosm.toolchains import masters as em  # noqa: E402
 from hosm import scenario as sc  # noqa: E402
-from hosm import toolchain as tc  # noqa: E402
+from hosm.toolchains import compare as tc  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

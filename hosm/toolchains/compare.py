@@ -62,8 +62,8 @@ import numpy as np
 from hosm_core.closed_loop import result_dtype, step_count
 from hosm_core.errors import HosmError
 
-from . import external_masters as em
-from . import scenario as sc
+from . import masters as em
+from .. import scenario as sc
 
 __all__ = [
     "ToolchainError", "TIME_CONVENTIONS", "TOOLS", "CROSS_MASTER_CASES", "CROSS_CHECK_CASES",
@@ -259,9 +259,9 @@ def run_system(tool, scenario, build_dir, *, record=None, out_dir=None, ssp_path
     ----------
     tool : {"hosm", "libcosim", "ecos", "ecos-cli", "fmpy-ssp"}
         ``hosm``: :func:`hosm.master.cosimulate` with ``ordering="jacobi"``;
-        ``libcosim``/``ecos``: :func:`hosm.external_masters.run_libcosim` / ``run_ecos``;
+        ``libcosim``/``ecos``: :func:`hosm.toolchains.masters.run_libcosim` / ``run_ecos``;
         ``ecos-cli``: the Ecos command-line tool on an SSP file
-        (:func:`hosm.external_masters.run_ecos_cli_ssp`); ``fmpy-ssp``:
+        (:func:`hosm.toolchains.masters.run_ecos_cli_ssp`); ``fmpy-ssp``:
         ``fmpy.ssp.simulation.simulate_ssp`` with the scenario's parameters passed as its
         ``parameter_set`` (it ignores the SSP's bindings).
     scenario : hosm.scenario.Scenario
@@ -287,14 +287,14 @@ def run_system(tool, scenario, build_dir, *, record=None, out_dir=None, ssp_path
         the values after step ``k`` with the accumulated ``t_(k-1)``, and takes
         ``m = fmpy_ssp_steps(tau, stop)``, ``n`` or ``n + 1``, steps). Each tool's own
         recording semantics hold (libcosim: inputs lag one sample; Ecos CLI: six decimals;
-        fmpy-ssp: connectors start at 0.0); see :mod:`hosm.external_masters`.
+        fmpy-ssp: connectors start at 0.0); see :mod:`hosm.toolchains.masters`.
     """
     _check_tool(tool)
     fmus = scenario.fmus(build_dir)
     record = [tuple(r) for r in (scenario.record if record is None else record)]
     conns, params = list(scenario.connections), scenario.parameters
     if tool == "hosm":
-        from .master import cosimulate
+        from ..master import cosimulate
         return _as_dict(cosimulate(fmus, conns, scenario.tau, scenario.stop,
                                    start_values=params, ordering="jacobi",
                                    order=scenario.order, record=record))
@@ -689,7 +689,7 @@ def _fmt(x):
 def cmd_crosscheck(args):
     """``hosm crosscheck``: write the cross-check tree, validate it with fmpy; optionally
     compare the masters."""
-    from .build import ensure_fmus
+    from ..build import ensure_fmus
     paths = ensure_fmus(args.build_dir, quiet=args.quiet)
     build_dir = Path(next(iter(paths.values()))).parent
     out = Path(args.out)
@@ -731,7 +731,7 @@ def cmd_crosscheck(args):
 
 def cmd_ssp(args):
     """``hosm ssp``: write a scenario's SSP 1.0 file."""
-    from .build import ensure_fmus
+    from ..build import ensure_fmus
     s = sc.load(args.scenario)
     sets = list(args.set or ())
     if args.stop is not None and s.window[1] > args.stop:  # the SSP has no window
@@ -775,8 +775,8 @@ def add_subcommands(subparsers):
 
 
 def main(argv=None):
-    """``python -m hosm.toolchain {crosscheck,ssp} ...`` (the same as ``hosm ...``)."""
-    p = argparse.ArgumentParser(prog="python -m hosm.toolchain", description=__doc__.split("\n")[0])
+    """``python -m hosm.toolchains.compare {crosscheck,ssp} ...`` (the same as ``hosm ...``)."""
+    p = argparse.ArgumentParser(prog="python -m hosm.toolchains.compare", description=__doc__.split("\n")[0])
     p.add_argument("--build-dir", default=str(sc.DEFAULT_BUILD_DIR),
                    help="where the FMUs are (default: %(default)s)")
     p.add_argument("--quiet", "-q", action="store_true")

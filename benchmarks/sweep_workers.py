@@ -1,4 +1,4 @@
-"""``python -m hosm.sweep_bench``: wall time of one sweep with 1 and 2 Dask workers.
+"""``python -m benchmarks.sweep_workers``: wall time of one sweep with 1 and 2 Dask workers.
 
 The same sweep (chain4 through the FMUs, N Monte Carlo samples of x(0) in [0.5, 1.5] at one
 tau) runs on a fresh LocalCluster of each size on this machine; the table gives the sweep's wall
@@ -19,8 +19,8 @@ from hosm_core.errors import HosmError
 
 def bench(points=8, tau=2e-3, workers=(1, 2), build_dir=None, quiet=True):
     """Run the sweep once per worker count; return [(workers, startup s, sweep s, rows)]."""
-    from . import sweep
-    from .build import ensure_fmus
+    from hosm import sweep
+    from hosm.build import ensure_fmus
     ensure_fmus(build_dir, quiet=True)
     p = sweep.plan("chain4", grid=[f"tau={tau!r}"], samples=points,
                    perturb=["plant.x0_0=0.5:1.5"])
@@ -38,7 +38,7 @@ def bench(points=8, tau=2e-3, workers=(1, 2), build_dir=None, quiet=True):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m hosm.sweep_bench",
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.sweep_workers",
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--points", type=int, default=8, help="points in the sweep (default 8)")
     ap.add_argument("--tau", type=float, default=2e-3,

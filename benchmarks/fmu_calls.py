@@ -1,6 +1,6 @@
 """Microseconds per doStep of each FMU, and of the trivial FMU y = u, in one run.
 
-``python -m hosm.bench_fmu [--steps N] [--repeats R] [--dest DIR]``
+``python -m benchmarks.fmu_calls [--steps N] [--repeats R] [--dest DIR]``
 
 Each FMU runs alone under ``fmpy.fmi2.FMU2Slave``: instantiate, set up, set its parameters,
 initialize, then N times ``setReal(inputs)`` + ``doStep``; the time of the loop over N is the
@@ -20,7 +20,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from hosm_core.components import COMPONENTS
 
-from .build import ensure_fmus
+from hosm.build import ensure_fmus
 
 TAU = 1e-3
 
@@ -102,7 +102,7 @@ def core_us_per_step(model, parameters, input_name, signal, steps, repeats):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m hosm.bench_fmu",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.fmu_calls",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--repeats", type=int, default=3)

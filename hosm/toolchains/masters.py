@@ -968,7 +968,7 @@ def write_ssp(path, fmus, connections, start_values, *, record=(), parameters="s
              '<ssd:SystemStructureDescription'
              f' xmlns:ssc="{_SSP_NS["ssc"]}" xmlns:ssd="{_SSP_NS["ssd"]}"'
              f' xmlns:ssv="{_SSP_NS["ssv"]}" name={quoteattr(name)} version="1.0"'
-             ' generationTool="hosm.external_masters">',
+             ' generationTool="hosm.toolchains.masters">',
              f"  <ssd:System name={quoteattr(name)}>",
              "    <ssd:Elements>"]
     for inst in fmus:
