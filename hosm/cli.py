@@ -158,7 +158,8 @@ def cmd_plot(args):
 
 def cmd_bench(args):
     from .bench import main as bench_main
-    return bench_main(steps=args.steps, build_dir=args.build_dir, quiet=args.quiet)
+    return bench_main(steps=args.steps, build_dir=args.build_dir, quiet=args.quiet,
+                      json_path=args.json)
 
 
 def cmd_sweep(args):
@@ -220,6 +221,8 @@ def parser():
     be = sub.add_parser("bench", help="microseconds per communication step: car3 through "
                                       "the FMUs, in process, and two trivial FMUs (the floor)")
     be.add_argument("--steps", type=int, default=20_000, help="steps per measurement")
+    be.add_argument("--json", metavar="FILE",
+                    help='write {"rows": [{"name", "us_per_step"}, ...]} to FILE')
     be.set_defaults(func=cmd_bench)
 
     from .toolchains.compare import add_subcommands as toolchain_subcommands
