@@ -47,21 +47,27 @@ def _ensure_fmus(build_dir, quiet):
 
 
 def _simulate(s, args, desc=None):
-    """Run through the FMUs (or in process with --in-process); return (result, seconds)."""
+    """Run through the FMUs (or in process with --in-process); return (result, seconds,
+    monitor). The figures are computed at every step by the monitor; the result keeps at
+    most --csv-rows rows (every k-th step), so memory does not grow with the horizon."""
     from . import scenario as sc
-    from hosm_core.closed_loop import step_count
+    from hosm_core.closed_loop import every_for, step_count
     t0 = time.perf_counter()
+    n = step_count(s.tau, s.stop)
+    every = every_for(n, getattr(args, "csv_rows", None) or 50_000)
+    mon = sc.monitor(s)
     if getattr(args, "in_process", False):
-        result = sc.run_in_process(s)
+        result = sc.run_in_process(s, record_every=every, monitor=mon)
     else:
         if not args.no_build:
             _ensure_fmus(args.build_dir, args.quiet)
-        update, close = _progress(step_count(s.tau, s.stop), args.quiet, desc or s.name)
+        update, close = _progress(n, args.quiet, desc or s.name)
         try:
-            result = sc.run_fmus(s, args.build_dir, progress=update)
+            result = sc.run_fmus(s, args.build_dir, progress=update, record_every=every,
+                                 monitor=mon)
         finally:
             close()
-    return result, time.perf_counter() - t0
+    return result, time.perf_counter() - t0, mon
 
 
 def _write_csv(result, path, max_rows):
@@ -90,7 +96,7 @@ def cmd_run(args):
     out = Path(args.out or Path("out") / s.name)
     out.mkdir(parents=True, exist_ok=True)
     try:
-        result, seconds = _simulate(s, args)
+        result, seconds, mon = _simulate(s, args)
     except HosmError as e:
         partial = getattr(e, "result", None)
         if partial is not None and len(partial):
@@ -99,14 +105,17 @@ def cmd_run(args):
             print(f"hosm: results up to t = {partial['time'][-1]:.9g} saved in {path}",
                   file=sys.stderr)
         raise
-    rec = case_record(s, sc.accuracy(result, s), seconds, sc.sigma_convergence_time(result, s))
+    rec = case_record(s, sc.accuracy(mon, s), seconds, sc.sigma_convergence_time(mon, s))
     print(f"{s.name}: tau = {s.tau:g} s, horizon [0, {s.stop:g}] s, window "
           f"[{s.window[0]:g}, {s.window[1]:g}] s, {s.ordering}"
           + (", in process" if args.in_process else ", through the FMUs")
           + f", {seconds:.1f} s wall")
     print(format_table([rec]))
-    step = _write_csv(result, out / "result.csv", args.csv_rows)
-    figs = make_figures(result[::step], out, title=f"{s.name}, tau = {s.tau:g}")
+    csv_step = _write_csv(result, out / "result.csv", args.csv_rows)
+    figs = make_figures(result[::csv_step], out, title=f"{s.name}, tau = {s.tau:g}")
+    step = csv_step  # in steps of tau: the run kept every k-th step already
+    if len(result) > 1:
+        step *= round((result["time"][1] - result["time"][0]) / s.tau)
     (out / "summary.json").write_text(json.dumps(rec, indent=2))
     print(f"wrote {out / 'result.csv'} (every {step}. step), {out / 'summary.json'}, "
           + ", ".join(p.name for p in figs))
@@ -126,9 +135,9 @@ def cmd_reproduce(args):
         s = sc.load(name).with_overrides(tau=tau, sets=args.set or ())
         if not args.quiet:
             print(f"running {name} at tau = {tau:g} ...", file=sys.stderr, flush=True)
-        result, seconds = _simulate(s, args, desc=f"{name} tau={tau:g}")
-        records.append(case_record(s, sc.accuracy(result, s), seconds,
-                                   sc.sigma_convergence_time(result, s)))
+        _, seconds, mon = _simulate(s, args, desc=f"{name} tau={tau:g}")
+        records.append(case_record(s, sc.accuracy(mon, s), seconds,
+                                   sc.sigma_convergence_time(mon, s)))
     print("The paper's table (Levant 2001) against our co-simulation, sup |sigma^(j)| over "
           f"the window; ratio = ours / paper (within {FACTOR:g}x is the target)")
     print(format_table(records))

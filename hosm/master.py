@@ -13,21 +13,27 @@ Orderings (see :mod:`hosm_core.closed_loop`, which implements the same loop in p
   controller's output reaches the plant one communication step later.
 
 Time is ``start + i * tau`` with an integer i; it is never accumulated.
+
+The schedule is :func:`hosm_core.closed_loop.couple`, the one the in-process loop runs; here
+its units are :class:`Slave` objects whose per-step calls go straight to the FMU's
+``fmi2GetReal`` / ``fmi2SetReal`` / ``fmi2DoStep`` with ctypes arrays built once (fmpy's
+wrappers build them on every call). The system is checked once by
+:func:`hosm.system.check_system`.
 """
 import shutil
 from ctypes import byref
-from dataclasses import dataclass, field
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
+from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi1 import calloc, free
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
+                       fmi2ValueReference)
 
-from hosm_core.closed_loop import check_ordering, result_dtype, step_count
+from hosm_core.closed_loop import Recorder, check_ordering, couple, hosm_times, step_count
 from hosm_core.errors import ScenarioError, SimulationError
-from hosm_core.validation import as_int
+
+from .system import check_system, fmu_variables
 
 STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 
@@ -42,18 +48,6 @@ class FMUError(SimulationError):
         self.log = list(log)
 
 
-@dataclass
-class _Instance:
-    name: str
-    path: str
-    md: object
-    unzipdir: str
-    vars: dict
-    fmu: FMU2Slave = None
-    inputs: list = field(default_factory=list)  # [(src_inst, [src vr], [dst vr])]
-    record_vrs: list = field(default_factory=list)
-
-
 def _load(name, path):
     try:
         md = read_model_description(path)
@@ -65,50 +59,244 @@ def _load(name, path):
                        "it with `hosm build --force`") from None
     if md.coSimulation is None:
         raise FMUError(f"FMU {path!r} for instance '{name}' has no co-simulation interface")
-    return md, {v.name: v for v in md.modelVariables}
+    return md
 
 
-def _variable(inst, var, role):
-    v = inst.vars.get(var)
-    if v is None:
-        known = ", ".join(sorted(inst.vars))
-        raise ScenarioError(f"unknown variable '{inst.name}.{var}' ({role}) in FMU "
-                            f"{inst.md.modelName}: expected one of {known}")
-    return v
+class Slave:
+    """One FMU instance along the life cycle, and a unit of the coupling schedule.
+
+    ``pull`` and ``step`` are the per-step path: raw FMI calls on ctypes arrays allocated
+    once, status checked as fmpy does (above fmi2Warning raises FMICallException).
+    """
+
+    def __init__(self, name, path, md):
+        self.name, self.path, self.md = name, path, md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.unzipdir = None
+        self.fmu = None
+        self.links = []       # (source Slave, src vr array, dst vr array, values, count)
+        self.readers = []     # (vr array, values, count) for recorded / monitored values
+
+    def instantiate(self, callbacks, logging_on):
+        self.unzipdir = extract(self.path)
+        fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                        modelIdentifier=self.md.coSimulation.modelIdentifier,
+                        instanceName=self.name)
+        fmu.instantiate(callbacks=callbacks, loggingOn=logging_on)
+        self.fmu = fmu
+        dll, self.c = fmu.dll, fmu.component
+        self._get, self._set, self._do = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
+
+    def apply_start_values(self, values, variables):
+        by_type = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], [])}
+        for var, value in values.items():
+            kind = variables[var].type
+            if kind not in by_type:
+                raise ScenarioError(f"'{self.name}.{var}' has type {kind}: expected Real, "
+                                    "Integer or Boolean")
+            by_type[kind][0].append(self.vr[var])
+            by_type[kind][1].append(value)
+        for kind, setter in (("Real", self.fmu.setReal), ("Integer", self.fmu.setInteger),
+                             ("Boolean", self.fmu.setBoolean)):
+            if by_type[kind][0]:
+                setter(*by_type[kind])
+
+    def connect(self, source, src_vars, dst_vars):
+        k = len(src_vars)
+        self.links.append((source, _vrs(source, src_vars), _vrs(self, dst_vars),
+                           (fmi2Real * k)(), k))
+
+    def reader(self, names):
+        """A function returning the current values of ``names`` (one fmi2GetReal)."""
+        vrs, k = _vrs(self, names), len(names)
+        values = (fmi2Real * k)()
+        get, c = self._get, self.c
+
+        def read():
+            st = get(c, vrs, k, values)
+            if st > 1:
+                raise FMICallException("fmi2GetReal", st)
+            return values
+        return read
+
+    def pull(self):
+        for src, svr, dvr, values, k in self.links:
+            st = src._get(src.c, svr, k, values)
+            if st > 1:
+                raise _Failed(self.name, FMICallException("fmi2GetReal", st))
+            st = self._set(self.c, dvr, k, values)
+            if st > 1:
+                raise _Failed(self.name, FMICallException("fmi2SetReal", st))
+
+    def step(self, t, h):
+        st = self._do(self.c, t, h, fmi2True)
+        if st > 1:
+            raise _Failed(self.name, FMICallException("fmi2DoStep", st), t)
+
+    def free(self):
+        if self.fmu is not None:
+            try:
+                self.fmu.freeInstance()
+            except Exception:  # the FMU is gone either way; the first error is the story
+                pass
+            self.fmu = None
+        if self.unzipdir:
+            shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
-def _set_start(fmu, inst, values):
-    by_type = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], [])}
-    for var, value in values.items():
-        v = _variable(inst, var, "start value")
-        if v.causality not in ("parameter", "input"):
-            raise ScenarioError(f"'{inst.name}.{var}' is an {v.causality}: start values may be "
-                                "set on parameters and inputs only")
-        if v.type not in by_type:
-            raise ScenarioError(f"'{inst.name}.{var}' has type {v.type}: expected Real, "
-                                "Integer or Boolean")
-        vrs, vals = by_type[v.type]
-        vrs.append(v.valueReference)
-        if v.type == "Real":
-            vals.append(float(value))
-        elif v.type == "Integer":
-            if float(value) != int(float(value)):
-                raise ScenarioError(f"{inst.name}.{var} = {value!r}: expected an integer")
-            vals.append(int(float(value)))
+def _vrs(slave, names):
+    return (fmi2ValueReference * len(names))(*(slave.vr[n] for n in names))
+
+
+class _Failed(Exception):
+    def __init__(self, name, error, t=None):
+        super().__init__(str(error))
+        self.name, self.error, self.t = name, error, t
+
+
+class _Log:
+    """The FMUs' logger callback; keeps the messages."""
+
+    def __init__(self):
+        self.lines = []
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(byref(callbacks))
+        self.callbacks = callbacks
+
+    def _log(self, env, instance, status, category, message):
+        self.lines.append(f"[{STATUS[status] if 0 <= status < 6 else status}] "
+                          f"{instance.decode(errors='replace')}: "
+                          f"{message.decode(errors='replace')}")
+
+    def failure(self, where, err, result=None):
+        msg = f"{where} failed ({err})"
+        # the FMU's own reason is logged as ERROR; pythonfmu then adds a FATAL "unknown error"
+        errors = ([m for m in self.lines if m.startswith("[ERROR]")]
+                  or [m for m in self.lines if m.startswith("[FATAL]")])
+        if errors:
+            msg += ": " + errors[-1]
+        return FMUError(msg, result, self.lines)
+
+
+def read_system(fmus, connections, start_values=None, record=None, order=None):
+    """Read the model descriptions and check the system once: ``(slaves, system)``."""
+    mds = {name: _load(name, str(path)) for name, path in fmus.items()}
+    system = check_system(fmu_variables(mds), connections, start_values, record, order,
+                          models={n: f"FMU {md.modelName}" for n, md in mds.items()})
+    for s, sv, d, dv in system.connections:
+        if system.variables[s][sv].type != "Real":
+            raise ScenarioError(f"connection {s}.{sv} -> {d}.{dv}: only Real connections "
+                                "are supported")
+    for inst, var in system.record:
+        if system.variables[inst][var].type != "Real":
+            raise ScenarioError(f"record '{inst}.{var}': only Real variables are recorded")
+    slaves = {name: Slave(name, str(path), mds[name]) for name, path in fmus.items()}
+    return slaves, system
+
+
+def instantiate(slaves, log, logging_on):
+    for slave in slaves.values():
+        try:
+            slave.instantiate(log.callbacks, logging_on)
+        except Exception as e:
+            raise log.failure(f"instantiating '{slave.name}'", e) from None
+
+
+def initialize(slaves, system, start, stop, log):
+    """Set up, apply start values, enter initialization, propagate the connections in the
+    stepping order, exit initialization."""
+    where = "setting up"
+    try:
+        for name, slave in slaves.items():
+            where = f"setting up '{name}'"
+            slave.fmu.setupExperiment(startTime=start, stopTime=stop)
+            slave.apply_start_values(system.start_values.get(name, {}),
+                                     system.variables[name])
+            slave.fmu.enterInitializationMode()
+        grouped = {}
+        for s, sv, d, dv in system.connections:
+            src, dst = grouped.setdefault((d, s), ([], []))
+            src.append(sv)
+            dst.append(dv)
+        for (d, s), (src, dst) in grouped.items():
+            slaves[d].connect(slaves[s], src, dst)
+        for name in system.order:
+            slaves[name].pull()
+        for name, slave in slaves.items():
+            where = f"initializing '{name}'"
+            slave.fmu.exitInitializationMode()
+    except (FMICallException, _Failed) as e:
+        raise log.failure(where, getattr(e, "error", e)) from None
+
+
+def recorder(slaves, system, n, tau, start, every, monitor, progress):
+    """A :class:`Recorder` reading each instance's recorded (and monitored) outputs with one
+    fmi2GetReal per instance."""
+    def reading(pairs):
+        """(names, read): read() gives the values of ``pairs``, one call per instance;
+        names in the order read() gives them (grouped by instance)."""
+        by_inst = {}
+        for inst, var in pairs:
+            by_inst.setdefault(inst, []).append(var)
+        names = [f"{i}.{v}" for i, vs in by_inst.items() for v in vs]
+        reads = [slaves[i].reader(vs) for i, vs in by_inst.items()]
+        if len(reads) == 1:
+            return names, reads[0]
+
+        def read():
+            out = []
+            for r in reads:
+                out.extend(r())
+            return out
+        return names, read
+
+    names, read_row = reading(system.record)
+    read_watch = None
+    if monitor is not None:
+        watch = [tuple(m.split(".", 1)) for m in monitor.names]
+        watch_names, read_grouped = reading(watch)
+        if watch_names == list(monitor.names):
+            read_watch = read_grouped
         else:
-            vals.append(bool(value) if not isinstance(value, str)
-                        else value.lower() in ("1", "true", "yes"))
-    if by_type["Real"][0]:
-        fmu.setReal(*by_type["Real"])
-    if by_type["Integer"][0]:
-        fmu.setInteger(*by_type["Integer"])
-    if by_type["Boolean"][0]:
-        fmu.setBoolean(*by_type["Boolean"])
+            perm = [watch_names.index(m) for m in monitor.names]
+
+            def read_watch():
+                v = read_grouped()
+                return [v[k] for k in perm]
+    return Recorder(names, read_row, n, tau, start, every, monitor, read_watch, progress)
+
+
+def run(slaves, system, rec, times, ordering, log, record):
+    """Step with the coupling schedule; an FMI failure keeps the rows recorded so far."""
+    rec.begin()
+    try:
+        couple([(slaves[n].pull, slaves[n].step) for n in system.order], times, ordering,
+               after_step=rec.after_step)
+    except (_Failed, FMICallException) as e:
+        name, err = getattr(e, "name", None), getattr(e, "error", e)
+        t = getattr(e, "t", None)
+        if t is None:
+            t = rec.start + rec.k * rec.tau
+        i = round((t - rec.start) / rec.tau)
+        raise log.failure(f"step {i} at t = {t:.9g} of '{name}'", err,
+                          rec.result(record) if rec.kept else None) from None
+
+
+def terminate(slaves, log):
+    for name, slave in slaves.items():
+        try:
+            slave.fmu.terminate()
+        except FMICallException as e:
+            raise log.failure(f"terminating '{name}'", e) from None
 
 
 def cosimulate(fmus, connections, tau, stop, start_values=None, ordering="gauss-seidel",
                order=None, record=None, record_every=1, start=0.0, logging_on=True,
-               progress=None):
+               progress=None, monitor=None):
     """Co-simulate FMI 2.0 co-simulation FMUs at the fixed communication step ``tau``.
 
     Parameters
@@ -133,6 +321,8 @@ def cosimulate(fmus, connections, tau, stop, start_values=None, ordering="gauss-
         Turn the FMUs' logging on; messages are kept and shown with any failure.
     progress : callable, optional
         Called as ``progress(steps_done)`` every few thousand steps.
+    monitor : hosm_core.metrics.Monitor, optional
+        Fed with its columns ("inst.var", grouped by instance) after every step.
 
     Returns
     -------
@@ -147,158 +337,17 @@ def cosimulate(fmus, connections, tau, stop, start_values=None, ordering="gauss-
         A missing or corrupt FMU, or an FMI call that failed; ``.result`` keeps the rows
         recorded up to the failure and ``.log`` the FMUs' messages.
     """
-    n_steps = step_count(tau, stop, start)
+    n = step_count(tau, stop, start)
     ordering = check_ordering(ordering)
-    record_every = as_int("record_every", record_every, 1, None)
-    start_values = start_values or {}
-    order = list(order or fmus)
-    if sorted(order) != sorted(fmus):
-        raise ScenarioError(f"order = {order}: expected a permutation of {list(fmus)}")
-    for inst in start_values:
-        if inst not in fmus:
-            raise ScenarioError(f"start values for unknown instance '{inst}': expected one of "
-                                f"{list(fmus)}")
-    log = []
-
-    def logger(env, instance, status, category, message):
-        log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] "
-                   f"{instance.decode(errors='replace')}: {message.decode(errors='replace')}")
-
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    from fmpy.logging import addLoggerProxy
-    addLoggerProxy(byref(callbacks))
-
-    # read the model descriptions and check every name before anything is instantiated
-    insts = {}
-    for name, path in fmus.items():
-        md, variables = _load(name, str(path))
-        insts[name] = _Instance(name, str(path), md, None, variables)
-    grouped = {}
-    for s, sv, d, dv in connections:
-        for inst in (s, d):
-            if inst not in insts:
-                raise ScenarioError(f"connection {s}.{sv} -> {d}.{dv} names an unknown "
-                                    f"instance '{inst}': expected one of {list(fmus)}")
-        a = _variable(insts[s], sv, "connection source")
-        b = _variable(insts[d], dv, "connection target")
-        if a.causality != "output" or b.causality != "input":
-            raise ScenarioError(f"connection {s}.{sv} -> {d}.{dv}: expected an output to an "
-                                f"input, got {a.causality} -> {b.causality}")
-        if a.type != "Real" or b.type != "Real":
-            raise ScenarioError(f"connection {s}.{sv} -> {d}.{dv}: only Real connections are "
-                                "supported")
-        src_vrs, dst_vrs = grouped.setdefault((d, s), ([], []))
-        src_vrs.append(a.valueReference)
-        dst_vrs.append(b.valueReference)
-    for (d, s), (src_vrs, dst_vrs) in grouped.items():
-        insts[d].inputs.append((s, src_vrs, dst_vrs))
-    if record is None:
-        record = [(n, v.name) for n, i in insts.items() for v in i.md.modelVariables
-                  if v.causality == "output" and v.type == "Real"]
-    for inst, var in record:
-        if inst not in insts:
-            raise ScenarioError(f"record names an unknown instance '{inst}'")
-        insts[inst].record_vrs.append(_variable(insts[inst], var, "record").valueReference)
-    # the buffer holds each instance's recorded outputs together (one getReal per instance)
-    recorders = [(inst, inst.record_vrs) for inst in insts.values() if inst.record_vrs]
-    buf_columns = [f"{inst.name}.{v}" for inst, _ in recorders
-                   for i, v in record if i == inst.name]
-
-    rows = n_steps // record_every + 1
-    buf = np.empty((rows, 1 + len(record)))
-    kept = 0
-
-    def keep(t):
-        nonlocal kept
-        values = [t]
-        for inst, vrs in recorders:
-            values.extend(inst.fmu.getReal(vrs))
-        buf[kept] = values
-        kept += 1
-
-    def as_result(n):
-        out = np.zeros(n, dtype=result_dtype(record))
-        out["time"] = buf[:n, 0]
-        for k, name in enumerate(buf_columns):
-            out[name] = buf[:n, 1 + k]
-        return out
-
-    def fail(where, err):
-        msg = f"{where} failed ({err})"
-        # the FMU's own reason is logged as ERROR; pythonfmu then adds a FATAL "unknown error"
-        errors = ([m for m in log if m.startswith("[ERROR]")]
-                  or [m for m in log if m.startswith("[FATAL]")])
-        if errors:
-            msg += ": " + errors[-1]
-        return FMUError(msg, as_result(kept) if kept else None, log)
-
+    slaves, system = read_system(fmus, connections, start_values, record, order)
+    log = _Log()
     try:
-        for name, inst in insts.items():
-            inst.unzipdir = extract(inst.path)
-            inst.fmu = FMU2Slave(guid=inst.md.guid, unzipDirectory=inst.unzipdir,
-                                 modelIdentifier=inst.md.coSimulation.modelIdentifier,
-                                 instanceName=name)
-            try:
-                inst.fmu.instantiate(callbacks=callbacks, loggingOn=logging_on)
-            except Exception as e:
-                inst.fmu = None
-                raise fail(f"instantiating '{name}'", e) from None
-        current = "setting up"
-        try:
-            for name, inst in insts.items():
-                current = f"setting up '{name}'"
-                inst.fmu.setupExperiment(startTime=start, stopTime=stop)
-                _set_start(inst.fmu, inst, start_values.get(name, {}))
-                inst.fmu.enterInitializationMode()
-            for name in order:
-                inst = insts[name]
-                for s, src_vrs, dst_vrs in inst.inputs:
-                    inst.fmu.setReal(dst_vrs, insts[s].fmu.getReal(src_vrs))
-            for name, inst in insts.items():
-                current = f"initializing '{name}'"
-                inst.fmu.exitInitializationMode()
-        except FMICallException as e:
-            raise fail(current, e) from None
-        keep(start)
-        steppers = [insts[name] for name in order]
-        fmu_of = {name: inst.fmu for name, inst in insts.items()}
-        jacobi = ordering == "jacobi"
-        every = max(1, min(5000, n_steps // 100))
-        for i in range(n_steps):
-            t = start + i * tau
-            current = None
-            try:
-                if jacobi:
-                    for inst in steppers:
-                        for s, src_vrs, dst_vrs in inst.inputs:
-                            inst.fmu.setReal(dst_vrs, fmu_of[s].getReal(src_vrs))
-                    for inst in steppers:
-                        current = inst.name
-                        inst.fmu.doStep(t, tau)
-                else:
-                    for inst in steppers:
-                        current = inst.name
-                        for s, src_vrs, dst_vrs in inst.inputs:
-                            inst.fmu.setReal(dst_vrs, fmu_of[s].getReal(src_vrs))
-                        inst.fmu.doStep(t, tau)
-            except FMICallException as e:
-                raise fail(f"step {i} at t = {t:.9g} of '{current}'", e) from None
-            if (i + 1) % record_every == 0:
-                keep(start + (i + 1) * tau)
-            if progress is not None and (i + 1) % every == 0:
-                progress(i + 1)
-        for inst in insts.values():
-            inst.fmu.terminate()
-        return as_result(kept)
+        instantiate(slaves, log, logging_on)
+        initialize(slaves, system, start, stop, log)
+        rec = recorder(slaves, system, n, tau, start, record_every, monitor, progress)
+        run(slaves, system, rec, hosm_times(tau, n, start), ordering, log, system.record)
+        terminate(slaves, log)
+        return rec.result(system.record)
     finally:
-        for inst in insts.values():
-            if inst.fmu is not None:
-                try:
-                    inst.fmu.freeInstance()
-                except Exception:  # the FMU is gone either way; the first error is the story
-                    pass
-            if inst.unzipdir:
-                shutil.rmtree(inst.unzipdir, ignore_errors=True)
+        for slave in slaves.values():
+            slave.free()

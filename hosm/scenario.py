@@ -14,7 +14,9 @@ import numpy as np
 from hosm_core import components as core_components
 from hosm_core.closed_loop import check_ordering, simulate, step_count
 from hosm_core.errors import ScenarioError
-from hosm_core.metrics import convergence_time, sup_abs
+from hosm_core.metrics import Monitor
+
+from .system import check_system, model_variables
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_BUILD_DIR = REPO / "build"
@@ -131,13 +133,16 @@ class Scenario:
         if not 0 <= lo < hi <= self.stop + 1e-12:
             raise ScenarioError(f"window = [{lo}, {hi}]: expected 0 <= start < end <= stop = "
                                 f"{self.stop}")
-        for n in self.metrics + tuple(f"{s}.{sv}" for s, sv, _, _ in self.connections):
-            inst, _, var = n.partition(".")
-            if inst not in self.models:
-                raise ScenarioError(f"scenario {self.name}: '{n}' names an unknown instance")
-            if var not in core_components.COMPONENTS[self.models[inst]].OUTPUTS:
-                raise ScenarioError(f"scenario {self.name}: '{n}' is not an output of "
-                                    f"{self.models[inst]}")
+        system = check_system(model_variables(self.models), self.connections,
+                              self.parameters, self.record, self.order,
+                              where=f"scenario {self.name}: ",
+                              models={i: f"model {m}" for i, m in self.models.items()})
+        for m in self.metrics:  # in the record, so known; a figure of merit is an output
+            inst, var = m.split(".", 1)
+            if system.variables[inst][var].causality != "output":
+                raise ScenarioError(f"scenario {self.name}: metric '{m}' is a "
+                                    f"{system.variables[inst][var].causality}: expected an "
+                                    f"output of {self.models[inst]}")
         return self
 
 
@@ -244,32 +249,52 @@ def load(name):
 
 # --- running ------------------------------------------------------------------------------
 
-def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True):
+def monitor(scenario):
+    """A :class:`hosm_core.metrics.Monitor` of the scenario's metrics over its window: pass
+    it to :func:`run_fmus` / :func:`run_in_process`, then to :func:`accuracy` and
+    :func:`sigma_convergence_time` (the figures of every step, whatever is recorded)."""
+    return Monitor(scenario.metrics, scenario.window)
+
+
+def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,
+             monitor=None):
     """Co-simulate the scenario through its FMUs (``hosm.master``)."""
     from .master import cosimulate
     return cosimulate(scenario.fmus(build_dir), scenario.connections, scenario.tau,
                       scenario.stop, start_values=scenario.parameters,
                       ordering=scenario.ordering, order=scenario.order,
                       record=scenario.record, record_every=record_every,
-                      logging_on=logging_on, progress=progress)
+                      logging_on=logging_on, progress=progress, monitor=monitor)
 
 
-def run_in_process(scenario, record_every=1):
+def run_in_process(scenario, record_every=1, monitor=None):
     """The same loop with the hosm_core components, no FMUs."""
     return simulate(scenario.components(), scenario.connections, scenario.tau, scenario.stop,
                     ordering=scenario.ordering, order=scenario.order,
-                    record=scenario.record, record_every=record_every)
+                    record=scenario.record, record_every=record_every, monitor=monitor)
+
+
+def _monitored(result, scenario):
+    """The monitor of a run, or one fed offline with a full record (the same definitions)."""
+    if isinstance(result, Monitor):
+        return result
+    m = Monitor(scenario.metrics, scenario.window)
+    m.add(result["time"], np.column_stack([result[n] for n in scenario.metrics]))
+    return m
 
 
 def accuracy(result, scenario):
-    """sup |sigma^(j)| over the scenario's window, j = 0.. (the metrics in order)."""
-    return [sup_abs(result["time"], result[m], scenario.window) for m in scenario.metrics]
+    """sup |sigma^(j)| over the scenario's window, j = 0.. (the metrics in order).
+
+    ``result`` is the monitor of the run (:func:`monitor`) or a record of every step."""
+    return _monitored(result, scenario).sups()
 
 
 def sigma_convergence_time(result, scenario, threshold=None):
     """First time after which |sigma| stays below ``threshold`` (default: 10x its sup over
-    the window); None if it never does."""
-    m = scenario.metrics[0]
+    the window); None if it never does. ``result`` as in :func:`accuracy`."""
+    m = _monitored(result, scenario)
+    name = scenario.metrics[0]
     if threshold is None:
-        threshold = 10.0 * sup_abs(result["time"], result[m], scenario.window)
-    return convergence_time(result["time"], result[m], threshold)
+        threshold = 10.0 * m.sup(name)
+    return m.convergence_time(name, threshold)

@@ -10,7 +10,15 @@ inputs are copied from the current outputs (so a plant stepped after the control
 control computed from the same sample: no extra delay).
 ``"jacobi"``: all inputs are copied from the outputs at t_i, then every component steps (a
 sampled controller's output reaches the plant one communication step later).
+
+The schedule is written once, :func:`couple`; the master (:mod:`hosm.master`, FMUs through
+fmpy) and the replays of other tools (:mod:`hosm.toolchains.compare`, with each tool's time
+arithmetic as the ``times`` argument) run the same function on their own units. Recording
+(:class:`Recorder`) keeps every k-th row and feeds a :class:`hosm_core.metrics.Monitor` at
+every step, so memory does not grow with the horizon.
 """
+import math
+
 import numpy as np
 
 from .errors import ParameterError
@@ -52,8 +60,152 @@ def result_dtype(record):
     return np.dtype([("time", float)] + [(f"{i}.{v}", float) for i, v in record])
 
 
+def hosm_times(tau, n, start=0.0):
+    """Our time convention: ``(t_i, h_i) = (start + i tau, tau)``, i = 0..n-1, an integer
+    count (time is never accumulated)."""
+    return ((start + i * tau, tau) for i in range(n))
+
+
+def every_for(n, max_rows):
+    """The smallest k such that keeping every k-th of ``n`` steps (plus t = start) gives at
+    most ``max_rows`` rows."""
+    max_rows = as_int("max_rows", max_rows, 2, None)
+    return max(1, math.ceil(n / (max_rows - 1)))
+
+
+def couple(units, times, ordering="gauss-seidel", initial_transfer=True, after_step=None):
+    """The coupling schedule: step ``units`` at the communication points ``times``.
+
+    Parameters
+    ----------
+    units : sequence of (pull, step)
+        In stepping order. ``pull()`` copies the unit's inputs from the current outputs of
+        the units it is connected to; ``step(t, h)`` advances it from t to t + h.
+    times : iterable of (t, h)
+        The communication points and steps (the time convention: :func:`hosm_times`, or a
+        tool's own arithmetic).
+    ordering : str
+        "gauss-seidel": pull then step, one unit after the other; "jacobi": every unit
+        pulls, then every unit steps.
+    initial_transfer : bool
+        False: no pull before the first step (the inputs keep their initial values).
+    after_step : callable, optional
+        ``after_step(k)`` after step k = 1, 2, ... (recording, progress).
+
+    Returns
+    -------
+    int
+        The number of steps taken.
+    """
+    pulls = [p for p, _ in units]
+    steps = [s for _, s in units]
+    units = list(zip(pulls, steps))
+    jacobi = check_ordering(ordering) == "jacobi"
+    k = 0
+    for t, h in times:
+        if k or initial_transfer:
+            if jacobi:
+                for pull in pulls:
+                    pull()
+                for step in steps:
+                    step(t, h)
+            else:
+                for pull, step in units:
+                    pull()
+                    step(t, h)
+        else:
+            for step in steps:
+                step(t, h)
+        k += 1
+        if after_step is not None:
+            after_step(k)
+    return k
+
+
+class Recorder:
+    """Rows of recorded values at every ``every``-th step, and a monitor fed at every step.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Column names ("inst.var") of the rows, in the order ``read_row()`` returns them.
+    read_row : callable
+        The current recorded values, a sequence of floats.
+    n : int
+        Steps to come (the buffer is allocated once: ``n // every + 1`` rows).
+    tau, start : float
+        Row k holds time ``start + k tau``.
+    every : int
+        Keep every k-th communication point (t = start is always kept).
+    monitor : hosm_core.metrics.Monitor, optional
+        Fed ``(t, read_monitored())`` after every step (and at t = start).
+    read_monitored : callable, optional
+        The current values of the monitor's columns.
+    """
+
+    def __init__(self, names, read_row, n, tau, start=0.0, every=1, monitor=None,
+                 read_monitored=None, progress=None):
+        self.names = list(names)
+        self.read_row = read_row
+        self.tau, self.start = tau, start
+        self.every = as_int("record_every", every, 1, None)
+        self.buf = np.empty((n // self.every + 1, 1 + len(self.names)))
+        self.kept = 0
+        self.k = 0            # steps done
+        self.monitor, self.read_monitored = monitor, read_monitored
+        self.progress = progress
+        self.progress_every = max(1, min(5000, n // 100))
+
+    def keep(self, t):
+        row = self.buf[self.kept]
+        row[0] = t
+        row[1:] = self.read_row()
+        self.kept += 1
+
+    def begin(self):
+        self.keep(self.start)
+        if self.monitor is not None:
+            self.monitor.push(self.start, self.read_monitored())
+
+    def after_step(self, k):
+        self.k = k
+        t = self.start + k * self.tau
+        if self.monitor is not None:
+            self.monitor.push(t, self.read_monitored())
+        if k % self.every == 0:
+            self.keep(t)
+        if self.progress is not None and k % self.progress_every == 0:
+            self.progress(k)
+
+    def result(self, record):
+        """The rows kept so far as a structured array (fields time and the record)."""
+        out = np.zeros(self.kept, dtype=result_dtype(record))
+        out["time"] = self.buf[:self.kept, 0]
+        for k, name in enumerate(self.names):
+            out[name] = self.buf[:self.kept, 1 + k]
+        return out
+
+
+def _unit(name, component, incoming, current):
+    """(pull, step) of an in-process component; ``current`` maps names to output dicts."""
+    inputs = {dv: 0.0 for _, _, dv in incoming}
+    links = tuple(incoming)
+
+    def pull():
+        for s, sv, dv in links:
+            inputs[dv] = current[s][sv]
+
+    do_step = component.do_step
+
+    def step(t, h):
+        current[name] = do_step(t, h, inputs)
+
+    return pull, step
+
+
 def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=None,
-             record=None, record_every=1, start=0.0):
+             record=None, record_every=1, start=0.0, times=None, initial_transfer=True,
+             monitor=None, monitored=None):
     """Run the coupled components at step tau and return a structured array.
 
     Parameters
@@ -71,51 +223,40 @@ def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=
         Outputs to record (default: every output of every component).
     record_every : int
         Keep every k-th communication point (t = start is always kept).
+    times : (array-like, array-like), optional
+        The ``(t_k, h_k)`` passed to the components (another tool's time arithmetic); their
+        length sets the number of steps. Default :func:`hosm_times`.
+    initial_transfer : bool
+        False: the connected inputs are 0.0 during the first step.
+    monitor : hosm_core.metrics.Monitor, optional
+        Fed at every step with the outputs ``monitored`` (default: the monitor's names).
 
     Returns
     -------
     numpy.ndarray
         Fields ``time`` and ``"<instance>.<var>"``; the row at t holds the outputs after the
-        step that ended at t (``u`` there is the control that was held over the step).
+        step that ended at t (``u`` there is the control that was held over the step). The
+        row k has time ``start + k tau``.
     """
-    n = step_count(tau, stop, start)
-    ordering = check_ordering(ordering)
-    record_every = as_int("record_every", record_every, 1, None)
+    if times is None:
+        n = step_count(tau, stop, start)
+        times = hosm_times(tau, n, start)
+    else:
+        t, h = (np.asarray(x, dtype=float) for x in times)
+        n = t.size
+        times = zip(t.tolist(), h.tolist())
     order = list(order or components)
     if record is None:
         record = [(name, v) for name, c in components.items() for v in c.OUTPUTS]
     incoming = {name: [(s, sv, dv) for s, sv, d, dv in connections if d == name]
                 for name in components}
-    outputs = {name: c.outputs() for name, c in components.items()}
-    inputs = {name: {} for name in components}
-    for name in order:  # initialization: inputs from the start values of the outputs
-        for s, sv, dv in incoming[name]:
-            inputs[name][dv] = outputs[s][sv]
-    rows = n // record_every + 1
-    out = np.zeros(rows, dtype=result_dtype(record))
-    cols = [(f"{i}.{v}", i, v) for i, v in record]
-
-    def keep(row, t):
-        out["time"][row] = t
-        for field, i, v in cols:
-            out[field][row] = outputs[i][v]
-
-    keep(0, start)
-    row = 1
-    for i in range(n):
-        t = start + i * tau
-        if ordering == "jacobi":
-            for name in order:
-                for s, sv, dv in incoming[name]:
-                    inputs[name][dv] = outputs[s][sv]
-            for name in order:
-                outputs[name] = dict(components[name].do_step(t, tau, inputs[name]))
-        else:
-            for name in order:
-                for s, sv, dv in incoming[name]:
-                    inputs[name][dv] = outputs[s][sv]
-                outputs[name] = dict(components[name].do_step(t, tau, inputs[name]))
-        if (i + 1) % record_every == 0:
-            keep(row, start + (i + 1) * tau)
-            row += 1
-    return out[:row]
+    current = {name: c.outputs() for name, c in components.items()}
+    units = [_unit(name, components[name], incoming[name], current) for name in order]
+    cols = [(i, v) for i, v in record]
+    watch = [tuple(m.split(".", 1)) for m in (monitored or (monitor.names if monitor else ()))]
+    rec = Recorder([f"{i}.{v}" for i, v in record],
+                   lambda: [current[i][v] for i, v in cols], n, tau, start, record_every,
+                   monitor, lambda: [current[i][v] for i, v in watch])
+    rec.begin()
+    couple(units, times, ordering, initial_transfer, rec.after_step)
+    return rec.result(record)

@@ -19,6 +19,7 @@ the sample of the same instant; in Jacobi order the plant steps with the previou
 (one communication step of delay).
 """
 import math
+import numbers
 
 from . import differentiators as diff
 from . import laws
@@ -29,6 +30,7 @@ from .plants import IntegratorChain, KinematicCar
 from .validation import as_choice, as_int, as_nonnegative, as_positive, as_real
 
 MAX_DERIVATIVES = 7
+_INF = math.inf
 
 INTERNAL = 0
 MEASURED = 1
@@ -112,32 +114,39 @@ class ControllerCore:
         return dict(self._out)
 
     def do_step(self, t, tau, inputs):
-        """Read the sample at ``t`` and publish the control held over [t, t + tau)."""
-        tau = as_positive("step size", tau)
-        sigma = inputs["sigma"]
-        if not math.isfinite(sigma):
-            raise MeasurementError(f"sigma = {sigma!r} at t = {t}: expected a finite measurement")
+        """Read the sample at ``t`` and publish the control held over [t, t + tau).
+
+        The boundary: ``tau`` and the measurements are checked here, once per step; the
+        differentiator and the law run on trusted floats."""
+        if tau.__class__ is not float or not 0.0 < tau < _INF:
+            tau = as_positive("step size", tau)
+        sigma = _measurement("sigma", inputs["sigma"], t)
         if self.derivative_source == MEASURED:
             d = [sigma]
             for name in _MEASURED[1:self.used]:
-                v = inputs[name]
-                if not math.isfinite(v):
-                    raise MeasurementError(f"{name} = {v!r} at t = {t}: expected a finite "
-                                           "measurement")
-                d.append(v)
+                d.append(_measurement(name, inputs[name], t))
         elif self.differentiator is not None:
             est = self.differentiator.update(sigma, tau)
-            d = [sigma] + list(est[1:])
+            d = [sigma, *est[1:]]
         else:
             d = [sigma]
         enabled = t + 1e-9 * tau >= self.t_enable
-        u, phi = self.controller.update(d, tau, enabled)
+        u, phi = self.controller.step(d, tau, enabled)
         out = self._out
         out["u"] = u
         out["phi"] = phi
         for name, v in zip(_ESTIMATES, d):  # the unused estimates stay 0 (set by reset)
             out[name] = v
         return out
+
+
+def _measurement(name, v, t):
+    """A finite measurement as a float (plain finite floats pass at once)."""
+    if v.__class__ is float and v - v == 0.0:  # v - v is NaN for NaN and +-inf
+        return v
+    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
+        raise MeasurementError(f"{name} = {v!r} at t = {t}: expected a finite measurement")
+    return float(v)
 
 
 class CarCore:

@@ -68,6 +68,8 @@ class SlidingController:
         # lambda^{-j} of the scaled derivatives
         self._magnitude = self.time_scale ** self.r * self.alpha
         self._weights = tuple(self.time_scale ** -j for j in range(self.r))
+        self._unscaled = all(w == 1.0 for w in self._weights)
+        self._needed = self.needed_derivatives
         self.reset()
 
     @property
@@ -96,25 +98,30 @@ class SlidingController:
     def law_output(self, d, tau):
         """The discontinuous (or quasi-continuous) law's value for the sample ``d``.
 
-        ``d`` holds at least :attr:`needed_derivatives` values (sigma, sigma', ...).
-        Returns (w, phi): the law's output w = u^(k) and the last sliding variable phi.
-        Updates the held previous sample (eq. (4)).
+        ``d`` holds at least :attr:`needed_derivatives` finite floats (sigma, sigma', ...),
+        ``tau > 0``: trusted, checked by the caller (:meth:`update` or the component).
+        Returns (w, phi): the law's output w = u^(k) and the last sliding variable phi,
+        through the public laws (:func:`~hosm_core.laws.nested_law`,
+        :func:`~hosm_core.laws.nested_discrete_law`,
+        :func:`~hosm_core.laws.quasi_continuous_law`). Updates the held previous sample
+        (eq. (4)).
         """
-        m = self.needed_derivatives
-        ds = [d[j] * self._weights[j] for j in range(m)]
+        m = self._needed
+        if self._unscaled:  # lambda = 1: the weights are 1.0 and d[j] * 1.0 == d[j]
+            ds = d[:m]
+        else:
+            ds = [d[j] * self._weights[j] for j in range(m)]
         if self.discrete:
             prev = self._prev_top
             if prev != prev:  # first sample: no difference yet, Delta = 0
                 prev = ds[-1]
-            phi = laws.nested_discrete_phi(ds, prev, self.time_scale * tau, self.beta, self.p)
+            w, phi = laws.nested_discrete_law(ds, prev, self.time_scale * tau,
+                                              self._magnitude, self.beta, self.p)
             self._prev_top = ds[-1]
-            w = -self._magnitude * laws._sign(phi)
         elif self.law == laws.NESTED:
-            phi = laws.nested_phi(ds, self.beta, self.p)
-            w = -self._magnitude * laws._sign(phi)
+            w, phi = laws.nested_law(ds, self._magnitude, self.beta, self.p)
         else:
-            phi, n = laws.qc_phi_n(ds, self.beta)
-            w = -self._magnitude * phi / n if n > 0.0 else 0.0
+            w, phi = laws.quasi_continuous_law(ds, self._magnitude, self.beta)
         return w, phi
 
     def integrate(self, w, tau):
@@ -143,10 +150,19 @@ class SlidingController:
         enabled : bool
             False holds the law's output at 0 (the paper's u = 0 for t < 0.5 s); the
             previous sample of eq. (4) is still tracked.
+
+        Checks ``d`` and ``tau``, then runs :meth:`step`.
         """
         tau = as_positive("tau", tau)
         d = finite_measurements("sigma_hat", d[: self.needed_derivatives])
+        return self.step(d, tau, enabled)
+
+    def step(self, d, tau, enabled=True):
+        """:meth:`update` on trusted arguments (finite floats, tau > 0): the per-sample
+        path of the component, which checks its inputs once per step."""
         w, phi = self.law_output(d, tau)
         if not enabled:
             w = 0.0
+        if not self.control_integrators:
+            return w, phi
         return self.integrate(w, tau), phi

@@ -94,7 +94,8 @@ def check_beta(beta, r, law=NESTED):
     return positive_vector("beta", beta, r - 1)
 
 
-def _sign(x):
+def sign(x):
+    """sign(x) as a float: 1.0, -1.0, or 0.0 at 0 (and for NaN)."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
@@ -110,13 +111,19 @@ def _accumulate(m, s, b, p):
 
 
 def _nested_chain(d, beta, p, r):
-    """phi_{len(d)-1,r} of eq. (3) and the running (M, S) of the N-sums."""
+    """phi_{len(d)-1,r} of eq. (3) and the running (M, S) of the N-sums (the steps of
+    :func:`_accumulate` written inline: this runs at every sample)."""
     phi = d[0]
     m = s = 0.0
     for i in range(1, len(d)):
-        m, s = _accumulate(m, s, abs(d[i - 1]) ** (1.0 / (r - i + 1)), p)
+        b = abs(d[i - 1]) ** (1.0 / (r - i + 1))
+        if b > m:
+            s = (s * (m / b) ** p if m > 0.0 else 0.0) + 1.0
+            m = b
+        elif m > 0.0:
+            s += (b / m) ** p
         n = m ** (r - i) * s ** ((r - i) / p) if m > 0.0 else 0.0
-        phi = d[i] + beta[i - 1] * n * _sign(phi)
+        phi = d[i] + beta[i - 1] * n * (1.0 if phi > 0.0 else (-1.0 if phi < 0.0 else 0.0))
     return phi, m, s
 
 
@@ -143,9 +150,16 @@ def nested_phi(d, beta, p):
     return _nested_chain(d, beta, p, len(d))[0]
 
 
+def nested_law(d, alpha, beta, p):
+    """The nested r-sliding controller, eq. (3) of [L01]: ``(u, phi)`` with
+    u = -alpha sign(phi_{r-1,r}) and phi = phi_{r-1,r} (:func:`nested_phi`)."""
+    phi = _nested_chain(d, beta, p, len(d))[0]
+    return -alpha * (1.0 if phi > 0.0 else (-1.0 if phi < 0.0 else 0.0)), phi
+
+
 def nested_control(d, alpha, beta, p):
     """The nested r-sliding controller u = -alpha sign(phi_{r-1,r}), eq. (3) of [L01]."""
-    return -alpha * _sign(nested_phi(d, beta, p))
+    return nested_law(d, alpha, beta, p)[0]
 
 
 def nested_discrete_phi(d, prev_top, tau, beta, p):
@@ -171,7 +185,14 @@ def nested_discrete_phi(d, prev_top, tau, beta, p):
     phi, m, s = _nested_chain(d, beta, p, r)
     m, s = _accumulate(m, s, abs(d[r - 2]) ** 0.5, p)
     n = m * s ** (1.0 / p) if m > 0.0 else 0.0
-    return (d[r - 2] - prev_top) + beta[r - 2] * tau * n * _sign(phi)
+    return (d[r - 2] - prev_top) + beta[r - 2] * tau * n * sign(phi)
+
+
+def nested_discrete_law(d, prev_top, tau, alpha, beta, p):
+    """The nested controller with discrete measurements, eq. (4) of [L01]: ``(u, phi)``
+    with u = -alpha sign(phi) and phi = :func:`nested_discrete_phi`."""
+    phi = nested_discrete_phi(d, prev_top, tau, beta, p)
+    return -alpha * (1.0 if phi > 0.0 else (-1.0 if phi < 0.0 else 0.0)), phi
 
 
 def qc_phi_n(d, beta):
@@ -192,16 +213,21 @@ def qc_phi_n(d, beta):
     return phi, n
 
 
-def quasi_continuous_control(d, alpha, beta):
-    """The quasi-continuous r-sliding controller u = -alpha phi_{r-1}/N_{r-1} [L05].
+def quasi_continuous_law(d, alpha, beta):
+    """The quasi-continuous r-sliding controller [L05]: ``(u, phi_{r-1})`` with
+    u = -alpha phi_{r-1}/N_{r-1}.
 
     Continuous everywhere except on the r-sliding set sigma = ... = sigma^(r-1) = 0, where
-    it is defined here as 0.
+    u is defined here as 0.
     """
     phi, n = qc_phi_n(d, beta)
-    if n == 0.0:
-        return 0.0
-    return -alpha * phi / n
+    return (-alpha * phi / n if n > 0.0 else 0.0), phi
+
+
+def quasi_continuous_control(d, alpha, beta):
+    """The quasi-continuous r-sliding controller u = -alpha phi_{r-1}/N_{r-1} [L05]
+    (:func:`quasi_continuous_law`)."""
+    return quasi_continuous_law(d, alpha, beta)[0]
 
 
 def check_alpha(alpha):

@@ -4,6 +4,12 @@ The paper reports accuracy as the sup of ``|sigma^(j)|`` over a window after con
 (Levant 2001, e.g. t in [10, 12] for the x'''' = u case) and checks the
 asymptotic law ``tau^(r-j)`` by comparing several steps. These helpers compute exactly those
 figures, so that tests and the CLI report the same numbers.
+
+Each figure has one definition, an accumulator fed with blocks of samples in time order
+(:class:`WindowSup`, :class:`Exceedance`). The offline functions (:func:`sup_abs`,
+:func:`convergence_time`) feed a whole record as one block; a running co-simulation feeds
+:class:`Monitor`, which passes its samples on in blocks of ``chunk`` rows, so its memory
+does not grow with the horizon.
 """
 import numpy as np
 
@@ -22,6 +28,168 @@ def _record(t, x):
     if x.ndim not in (1, 2) or x.shape[0] != t.size:
         _fail("x", x.shape, f"shape ({t.size},) or ({t.size}, m) to match t")
     return t, x
+
+
+class WindowSup:
+    """Running sup of ``|x|`` over the samples with ``t0 <= t <= t1`` (both inclusive), one
+    value per column; NaN in the window propagates (a diverged run is not accurate).
+
+    ``add(t, x)`` takes a block in time order: ``t`` of shape (N,), ``x`` of shape (N, m).
+    """
+
+    def __init__(self, columns, window=None):
+        self.window = window
+        self.sup = np.full(columns, -np.inf)
+        self.count = 0
+
+    def add(self, t, x):
+        if self.window is not None:
+            mask = (t >= self.window[0]) & (t <= self.window[1])
+            x = x[mask]
+        if x.shape[0]:
+            self.sup = np.maximum(self.sup, np.max(np.abs(x), axis=0))
+            self.count += x.shape[0]
+
+
+class Exceedance:
+    """The times at which ``a = max_j |x_j|`` crosses any threshold, kept online.
+
+    Holds the strict suffix maxima of ``a`` (the samples above everything after them) with
+    the time of the sample that follows each, and the strict prefix minima with their times;
+    NaN counts as +inf (never below a threshold). Both staircases are short for a signal
+    that converges (a decreasing transient, then a bounded band), and neither grows with a
+    horizon spent in the band.
+    """
+
+    def __init__(self):
+        self.top = np.empty(0)        # strict suffix maxima, decreasing
+        self.top_next = np.empty(0)   # the time of the sample after each (NaN: pending)
+        self.low = np.empty(0)        # strict prefix minima, decreasing
+        self.low_t = np.empty(0)
+        self.t_first = None
+        self.a_last = None
+
+    def add(self, t, a):
+        """A block: times ``t`` (N,) and ``a`` (N,) = max over columns of ``|x|``."""
+        if not t.size:
+            return
+        a = np.where(np.isnan(a), np.inf, a)
+        if self.t_first is None:
+            self.t_first = float(t[0])
+        if self.top_next.size and np.isnan(self.top_next[-1]):
+            self.top_next[-1] = t[0]
+        suffix = np.maximum.accumulate(a[::-1])[::-1]
+        later = np.append(suffix[1:], -np.inf)
+        keep = np.flatnonzero(a > later)
+        t_next = np.append(t[1:], np.nan)[keep]
+        alive = np.count_nonzero(self.top > suffix[0])
+        self.top = np.concatenate([self.top[:alive], a[keep]])
+        self.top_next = np.concatenate([self.top_next[:alive], t_next])
+        before = self.low[-1] if self.low.size else np.inf
+        earlier = np.concatenate([[before], np.minimum.accumulate(a)[:-1]])
+        new = np.flatnonzero(a < earlier)
+        self.low = np.concatenate([self.low, a[new]])
+        self.low_t = np.concatenate([self.low_t, t[new]])
+        self.a_last = float(a[-1])
+
+    def hold_time(self, threshold):
+        """First sample time from which ``a < threshold`` up to the last sample (None if the
+        last sample is not below)."""
+        if self.a_last is None or not self.a_last < threshold:
+            return None
+        above = np.count_nonzero(self.top >= threshold)
+        return self.t_first if above == 0 else float(self.top_next[above - 1])
+
+    def first_time(self, threshold):
+        """First sample time at which ``a < threshold`` (None: never)."""
+        k = np.count_nonzero(self.low >= threshold)
+        return None if k == self.low.size else float(self.low_t[k])
+
+
+def _check_window(window):
+    if window is None:
+        return None
+    try:
+        t0, t1 = (float(w) for w in window)
+    except (TypeError, ValueError):
+        _fail("window", window, "a pair (t0, t1) of times")
+    return t0, t1
+
+
+def _check_threshold(threshold):
+    threshold = float(threshold)
+    if not (np.isfinite(threshold) and threshold > 0.0):
+        _fail("threshold", threshold, "a finite number > 0")
+    return threshold
+
+
+class Monitor:
+    """The figures of a run computed as it goes: sup ``|x|`` over a window per column and
+    the convergence times, in memory that does not grow with the horizon.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The columns (for example ``"plant.sigma"``), in the order of :meth:`push`'s values.
+    window : (float, float), optional
+        The window of the sups (both ends inclusive); default every sample.
+    chunk : int
+        Samples are buffered and handed to the accumulators in blocks of this many rows.
+    """
+
+    def __init__(self, names, window=None, chunk=4096):
+        self.names = list(names)
+        self.window = _check_window(window)
+        self.chunk = int(chunk)
+        self._rows = []
+        self._sup = WindowSup(len(self.names), self.window)
+        self._exceed = {name: Exceedance() for name in self.names}
+        self.count = 0
+        self.t_last = None
+
+    def push(self, t, values):
+        """One sample: the time and one value per column."""
+        self._rows.append((t, *values))
+        if len(self._rows) >= self.chunk:
+            self.flush()
+
+    def add(self, t, x):
+        """A block: ``t`` (N,) and ``x`` (N, m), in time order after the samples so far."""
+        self.flush()
+        self._add(np.asarray(t, dtype=float), np.asarray(x, dtype=float))
+
+    def flush(self):
+        if self._rows:
+            block = np.array(self._rows, dtype=float)
+            self._rows = []
+            self._add(block[:, 0], block[:, 1:])
+
+    def _add(self, t, x):
+        self._sup.add(t, x)
+        a = np.abs(x)
+        for k, name in enumerate(self.names):
+            self._exceed[name].add(t, a[:, k])
+        self.count += t.size
+        if t.size:
+            self.t_last = float(t[-1])
+
+    def sups(self):
+        """sup ``|x|`` over the window, one float per column."""
+        self.flush()
+        if self._sup.count == 0:
+            span = "no sample" if self.t_last is None else f"t up to {self.t_last}"
+            _fail("window", self.window, f"at least one sample; {span}")
+        return [float(v) for v in self._sup.sup]
+
+    def sup(self, name):
+        return self.sups()[self.names.index(name)]
+
+    def convergence_time(self, name, threshold, hold_until_end=True):
+        """As :func:`convergence_time` for the column ``name``."""
+        self.flush()
+        threshold = _check_threshold(threshold)
+        e = self._exceed[name]
+        return e.hold_time(threshold) if hold_until_end else e.first_time(threshold)
 
 
 def sup_abs(t, x, window=None):
@@ -48,18 +216,12 @@ def sup_abs(t, x, window=None):
         If the shapes disagree or the window holds no sample.
     """
     t, x = _record(t, x)
-    if window is None:
-        mask = np.ones(t.size, dtype=bool)
-    else:
-        try:
-            t0, t1 = (float(w) for w in window)
-        except (TypeError, ValueError):
-            _fail("window", window, "a pair (t0, t1) of times")
-        mask = (t >= t0) & (t <= t1)
-        if not mask.any():
-            _fail("window", window, f"at least one sample; t spans [{t[0]}, {t[-1]}]")
-    sup = np.max(np.abs(x[mask]), axis=0)
-    return float(sup) if sup.ndim == 0 else sup
+    window = _check_window(window)
+    acc = WindowSup(x.shape[1] if x.ndim == 2 else 1, window)
+    acc.add(t, x.reshape(t.size, -1))
+    if acc.count == 0:
+        _fail("window", window, f"at least one sample; t spans [{t[0]}, {t[-1]}]")
+    return float(acc.sup[0]) if x.ndim == 1 else acc.sup
 
 
 def loglog_slope(xs, ys):
@@ -113,15 +275,8 @@ def convergence_time(t, x, threshold, hold_until_end=True):
         ``hold_until_end=False``, never).
     """
     t, x = _record(t, x)
-    threshold = float(threshold)
-    if not (np.isfinite(threshold) and threshold > 0.0):
-        _fail("threshold", threshold, "a finite number > 0")
+    threshold = _check_threshold(threshold)
     a = np.abs(x)
-    below = a < threshold if a.ndim == 1 else np.all(a < threshold, axis=1)
-    if hold_until_end:
-        if not below[-1]:
-            return None
-        above = np.flatnonzero(~below)
-        return float(t[0] if above.size == 0 else t[above[-1] + 1])
-    hits = np.flatnonzero(below)
-    return None if hits.size == 0 else float(t[hits[0]])
+    e = Exceedance()
+    e.add(t, a if a.ndim == 1 else np.max(a, axis=1))
+    return e.hold_time(threshold) if hold_until_end else e.first_time(threshold)

@@ -32,6 +32,10 @@ def car_step(state, u, tau, v, l, solver=EULER, substeps=1):
     equal sub-steps of tau / substeps.
     """
     h = tau / substeps
+    if solver == EULER and substeps == 1:  # the paper's scheme, in one expression
+        x, y, phi, theta = state
+        return (x + h * (v * math.cos(phi)), y + h * (v * math.sin(phi)),
+                phi + h * (v / l * math.tan(theta)), theta + h * u)
     s = tuple(state)
     for _ in range(substeps):
         if solver == EULER:
@@ -106,8 +110,10 @@ class KinematicCar:
         self.u = float(state[4])
 
     def step(self, u, tau):
-        u = finite_measurement("u", u)
-        tau = as_positive("tau", tau)
+        if u.__class__ is not float or u - u != 0.0:  # plain finite floats pass at once
+            u = finite_measurement("u", u)
+        if tau.__class__ is not float or not 0.0 < tau < math.inf:
+            tau = as_positive("tau", tau)
         self.u = u
         self.x = car_step(self.x, u, tau, self.v, self.l, self.solver, self.substeps)
         if not all(math.isfinite(q) for q in self.x):

@@ -384,11 +384,11 @@ def test_missing_package_raises_clear_error(fmus, monkeypatch):
 def test_invalid_arguments_are_rejected_before_running(fmus):
     with pytest.raises(em.ExternalMasterError, match="nanoseconds"):
         em.run_libcosim(fmus, CONNECTIONS, START_VALUES, 1.0 / 3.0, 1.0, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="whole multiple"):
+    with pytest.raises(em.ExternalMasterError, match="divides the horizon"):
         em.run_ecos(fmus, CONNECTIONS, START_VALUES, 0.1, 0.25, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="no such variable"):
+    with pytest.raises(em.ExternalMasterError, match="unknown variable"):
         em.run_ecos(fmus, [("src", "nope", "g", "u")], {}, TAU, STOP, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="expected input"):
+    with pytest.raises(em.ExternalMasterError, match="expected an output to an input"):
         em.run_libcosim(fmus, [("src", "y", "g", "y")], {}, TAU, STOP, RECORD)
     with pytest.raises(em.ExternalMasterError, match="expected an integer"):
         em.run_ecos(fmus, CONNECTIONS, {"src": {"n0": 1.5}}, TAU, STOP, RECORD)

@@ -59,7 +59,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hosm_core.closed_loop import result_dtype, step_count
+from hosm_core.closed_loop import simulate, step_count
 from hosm_core.errors import HosmError
 
 from . import masters as em
@@ -171,7 +171,8 @@ def printed(values):
 
 def jacobi_in_process(scenario, *, times="hosm", initial_transfer=True, steps=None,
                       record=None):
-    """The Jacobi loop of :func:`hosm.master.cosimulate` on the ``hosm_core`` components.
+    """The Jacobi loop of :func:`hosm.master.cosimulate` on the ``hosm_core`` components:
+    :func:`hosm_core.closed_loop.simulate` (the one coupling schedule) with a tool's times.
 
     With ``times="hosm"`` and ``initial_transfer=True`` it equals our master in Jacobi
     order bit for bit (the FMUs run the same ``hosm_core``; the tests check it). Other
@@ -208,29 +209,10 @@ def jacobi_in_process(scenario, *, times="hosm", initial_transfer=True, steps=No
             raise ToolchainError(f"times: expected two arrays of {n} steps, got shapes "
                                  f"{t.shape} and {h.shape}")
     comps = scenario.components()
-    record = list(scenario.record if record is None else record)
-    incoming = {name: [(s, sv, dv) for s, sv, d, dv in scenario.connections if d == name]
-                for name in comps}
-    outputs = {name: c.outputs() for name, c in comps.items()}
-    inputs = {name: {dv: 0.0 for _, _, dv in incoming[name]} for name in comps}
-    out = np.zeros(n + 1, dtype=result_dtype(record))
-    out["time"] = np.arange(n + 1) * float(scenario.tau)
-    cols = [(f"{i}.{v}", i, v) for i, v in record]
-
-    def keep(k):
-        for name, i, v in cols:
-            out[name][k] = outputs[i][v]
-
-    keep(0)
-    for k in range(n):
-        if k > 0 or initial_transfer:
-            for name in comps:
-                for s, sv, dv in incoming[name]:
-                    inputs[name][dv] = outputs[s][sv]
-        tk, hk = float(t[k]), float(h[k])
-        outputs = {name: dict(c.do_step(tk, hk, inputs[name])) for name, c in comps.items()}
-        keep(k + 1)
-    return out
+    return simulate(comps, scenario.connections, scenario.tau, None, ordering="jacobi",
+                    order=list(comps), record=list(scenario.record if record is None
+                                                    else record),
+                    times=(t, h), initial_transfer=initial_transfer)
 
 
 # --------------------------------------------------------------------------------------

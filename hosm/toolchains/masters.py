@@ -171,19 +171,14 @@ def _sys_path():
 
 
 def _steps(tau, stop):
-    """Return the number of steps ``n`` with ``n * tau == stop`` (to 1e-9 relative)."""
-    tau = float(tau)
-    stop = float(stop)
-    if not (math.isfinite(tau) and tau > 0.0):
-        raise ExternalMasterError(f"tau = {tau!r}: expected a finite number > 0")
-    if not (math.isfinite(stop) and stop > 0.0):
-        raise ExternalMasterError(f"stop = {stop!r}: expected a finite number > 0")
-    n = round(stop / tau)
-    if n < 1 or abs(n * tau - stop) > 1e-9 * max(1.0, abs(stop)):
-        raise ExternalMasterError(
-            f"stop = {stop!r}: expected a whole multiple of tau = {tau!r} (stop / tau = "
-            f"{stop / tau!r})")
-    return n
+    """The number of steps ``n`` with ``n * tau == stop``: :func:`hosm_core.closed_loop.step_count`
+    (the one step counter), its ParameterError raised as ExternalMasterError."""
+    from hosm_core.closed_loop import step_count
+    from hosm_core.errors import ParameterError
+    try:
+        return step_count(tau, stop)
+    except ParameterError as e:
+        raise ExternalMasterError(str(e)) from None
 
 
 def _describe(fmus):
@@ -207,83 +202,16 @@ def _describe(fmus):
     return out
 
 
-def _variable(desc, inst, var, what):
-    try:
-        return desc[inst][var]
-    except KeyError:
-        known = sorted(desc) if inst not in desc else sorted(desc[inst])
-        raise ExternalMasterError(
-            f"{what} {inst}.{var}: no such {'instance' if inst not in desc else 'variable'}"
-            f" (known: {', '.join(known)})") from None
-
-
-def _coerce(type_name, value, label):
-    """Convert ``value`` to the Python type of an FMI ``type_name`` (Real, Integer, ...)."""
-    if type_name == "Real":
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise ExternalMasterError(f"{label} = {value!r}: expected a real number")
-        return float(value)
-    if type_name in ("Integer", "Enumeration"):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-                or float(value) != int(value):
-            raise ExternalMasterError(f"{label} = {value!r}: expected an integer")
-        return int(value)
-    if type_name == "Boolean":
-        if isinstance(value, (bool, np.bool_)) or value in (0, 1):
-            return bool(value)
-        raise ExternalMasterError(f"{label} = {value!r}: expected a boolean")
-    if type_name == "String":
-        return str(value)
-    raise ExternalMasterError(f"{label}: variables of type {type_name} are not supported")
-
-
 def _check_system(desc, connections, start_values, record, require_record=True):
-    """Validate the system against the model descriptions.
+    """Validate the system with :func:`hosm.system.check_system` (the one validator).
 
     Returns ``(connections, start_values, record)`` with start values converted to the
     declared types.
     """
-    conns = []
-    seen_inputs = set()
-    for c in connections:
-        if len(c) != 4:
-            raise ExternalMasterError(
-                f"connection {c!r}: expected (src_instance, src_var, dst_instance, dst_var)")
-        si, sv, di, dv = c
-        src = _variable(desc, si, sv, "connection source")
-        dst = _variable(desc, di, dv, "connection target")
-        if src.causality != "output":
-            raise ExternalMasterError(f"connection source {si}.{sv}: causality is "
-                                      f"{src.causality}, expected output")
-        if dst.causality != "input":
-            raise ExternalMasterError(f"connection target {di}.{dv}: causality is "
-                                      f"{dst.causality}, expected input")
-        if src.type != dst.type:
-            raise ExternalMasterError(f"connection {si}.{sv} -> {di}.{dv}: types differ "
-                                      f"({src.type} -> {dst.type})")
-        if (di, dv) in seen_inputs:
-            raise ExternalMasterError(f"connection target {di}.{dv}: connected twice")
-        seen_inputs.add((di, dv))
-        conns.append((si, sv, di, dv))
-    starts = {}
-    for inst, values in (start_values or {}).items():
-        for var, value in values.items():
-            v = _variable(desc, inst, var, "start value")
-            if v.causality not in ("parameter", "input") and v.initial not in (None, "exact",
-                                                                               "approx"):
-                raise ExternalMasterError(
-                    f"start value {inst}.{var}: causality {v.causality}, initial {v.initial} "
-                    f"cannot be set before initialization")
-            starts.setdefault(inst, {})[var] = _coerce(v.type, value, f"start value {inst}.{var}")
-    rec = []
-    for r in record:
-        if len(r) != 2:
-            raise ExternalMasterError(f"record entry {r!r}: expected (instance, var)")
-        _variable(desc, r[0], r[1], "record entry")
-        rec.append((r[0], r[1]))
-    if require_record and not rec:
-        raise ExternalMasterError("record = []: expected at least one (instance, var)")
-    return conns, starts, rec
+    from hosm.system import check_system
+    system = check_system(desc, connections, start_values, record, error=ExternalMasterError,
+                          require_record=require_record)
+    return list(system.connections), system.start_values, list(system.record)
 
 
 def _result(n, tau, columns, desc):

@@ -1,0 +1,128 @@
+"""One validator of a co-simulation system: instances, connections, start values, record, order.
+
+A system is checked against the variables of its models, wherever they come from: the FMUs'
+model descriptions (:func:`fmu_variables`, used by :mod:`hosm.master` and the other tools'
+wrappers in :mod:`hosm.toolchains.masters`) or the interface tables (:func:`model_variables`,
+used by :mod:`hosm.scenario` before any FMU is built). Each variable needs ``causality`` and
+``type`` attributes (fmpy's ``ScalarVariable`` and :class:`hosm_core.interface.Variable`
+both have them). Every message names the thing, the value and what is allowed; the caller
+chooses the exception class.
+"""
+from dataclasses import dataclass
+
+from hosm_core.errors import ParameterError, ScenarioError
+from hosm_core.interface import parse_value, variables as table_variables
+
+
+@dataclass(frozen=True)
+class System:
+    """A checked system: ``start_values`` typed as declared, ``order`` a permutation."""
+
+    variables: dict      # instance -> {name: variable}
+    connections: tuple   # (src_instance, src_var, dst_instance, dst_var)
+    start_values: dict   # instance -> {name: value of the declared type}
+    record: tuple        # (instance, var)
+    order: tuple         # stepping order of the instances
+
+
+def model_variables(models):
+    """``{instance: {name: Variable}}`` from the interface tables (instance -> model name)."""
+    return {inst: {v.name: v for v in table_variables(model)} for inst, model in models.items()}
+
+
+def fmu_variables(model_descriptions):
+    """``{instance: {name: ScalarVariable}}`` from fmpy model descriptions."""
+    return {inst: {v.name: v for v in md.modelVariables}
+            for inst, md in model_descriptions.items()}
+
+
+def _variable(variables, inst, var, role, error, where="", models=None):
+    if inst not in variables:
+        raise error(f"{where}{role} '{inst}.{var}' names an unknown instance '{inst}': "
+                    f"expected one of {', '.join(variables)}")
+    v = variables[inst].get(var)
+    if v is None:
+        model = f" in {models[inst]}" if models and inst in models else ""
+        raise error(f"{where}unknown variable '{inst}.{var}' ({role}){model}: expected one of "
+                    f"{', '.join(sorted(variables[inst]))}")
+    return v
+
+
+def check_system(variables, connections, start_values=None, record=None, order=None, *,
+                 error=ScenarioError, where="", require_record=False, models=None):
+    """Check a system once, before anything runs; return a :class:`System`.
+
+    Parameters
+    ----------
+    variables : dict
+        instance -> {name: variable with ``causality`` and ``type``}.
+    connections : sequence of (src_instance, src_var, dst_instance, dst_var)
+        An output to an input of the same type; each input connected at most once.
+    start_values : dict, optional
+        instance -> {name: value}, on parameters and inputs; converted to the declared type
+        by :func:`hosm_core.interface.parse_value` (the one typed-value parser).
+    record : sequence of (instance, var), optional
+        Variables to record (default: every Real output).
+    order : sequence of str, optional
+        The stepping order, a permutation of the instances (default: their order).
+    error : type
+        The exception raised (ScenarioError by default).
+    where : str
+        A prefix for the messages (for example the scenario's name).
+    models : dict, optional
+        instance -> a label of its model for the messages ("FMU KinematicCar").
+    """
+    def var(inst, name, role):
+        return _variable(variables, inst, name, role, error, where, models)
+
+    conns, seen = [], set()
+    for c in connections:
+        if len(c) != 4:
+            raise error(f"{where}connection {c!r}: expected (src_instance, src_var, "
+                        "dst_instance, dst_var)")
+        s, sv, d, dv = c
+        a = var(s, sv, "connection source")
+        b = var(d, dv, "connection target")
+        if a.causality != "output" or b.causality != "input":
+            raise error(f"{where}connection {s}.{sv} -> {d}.{dv}: expected an output to an "
+                        f"input, got {a.causality} -> {b.causality}")
+        if a.type != b.type:
+            raise error(f"{where}connection {s}.{sv} -> {d}.{dv}: expected the same type at "
+                        f"both ends, got {a.type} -> {b.type}")
+        if (d, dv) in seen:
+            raise error(f"{where}connection target {d}.{dv}: connected twice, expected once")
+        seen.add((d, dv))
+        conns.append((s, sv, d, dv))
+    starts = {}
+    for inst, values in (start_values or {}).items():
+        if inst not in variables:
+            raise error(f"{where}start values for unknown instance '{inst}': expected one of "
+                        f"{', '.join(variables)}")
+        for name, value in values.items():
+            v = var(inst, name, "start value")
+            if v.causality not in ("parameter", "input"):
+                raise error(f"{where}'{inst}.{name}' is an {v.causality}: start values may be "
+                            "set on parameters and inputs only")
+            try:
+                if hasattr(value, "item"):  # a numpy scalar: its Python value
+                    value = value.item()
+                starts.setdefault(inst, {})[name] = parse_value(value, v.type,
+                                                                f"{inst}.{name}")
+            except ParameterError as e:
+                raise error(f"{where}{e}") from None
+    if record is None:
+        record = [(i, n) for i, vs in variables.items() for n, v in vs.items()
+                  if v.causality == "output" and v.type == "Real"]
+    rec = []
+    for r in record:
+        if len(r) != 2:
+            raise error(f"{where}record entry {r!r}: expected (instance, var)")
+        var(r[0], r[1], "record")
+        rec.append((r[0], r[1]))
+    if require_record and not rec:
+        raise error(f"{where}record = []: expected at least one (instance, var)")
+    order = tuple(order or variables)
+    if sorted(order) != sorted(variables):
+        raise error(f"{where}order = {list(order)}: expected a permutation of "
+                    f"{list(variables)}")
+    return System(variables, tuple(conns), starts, tuple(rec), order)
