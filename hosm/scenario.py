@@ -267,11 +267,12 @@ def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on
                       logging_on=logging_on, progress=progress, monitor=monitor)
 
 
-def run_in_process(scenario, record_every=1, monitor=None):
+def run_in_process(scenario, record_every=1, monitor=None, progress=None):
     """The same loop with the hosm_core components, no FMUs."""
     return simulate(scenario.components(), scenario.connections, scenario.tau, scenario.stop,
                     ordering=scenario.ordering, order=scenario.order,
-                    record=scenario.record, record_every=record_every, monitor=monitor)
+                    record=scenario.record, record_every=record_every, monitor=monitor,
+                    progress=progress)
 
 
 def _monitored(result, scenario):

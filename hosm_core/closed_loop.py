@@ -150,6 +150,7 @@ class Recorder:
         self.tau, self.start = tau, start
         self.every = as_int("record_every", every, 1, None)
         self.buf = np.empty((n // self.every + 1, 1 + len(self.names)))
+        self.buf.fill(0.0)  # resident from the start: memory does not grow as rows come
         self.kept = 0
         self.k = 0            # steps done
         self.monitor, self.read_monitored = monitor, read_monitored
@@ -205,7 +206,7 @@ def _unit(name, component, incoming, current):
 
 def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=None,
              record=None, record_every=1, start=0.0, times=None, initial_transfer=True,
-             monitor=None, monitored=None):
+             monitor=None, monitored=None, progress=None):
     """Run the coupled components at step tau and return a structured array.
 
     Parameters
@@ -230,6 +231,8 @@ def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=
         False: the connected inputs are 0.0 during the first step.
     monitor : hosm_core.metrics.Monitor, optional
         Fed at every step with the outputs ``monitored`` (default: the monitor's names).
+    progress : callable, optional
+        Called as ``progress(steps_done)`` every few thousand steps.
 
     Returns
     -------
@@ -256,7 +259,7 @@ def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=
     watch = [tuple(m.split(".", 1)) for m in (monitored or (monitor.names if monitor else ()))]
     rec = Recorder([f"{i}.{v}" for i, v in record],
                    lambda: [current[i][v] for i, v in cols], n, tau, start, record_every,
-                   monitor, lambda: [current[i][v] for i, v in watch])
+                   monitor, lambda: [current[i][v] for i, v in watch], progress)
     rec.begin()
     couple(units, times, ordering, initial_transfer, rec.after_step)
     return rec.result(record)

@@ -61,7 +61,8 @@ class Exceedance:
     horizon spent in the band.
     """
 
-    def __init__(self):
+    def __init__(self, first_below=True):
+        self.first_below = first_below  # keep the prefix minima (for first_time)
         self.top = np.empty(0)        # strict suffix maxima, decreasing
         self.top_next = np.empty(0)   # the time of the sample after each (NaN: pending)
         self.low = np.empty(0)        # strict prefix minima, decreasing
@@ -85,12 +86,14 @@ class Exceedance:
         alive = np.count_nonzero(self.top > suffix[0])
         self.top = np.concatenate([self.top[:alive], a[keep]])
         self.top_next = np.concatenate([self.top_next[:alive], t_next])
+        self.a_last = float(a[-1])
+        if not self.first_below:
+            return
         before = self.low[-1] if self.low.size else np.inf
         earlier = np.concatenate([[before], np.minimum.accumulate(a)[:-1]])
         new = np.flatnonzero(a < earlier)
         self.low = np.concatenate([self.low, a[new]])
         self.low_t = np.concatenate([self.low_t, t[new]])
-        self.a_last = float(a[-1])
 
     def hold_time(self, threshold):
         """First sample time from which ``a < threshold`` up to the last sample (None if the
@@ -102,6 +105,9 @@ class Exceedance:
 
     def first_time(self, threshold):
         """First sample time at which ``a < threshold`` (None: never)."""
+        if not self.first_below:
+            raise ParameterError("hold_until_end = False: expected a monitor created with "
+                                 "first_below=True")
         k = np.count_nonzero(self.low >= threshold)
         return None if k == self.low.size else float(self.low_t[k])
 
@@ -135,15 +141,18 @@ class Monitor:
         The window of the sups (both ends inclusive); default every sample.
     chunk : int
         Samples are buffered and handed to the accumulators in blocks of this many rows.
+    first_below : bool
+        Also keep what :meth:`convergence_time` needs for ``hold_until_end=False`` (the
+        prefix minima, which grow slowly as ever smaller values come).
     """
 
-    def __init__(self, names, window=None, chunk=4096):
+    def __init__(self, names, window=None, chunk=1024, first_below=False):
         self.names = list(names)
         self.window = _check_window(window)
         self.chunk = int(chunk)
         self._rows = []
         self._sup = WindowSup(len(self.names), self.window)
-        self._exceed = {name: Exceedance() for name in self.names}
+        self._exceed = {name: Exceedance(first_below) for name in self.names}
         self.count = 0
         self.t_last = None
 
