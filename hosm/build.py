@@ -32,10 +32,26 @@ from pathlib import Path
 
 from hosm_core.errors import HosmError
 
-REPO = Path(__file__).resolve().parent.parent
-FMU_SRC = REPO / "fmu_src"
-CORE = REPO / "hosm_core"
-DEFAULT_DEST = REPO / "build"
+import fmu_src as _fmu_src
+import hosm_core as _hosm_core
+
+#: The sources, found as packages: the same in a checkout and in site-packages (the wheel
+#: carries fmu_src/ with its model folders, hosm_core and hosm).
+FMU_SRC = Path(_fmu_src.__file__).resolve().parent
+CORE = Path(_hosm_core.__file__).resolve().parent
+#: The folder that holds the packages: the checkout, or site-packages.
+ROOT = CORE.parent
+#: A source checkout (pyproject.toml beside the packages), or None for an installed wheel.
+REPO = ROOT if (ROOT / "pyproject.toml").is_file() and (ROOT / "hosm").is_dir() else None
+
+
+def default_dest():
+    """``<checkout>/build`` in a source checkout; ``./build`` (of the current directory)
+    when the package is installed from a wheel."""
+    return REPO / "build" if REPO is not None else Path.cwd() / "build"
+
+
+DEFAULT_DEST = default_dest()
 
 #: model name -> (script in fmu_src/<Model>/, does it bundle the adapter and hosm_core)
 FMUS = {
@@ -144,10 +160,10 @@ def _pythonfmu_build(name, workdir):
     cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script_path(name)),
            "-d", str(workdir), *BUILD_FLAGS, *(str(p) for p in extras)]
     env = dict(os.environ)
-    # the builder imports the script from fmu_src/, which imports hosm_core from the repository
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + [p for p in
+    # the builder imports the script from fmu_src/, which imports hosm_core from ROOT
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in
                                                        [env.get("PYTHONPATH")] if p])
-    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True)
     built = Path(workdir) / f"{name}.fmu"
     if proc.returncode != 0 or not built.is_file():
         tail = "\n".join((proc.stderr or proc.stdout or "").strip().splitlines()[-15:])
@@ -164,11 +180,16 @@ def validate(path):
         raise BuildError(f"{path} does not validate: " + "; ".join(problems))
 
 
-def _dest(dest):
+def resolve_dest(dest):
+    """The build folder: ``dest`` if absolute; else relative to the checkout (in one) or
+    to the current directory (installed); None: :func:`default_dest`."""
     if dest is None:
-        return DEFAULT_DEST
+        return default_dest()
     dest = Path(dest)
-    return dest if dest.is_absolute() else REPO / dest
+    return dest if dest.is_absolute() else (REPO if REPO is not None else Path.cwd()) / dest
+
+
+_dest = resolve_dest
 
 
 def build_fmus(dest="build", names=None, force=False, quiet=False):

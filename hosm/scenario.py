@@ -16,10 +16,8 @@ from hosm_core.closed_loop import check_ordering, simulate, step_count
 from hosm_core.errors import ScenarioError
 from hosm_core.metrics import Monitor
 
+from .build import DEFAULT_DEST as DEFAULT_BUILD_DIR  # checkout/build, or ./build installed
 from .system import check_system, model_variables
-
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_BUILD_DIR = REPO / "build"
 TOP_LEVEL = ("tau", "stop", "window", "ordering")
 
 
@@ -62,7 +60,8 @@ class Scenario:
         return None
 
     def fmus(self, build_dir=None):
-        build_dir = Path(build_dir or DEFAULT_BUILD_DIR)
+        from .build import resolve_dest
+        build_dir = resolve_dest(build_dir)
         return {inst: str(build_dir / f"{model}.fmu") for inst, model in self.models.items()}
 
     def components(self):

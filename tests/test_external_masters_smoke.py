@@ -376,7 +376,7 @@ def test_missing_package_raises_clear_error(fmus, monkeypatch):
     with pytest.raises(em.ExternalMasterUnavailable, match="libcosimpy.*install_external_masters"):
         em.run_libcosim(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
     monkeypatch.setitem(sys.modules, "ecospy", None)
-    with pytest.raises(HosmError, match="ecospy.*libtbb12.*install_external_masters"):
+    with pytest.raises(HosmError, match="ecospy.*libtbb.so.12.*install_external_masters"):
         em.run_ecos(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
     assert issubclass(em.ExternalMasterUnavailable, RuntimeError)
 

@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# Install the independent co-simulation masters used by hosm/external_masters.py:
+# Install the independent co-simulation masters used by hosm/toolchains/masters.py:
 #   - libcosimpy (Open Simulation Platform's libcosim, Python wrapper), from PyPI
 #   - ecospy (Ecos: Python API and the `ecos` command-line tool), from PyPI
-#   - Debian's libtbb12, which ecospy's libecosc.so and its `ecos` binary link (libtbb.so.12)
-# Idempotent and non-interactive: apt-get runs only when libtbb12 is missing, pip only when
-# a pinned version is not already installed. Set PYTHON to use another interpreter than
-# the project's .venv.
+#   - PyPI's tbb, whose wheel puts libtbb.so.12 (linked by ecospy's libecosc.so and its
+#     `ecos` binary) into <venv>/lib; hosm.toolchains.masters preloads it for the library
+#     and puts <venv>/lib on LD_LIBRARY_PATH for the binary. No root, no apt.
+# Idempotent and non-interactive: pip runs only when a pinned version is not already
+# installed. Set PYTHON to use another interpreter than the project's .venv.
 set -euo pipefail
 
 LIBCOSIMPY_VERSION=0.0.6
 ECOSPY_VERSION=0.7.2
+TBB_VERSION=2023.2.0
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PY="${PYTHON:-$ROOT/.venv/bin/python}"
@@ -18,16 +20,7 @@ if [ ! -x "$PY" ]; then
     exit 1
 fi
 
-# 1. libtbb12 from Debian
-if ! dpkg-query -W -f='${Status}' libtbb12 2>/dev/null | grep -q "install ok installed"; then
-    SUDO=""
-    if [ "$(id -u)" -ne 0 ]; then SUDO="sudo -n"; fi
-    echo "install_external_masters: installing libtbb12"
-    $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -qq
-    $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends libtbb12
-fi
-
-# 2. pinned Python packages
+# 1. pinned Python packages
 installed_version() {
     "$PY" -c 'import sys, importlib.metadata as m
 try:
@@ -38,12 +31,13 @@ except m.PackageNotFoundError:
 want=()
 [ "$(installed_version libcosimpy)" = "$LIBCOSIMPY_VERSION" ] || want+=("libcosimpy==$LIBCOSIMPY_VERSION")
 [ "$(installed_version ecospy)" = "$ECOSPY_VERSION" ] || want+=("ecospy==$ECOSPY_VERSION")
+[ "$(installed_version tbb)" = "$TBB_VERSION" ] || want+=("tbb==$TBB_VERSION")
 if [ "${#want[@]}" -gt 0 ]; then
     echo "install_external_masters: pip install ${want[*]}"
     "$PY" -m pip install --disable-pip-version-check --no-input -q "${want[@]}"
 fi
 
-# 3. the ecospy wheel ships its Linux binaries without the execute bit
+# 2. the ecospy wheel ships its Linux binaries without the execute bit
 BIN="$("$PY" -c 'import importlib.util, pathlib
 spec = importlib.util.find_spec("ecospy")
 print(pathlib.Path(list(spec.submodule_search_locations)[0]) / "binaries")')"
@@ -51,8 +45,12 @@ for exe in "$BIN/ecos" "$BIN/proxyfmu"; do
     if [ -f "$exe" ] && [ ! -x "$exe" ]; then chmod +x "$exe"; fi
 done
 
-# 4. check that both load and that the CLI runs
-"$PY" -c 'import importlib.metadata as m, libcosimpy.CosimExecution, ecospy
+# 3. check that both load (with libtbb.so.12 from tbb, as hosm.toolchains.masters loads it)
+#    and that the CLI runs
+TBB_LIB="$("$PY" -c 'import sys; print(sys.prefix)')/lib"
+"$PY" -c 'import ctypes, sys, importlib.metadata as m
+ctypes.CDLL(sys.argv[1] + "/libtbb.so.12", mode=ctypes.RTLD_GLOBAL)
+import libcosimpy.CosimExecution, ecospy
 print("install_external_masters: libcosimpy", m.version("libcosimpy"), "| ecospy", m.version("ecospy"),
-      "| ecos library", ecospy.EcosLib.version())'
-echo "install_external_masters: ecos CLI $("$BIN/ecos" --version)"
+      "| tbb", m.version("tbb"), "| ecos library", ecospy.EcosLib.version())' "$TBB_LIB"
+echo "install_external_masters: ecos CLI $(LD_LIBRARY_PATH="$TBB_LIB${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$BIN/ecos" --version)"

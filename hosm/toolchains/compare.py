@@ -73,7 +73,6 @@ __all__ = [
     "cross_check_reference", "write_cross_check", "add_subcommands", "main",
 ]
 
-REPO = Path(__file__).resolve().parent.parent
 
 
 class ToolchainError(HosmError, ValueError):
@@ -483,11 +482,10 @@ def write_scenario_ssp(scenario, build_dir, path=None):
 def write_car3_ssp(build_dir, scenario_name="car3"):
     """Write ``<build_dir>/Car3.ssp`` from the car3 scenario (see :func:`write_scenario_ssp`).
 
-    ``build_dir`` relative to the repository root when not absolute (as ``hosm build``).
+    ``build_dir`` resolved as ``hosm build`` does (:func:`hosm.build.resolve_dest`).
     """
-    build_dir = Path(build_dir)
-    if not build_dir.is_absolute():
-        build_dir = REPO / build_dir
+    from ..build import resolve_dest
+    build_dir = resolve_dest(build_dir)
     s = sc.load(scenario_name)
     return write_scenario_ssp(s, build_dir, build_dir / f"{ssp_name(s.name)}.ssp")
 

@@ -10,7 +10,8 @@ It also writes SSP 1.0 files and FMI cross-check trees, and validates those tree
 ``libcosimpy`` and ``ecospy`` are optional: they are imported lazily inside the functions
 that need them, and :class:`ExternalMasterUnavailable` names the missing package and
 ``tools/install_external_masters.sh`` (which pins ``libcosimpy==0.0.6`` and
-``ecospy==0.7.2`` and installs Debian's ``libtbb12``) when one is absent.
+``ecospy==0.7.2`` and PyPI's ``tbb``, whose ``libtbb.so.12`` ecospy links; no root
+needed) when one is absent.
 
 Time alignment
 --------------
@@ -151,9 +152,27 @@ _NP_DTYPES = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
 # shared helpers
 # --------------------------------------------------------------------------------------
 
+def tbb_library_dir():
+    """The folder of ``libtbb.so.12`` from PyPI's ``tbb`` package (``sys.prefix/lib``, where
+    its wheel puts it), or None. ecospy's ``libecosc.so`` and ``ecos`` binary link it."""
+    d = Path(sys.prefix) / "lib"
+    return d if (d / "libtbb.so.12").is_file() else None
+
+
+def _preload_tbb():
+    """Load PyPI's libtbb.so.12 globally, so that the dynamic loader resolves ecospy's
+    ``libtbb.so.12`` dependency by its soname without LD_LIBRARY_PATH or a system package."""
+    d = tbb_library_dir()
+    if d is not None:
+        import ctypes
+        ctypes.CDLL(str(d / "libtbb.so.12"), mode=ctypes.RTLD_GLOBAL)
+
+
 def _import_optional(module, package, extra=""):
     """Import ``module`` or raise :class:`ExternalMasterUnavailable`."""
     try:
+        if package == "ecospy":
+            _preload_tbb()
         importlib.import_module(package)
         return importlib.import_module(module)
     except (ImportError, OSError) as exc:
@@ -411,7 +430,8 @@ def run_libcosim(fmus, connections, start_values, tau, stop, record, *, log_leve
 # Ecos (Python API)
 # --------------------------------------------------------------------------------------
 
-_ECOS_EXTRA = "ecospy's native library needs Debian's libtbb12 (libtbb.so.12). "
+_ECOS_EXTRA = ("ecospy's native library needs libtbb.so.12 (libtbb12), from PyPI's tbb "
+               "package in this environment's lib/. ")
 
 
 _CHILD_CODE = """
@@ -618,6 +638,11 @@ def embedded_python_env(base=None):
     env["LD_PRELOAD"] = ":".join(dict.fromkeys(preload))
     env["PYTHONHOME"] = sys.base_prefix
     env["PYTHONPATH"] = _sys_path()
+    tbb = tbb_library_dir()  # the ecos binary links libtbb.so.12
+    if tbb is not None:
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(
+            dict.fromkeys([str(tbb)] + [p for p in env.get("LD_LIBRARY_PATH", "").split(
+                os.pathsep) if p]))
     env.pop("PYTHONSTARTUP", None)
     return env
 

@@ -1,0 +1,64 @@
+"""The package as users get it: a wheel, installed into a fresh environment, builds the FMUs
+from an empty folder and runs them."""
+import os
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _run(cmd, cwd, env=None):
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=900)
+    assert proc.returncode == 0, f"{cmd} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc.stdout
+
+
+@pytest.mark.integration
+def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_path):
+    """pip wheel (with build isolation, as a user builds it), then a new venv whose own
+    site-packages holds only the wheel; its dependencies (numpy, fmpy, pythonfmu, ...) come
+    from this test's environment through a .pth line (a --system-site-packages of this
+    venv: nothing of the checkout is on the path, and the checkout's editable hook is not
+    loaded). In an empty folder, `hosm build` writes ./build and `hosm run chain4` runs."""
+    wheels = tmp_path / "wheels"
+    _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", wheels, REPO],
+         cwd=tmp_path)
+    (wheel,) = wheels.glob("hosm-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    for needed in ("fmu_src/hosm_fmu_adapter.py", "fmu_src/hosm_fmu_loader.py",
+                   "fmu_src/HosmController/interface.csv",
+                   "fmu_src/HosmController/hosm_controller_fmu.py",
+                   "fmu_src/KinematicCar/README.md", "hosm_core/components.py",
+                   "hosm/scenarios/car3.toml", "hosm/build.py"):
+        assert needed in names, needed
+
+    venv = tmp_path / "venv"
+    _run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=tmp_path)
+    py = venv / "bin" / "python"
+    site = Path(_run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                     cwd=tmp_path).strip())
+    (site / "deps_from_test_env.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    _run([sys.executable, "-m", "pip", "--python", py, "install", "-q", "--no-deps", wheel],
+         cwd=tmp_path)
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    where = _run([py, "-c", "import hosm, hosm_core, fmu_src; print(hosm.__file__, "
+                  "hosm_core.__file__, fmu_src.__file__)"], cwd=empty, env=env).split()
+    assert all(Path(w).is_relative_to(site) for w in where), where
+
+    hosm = venv / "bin" / "hosm"
+    out = _run([hosm, "build", "--quiet"], cwd=empty, env=env)
+    for model in ("HosmController", "KinematicCar", "IntegratorChain", "TrivialFloor"):
+        assert (empty / "build" / f"{model}.fmu").is_file(), out
+    out = _run([hosm, "run", "chain4", "--tau", "1e-2", "--no-build", "--quiet"], cwd=empty,
+               env=env)
+    assert "chain4: tau = 0.01 s" in out and "through the FMUs" in out, out
+    assert (empty / "out" / "chain4" / "summary.json").is_file()
