@@ -1,0 +1,286 @@
+"""The plan of a sweep: parse --grid / --perturb, the points and their ids (see
+:mod:`hosm.sweep`)."""
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hosm_core.errors import HosmError
+
+RESULTS = "results.jsonl"
+MARKER = "HOSM-SWEEP-ROW "
+DEFAULT_CONVERGED_BELOW = 1e-2
+CONTROLLER_MODEL = "HosmController"
+TOP_LEVEL_FLOAT = ("tau", "stop")
+
+
+class SweepError(HosmError, ValueError):
+    """A sweep specification is malformed (unknown name, empty grid, bad range, ...)."""
+
+
+class SchedulerError(HosmError, ConnectionError):
+    """The Dask scheduler cannot be reached, or went away during the sweep."""
+
+
+# --- the points --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Point:
+    """One co-simulation of the sweep: the scenario with ``overrides`` applied."""
+
+    id: str
+    overrides: tuple          # ((NAME, value), ...): grid names first, then perturbed names
+    sample: int = None        # Monte Carlo sample index, None without --samples
+
+    @property
+    def sets(self):
+        """The overrides as ``NAME=VALUE`` strings for :meth:`Scenario.with_overrides`."""
+        return [f"{n}={_text(v)}" for n, v in self.overrides]
+
+    def label(self, skip=()):
+        return ", ".join(f"{n}={_short(v)}" for n, v in self.overrides if n not in skip) or "-"
+
+
+@dataclass
+class Plan:
+    """A validated sweep: the base scenario and every point, in order."""
+
+    scenario: object          # hosm.scenario.Scenario, without the overrides
+    scenario_text: str        # the scenario file, shipped to the workers as is
+    points: list
+    grid: dict                # NAME -> [values], in the order given
+    perturb: dict             # NAME -> (low, high)
+    samples: int
+    seed: int
+    threshold: float
+
+    @property
+    def is_tau_sweep(self):
+        return len(self.grid.get("tau", ())) >= 2
+
+    @property
+    def is_monte_carlo(self):
+        return self.samples > 0
+
+
+def _text(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _short(value):
+    return f"{value:.4g}" if isinstance(value, float) else _text(value)
+
+
+def _split_assignment(item, flag, example):
+    if "=" not in item:
+        raise SweepError(f"{flag} {item!r}: expected NAME={example}")
+    name, rhs = (x.strip() for x in item.split("=", 1))
+    if not name:
+        raise SweepError(f"{flag} {item!r}: expected NAME={example}")
+    return name, rhs
+
+
+def _check_name(scenario, name, flag):
+    """Raise SweepError unless NAME is something Scenario.with_overrides accepts; return the
+    default value that gives its type (None for a top-level name)."""
+    from hosm_core.errors import ScenarioError
+    try:
+        return scenario.check_name(name, f"{flag} {name}")
+    except ScenarioError as e:
+        raise SweepError(str(e)) from None
+
+
+def _canonical(name, text, default, flag):
+    """VALUE of ``NAME=VALUE`` parsed as its parameter's type (float, int, bool; window as
+    "start:end"; ordering by its full name), so that equal values give equal ids."""
+    from hosm_core.closed_loop import check_ordering
+    where = f"{flag} {name}={text}"
+
+    def number():
+        try:
+            v = float(text)
+        except ValueError:
+            raise SweepError(f"{where}: expected a number") from None
+        if not math.isfinite(v):
+            raise SweepError(f"{where}: expected a finite number")
+        return v
+
+    if name in TOP_LEVEL_FLOAT:
+        return number()
+    if name == "window":
+        parts = text.split(":")
+        if len(parts) != 2:
+            raise SweepError(f"{where}: expected START:END, e.g. window=10:12")
+        lo, hi = (_canonical("window", p, 0.0, flag) for p in parts)
+        return f"{lo!r}:{hi!r}"
+    if name == "ordering":
+        try:
+            return check_ordering(text)
+        except HosmError as e:
+            raise SweepError(f"{where}: {e}") from None
+    if isinstance(default, bool):
+        t = text.lower()
+        if t in ("1", "true", "yes", "on"):
+            return True
+        if t in ("0", "false", "no", "off"):
+            return False
+        raise SweepError(f"{where}: expected true or false")
+    if isinstance(default, int):
+        v = number()
+        if v != int(v):
+            raise SweepError(f"{where}: expected an integer")
+        return int(v)
+    return number()
+
+
+def parse_grid(scenario, items):
+    """``["NAME=V1,V2,...", ...]`` -> {NAME: [values]} (canonical values, in order)."""
+    grid = {}
+    for item in items or ():
+        name, rhs = _split_assignment(item, "--grid", "V1,V2,...")
+        default = _check_name(scenario, name, "--grid")
+        texts = [t.strip() for t in rhs.split(",")]
+        if not rhs or any(not t for t in texts):
+            raise SweepError(f"--grid {item!r}: expected NAME=V1,V2,... with at least one "
+                             "value and no empty ones")
+        if name in grid:
+            raise SweepError(f"--grid {name}: given twice: expected each NAME once")
+        values = [_canonical(name, t, default, "--grid") for t in texts]
+        seen = set()
+        for t, v in zip(texts, values):
+            if v in seen:
+                raise SweepError(f"--grid {item!r}: value {t} appears twice")
+            seen.add(v)
+        grid[name] = values
+    return grid
+
+
+def parse_perturb(scenario, items):
+    """``["NAME=LOW:HIGH", ...]`` -> {NAME: (low, high)}; NAME a real parameter."""
+    perturb = {}
+    for item in items or ():
+        name, rhs = _split_assignment(item, "--perturb", "LOW:HIGH")
+        default = _check_name(scenario, name, "--perturb")
+        if "." not in name or isinstance(default, (bool, int)):
+            raise SweepError(f"--perturb {name}: expected a real INSTANCE.PARAMETER (a float "
+                             "such as plant.x0_0 or controller.alpha)")
+        parts = rhs.split(":")
+        if len(parts) != 2 or not all(p.strip() for p in parts):
+            raise SweepError(f"--perturb {item!r}: expected NAME=LOW:HIGH, e.g. "
+                             "plant.x0_0=0.5:1.5")
+        low, high = (_canonical(name, p.strip(), 0.0, "--perturb") for p in parts)
+        if not low < high:
+            raise SweepError(f"--perturb {item!r}: expected LOW < HIGH, got {low:g} >= "
+                             f"{high:g}")
+        if name in perturb:
+            raise SweepError(f"--perturb {name}: given twice: expected each NAME once")
+        perturb[name] = (low, high)
+    return perturb
+
+
+def point_id(scenario_name, scenario_text, threshold, overrides):
+    """The stable id of a point (see the module docstring)."""
+    key = json.dumps({"scenario": scenario_name,
+                      "scenario_sha256": hashlib.sha256(scenario_text.encode()).hexdigest(),
+                      "threshold": float(threshold),
+                      "overrides": sorted([n, v] for n, v in overrides)}, sort_keys=True)
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+
+def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
+         converged_below=DEFAULT_CONVERGED_BELOW):
+    """Validate a sweep and list its points.
+
+    Parameters
+    ----------
+    scenario : str
+        A shipped scenario name (chain4, car3, car4) or a path to a scenario .toml.
+    grid : sequence of str
+        ``NAME=V1,V2,...``; NAME as for :meth:`hosm.scenario.Scenario.with_overrides`
+        (tau, stop, window, ordering or INSTANCE.PARAMETER).
+    samples : int
+        Monte Carlo samples per grid point (0: none); needs ``perturb``.
+    perturb : sequence of str
+        ``INSTANCE.PARAMETER=LOW:HIGH``, drawn uniformly; the same draws for every grid point.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    converged_below : float
+        The convergence threshold eps on ``|sigma|`` (units of sigma), > 0.
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    SweepError
+        An unknown name, an empty grid, a bad range, a point the scenario rejects.
+    """
+    from .. import scenario as sc
+    base = sc.load(scenario)
+    text = Path(base.source).read_text()
+    g = parse_grid(base, grid)
+    p = parse_perturb(base, perturb)
+    samples = int(samples or 0)
+    if samples < 0:
+        raise SweepError(f"--samples {samples}: expected a count >= 0")
+    if int(seed) < 0:
+        raise SweepError(f"--seed {seed}: expected an integer >= 0")
+    if samples and not p:
+        raise SweepError(f"--samples {samples}: expected at least one --perturb NAME=LOW:HIGH")
+    if p and not samples:
+        raise SweepError("--perturb needs --samples N (N >= 1)")
+    both = sorted(set(g) & set(p))
+    if both:
+        raise SweepError(f"{both[0]} is both in --grid and --perturb: expected it in one")
+    if not g and not samples:
+        raise SweepError("nothing to sweep: expected at least one --grid NAME=V1,V2,... or "
+                         "--samples N --perturb NAME=LOW:HIGH")
+    try:
+        threshold = float(converged_below)
+    except (TypeError, ValueError):
+        threshold = math.nan
+    if not (math.isfinite(threshold) and threshold > 0):
+        raise SweepError(f"--converged-below {converged_below!r}: expected a number > 0")
+
+    draws = None
+    if samples:
+        rng = np.random.default_rng(int(seed))
+        lows = np.array([lo for lo, _ in p.values()])
+        highs = np.array([hi for _, hi in p.values()])
+        draws = rng.uniform(lows, highs, size=(samples, len(p)))
+    points, seen = [], set()
+    names = list(g)
+    for combo in itertools.product(*(g[n] for n in names)):
+        for k in range(samples) if samples else [None]:
+            overrides = tuple(zip(names, combo))
+            if k is not None:
+                overrides += tuple((n, float(v)) for n, v in zip(p, draws[k]))
+            pid = point_id(base.name, text, threshold, overrides)
+            if pid in seen:      # two identical draws: one run
+                continue
+            seen.add(pid)
+            point = Point(pid, overrides, k)
+            _check_point(base, point)
+            points.append(point)
+    return Plan(base, text, points, g, p, samples, int(seed), threshold)
+
+
+def _check_point(base, point):
+    """The scenario must accept the point's overrides and build its components."""
+    try:
+        s = base.with_overrides(sets=point.sets)
+        s.components()
+    except HosmError as e:
+        msg = str(e)
+        if msg.startswith("--set "):          # with_overrides names its own flag
+            msg = msg.split(": ", 1)[-1]
+        raise SweepError(f"point {point.label()}: {msg}") from None
