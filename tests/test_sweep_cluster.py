@@ -1,0 +1,120 @@
+"""Sweeps on a cluster started as users start one: ``dask scheduler`` and ``dask worker
+--nworkers 2`` as separate processes on 127.0.0.1, the sweep reaching it by --scheduler.
+
+- the tau sweep of chain4 through the FMUs, uninterrupted, equals the LocalCluster's
+  figures (slopes within 0.5 of r - j, checked in tests/test_sweep.py) row for row here too;
+- a worker process killed (SIGKILL) while it runs a point: its nanny restarts it, the
+  scheduler reruns the point, and the results equal the uninterrupted run, with no point lost
+  and none written twice.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hosm import build, sweep
+
+pytestmark = pytest.mark.integration
+
+DASK = Path(sys.executable).parent / "dask"
+TAUS = "1e-2,5e-3,4e-3,3e-3,2e-3"   # chain4: horizon 12 s, window [10, 12]
+SAME = ("id", "overrides", "sample", "status", "sup", "convergence_time", "converged", "r")
+
+
+def _start(args, log):
+    """A process in its own session, so that it and its children end together."""
+    return subprocess.Popen([str(DASK), *args], stdout=log, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+
+
+def _stop(proc):
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    """The address of a scheduler with two worker processes (one thread each)."""
+    d = tmp_path_factory.mktemp("cluster")
+    file = d / "scheduler.json"
+    log = open(d / "cluster.log", "w")
+    procs = [_start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                     "--scheduler-file", str(file)], log)]
+    try:
+        deadline = time.monotonic() + 60
+        while not file.is_file() and time.monotonic() < deadline:
+            assert procs[0].poll() is None, (d / "cluster.log").read_text()
+            time.sleep(0.2)
+        address = json.loads(file.read_text())["address"]
+        procs.append(_start(["worker", address, "--nworkers", "2", "--nthreads", "1",
+                             "--host", "127.0.0.1", "--no-dashboard"], log))
+        from distributed import Client
+        with Client(address, timeout=30) as c:
+            c.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+        log.close()
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    path = tmp_path_factory.mktemp("fmus")
+    build.ensure_fmus(path)
+    return path
+
+
+def _lines(path):
+    return [json.loads(x) for x in Path(path).read_text().splitlines() if x.strip()]
+
+
+def _same(row):
+    return {k: row[k] for k in SAME}
+
+
+def test_a_worker_process_killed_mid_sweep_on_a_started_cluster(scheduler, build_dir,
+                                                               tmp_path):
+    p = sweep.plan("chain4", grid=[f"tau={TAUS}"])
+    reference = sweep.run_sweep(p, tmp_path / "reference", scheduler=scheduler,
+                                build_dir=build_dir, quiet=True)
+    assert reference.cluster and scheduler in reference.cluster
+    assert all(r["status"] == "ok" for r in reference.rows.values())
+    slopes = sweep.tau_slopes(p, reference.rows)
+
+    killed = {}
+
+    def kill_a_busy_worker(row, c):
+        if killed:
+            return
+        busy = [(addr, len(keys)) for addr, keys in c.processing().items() if keys]
+        assert busy, "no point in flight when the first result came"
+        addr, in_flight = busy[0]
+        pid = c.run(os.getpid, workers=[addr])[addr]
+        os.kill(pid, signal.SIGKILL)
+        killed.update(pid=pid, in_flight=in_flight)
+
+    out = tmp_path / "killed"
+    report = sweep.run_sweep(p, out, scheduler=scheduler, build_dir=build_dir, quiet=True,
+                             on_result=kill_a_busy_worker)
+    assert killed["in_flight"] >= 1
+    written = _lines(out / sweep.RESULTS)
+    assert sorted(r["id"] for r in written) == sorted(q.id for q in p.points)  # no loss, no dup
+    assert [_same(r) for r in report.ordered()] == [_same(r) for r in reference.ordered()]
+    assert sweep.tau_slopes(p, report.rows) == slopes
+    # the killed worker's pid is gone and its nanny started another: still two workers
+    from distributed import Client
+    with Client(scheduler, timeout=30) as c:
+        c.wait_for_workers(2, timeout=60)
+        pids = set(c.run(os.getpid).values())
+    assert killed["pid"] not in pids and len(pids) == 2
