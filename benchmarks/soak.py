@@ -9,8 +9,9 @@ sups over the last 10 % of the horizon and the convergence time are computed onl
 (:class:`hosm_core.metrics.Monitor`); at most R rows are recorded (every k-th step). The
 resident set size (VmRSS of /proc/self/status) is read at the first progress tick, after
 1 % of the steps (the start: initialized, buffers allocated, the transient of the
-convergence staircases over) and after the last step; the growth from the start to the end
-must stay under 1 MiB (the exit status is 1 otherwise).
+convergence staircases over) and after the last step; the growth from the start to the last step
+must stay under 1 MiB (the exit status is 1 otherwise). The result array (``--rows`` rows,
+assembled after the last step) is reported beside it.
 
 The defaults, 1e6 steps through the FMUs and 1e7 in process, fit in a few minutes on a
 shared machine (the FMUs cost about 30 us a step; 1e7 of them would take over 5 minutes).
@@ -46,6 +47,7 @@ def soak(kind, steps, rows=10_000, build_dir=None):
             seen["first"] = (k, rss())
         if "start" not in seen and k >= steps // 100:
             seen["start"] = (k, rss())
+        seen["end"] = (k, rss()) if k == steps else seen.get("end")
 
     t0 = time.perf_counter()
     every = every_for(steps, rows)
@@ -53,12 +55,13 @@ def soak(kind, steps, rows=10_000, build_dir=None):
         result = sc.run_fmus(s, build_dir, record_every=every, progress=progress, monitor=mon)
     else:
         result = sc.run_in_process(s, record_every=every, monitor=mon, progress=progress)
-    end = rss()
     seconds = time.perf_counter() - t0
+    end = seen["end"][1]  # after the last step, before the result array is assembled
     return dict(kind=kind, steps=steps, tau=tau, window=s.window, rows=len(result),
                 every=every, first_step=seen["first"][0], rss_first=seen["first"][1],
                 start_step=seen["start"][0], rss_start=seen["start"][1],
                 rss_end=end, growth=end - seen["start"][1], seconds=seconds,
+                rss_after=rss(), result_bytes=result.nbytes,
                 sups=sc.accuracy(mon, s), t_conv=sc.sigma_convergence_time(mon, s))
 
 
@@ -82,8 +85,10 @@ def main(argv=None):
               f"({r['seconds']:.0f} s wall), {r['rows']} rows kept (every {r['every']}. step); "
               f"RSS {r['rss_first'] / 2**20:.2f} MiB after step {r['first_step']}, "
               f"{r['rss_start'] / 2**20:.2f} MiB after step {r['start_step']} (1 %), "
-              f"{r['rss_end'] / 2**20:.2f} MiB at the end: growth "
+              f"{r['rss_end'] / 2**20:.2f} MiB after the last step: growth "
               f"{r['growth'] / 2**10:.0f} KiB ({'ok' if good else 'OVER'} the 1 MiB limit); "
+              f"{r['rss_after'] / 2**20:.2f} MiB with the result array "
+              f"({r['result_bytes'] / 2**20:.2f} MiB, bounded by --rows); "
               f"sup|sigma^(j)| over [{r['window'][0]:g}, {r['window'][1]:g}] = "
               + ", ".join(f"{v:.3g}" for v in r["sups"])
               + f"; convergence time {r['t_conv']}", flush=True)
