@@ -17,8 +17,6 @@ arithmetic as the ``times`` argument) run the same function on their own units. 
 (:class:`Recorder`) keeps every k-th row and feeds a :class:`hosm_core.metrics.Monitor` at
 every step, so memory does not grow with the horizon.
 """
-import math
-
 import numpy as np
 
 from .errors import ParameterError
@@ -70,7 +68,7 @@ def every_for(n, max_rows):
     """The smallest k such that keeping every k-th of ``n`` steps (plus t = start) gives at
     most ``max_rows`` rows."""
     max_rows = as_int("max_rows", max_rows, 2, None)
-    return max(1, math.ceil(n / (max_rows - 1)))
+    return n // max_rows + 1  # n // k <= max_rows - 1  <=>  k > n / max_rows
 
 
 def couple(units, times, ordering="gauss-seidel", initial_transfer=True, after_step=None):

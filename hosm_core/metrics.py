@@ -90,7 +90,7 @@ class Exceedance:
         if not self.first_below:
             return
         before = self.low[-1] if self.low.size else np.inf
-        earlier = np.concatenate([[before], np.minimum.accumulate(a)[:-1]])
+        earlier = np.minimum(before, np.concatenate([[np.inf], np.minimum.accumulate(a)[:-1]]))
         new = np.flatnonzero(a < earlier)
         self.low = np.concatenate([self.low, a[new]])
         self.low_t = np.concatenate([self.low_t, t[new]])

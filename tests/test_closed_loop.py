@@ -89,3 +89,43 @@ def test_internal_differentiator_drives_the_chain():
                    order=["controller", "plant"], record=[("plant", "sigma")])
     late = np.abs(res["plant.sigma"][res["time"] >= 15.0])
     assert late.max() < 1e-3
+
+
+# --- the one coupling schedule ------------------------------------------------------------
+
+from hosm_core.closed_loop import couple, every_for, hosm_times  # noqa: E402
+
+
+def _trace_units(names, log):
+    return [((lambda n=n: log.append(("pull", n))),
+             (lambda t, h, n=n: log.append(("step", n, t, h)))) for n in names]
+
+
+@pytest.mark.parametrize("ordering, initial, expected", [
+    ("gauss-seidel", True, [("pull", "a"), ("step", "a", 0.0, 0.5), ("pull", "b"),
+                            ("step", "b", 0.0, 0.5), ("pull", "a"), ("step", "a", 0.5, 0.5),
+                            ("pull", "b"), ("step", "b", 0.5, 0.5)]),
+    ("jacobi", True, [("pull", "a"), ("pull", "b"), ("step", "a", 0.0, 0.5),
+                      ("step", "b", 0.0, 0.5), ("pull", "a"), ("pull", "b"),
+                      ("step", "a", 0.5, 0.5), ("step", "b", 0.5, 0.5)]),
+    ("jacobi", False, [("step", "a", 0.0, 0.5), ("step", "b", 0.0, 0.5), ("pull", "a"),
+                       ("pull", "b"), ("step", "a", 0.5, 0.5), ("step", "b", 0.5, 0.5)]),
+])
+def test_couple_orders_the_calls(ordering, initial, expected):
+    log, done = [], []
+    k = couple(_trace_units("ab", log), hosm_times(0.5, 2), ordering, initial, done.append)
+    assert log == expected and k == 2 and done == [1, 2]
+
+
+def test_couple_passes_the_times_it_is_given():
+    """Another tool's arithmetic (an accumulated float) reaches the units unchanged."""
+    log = []
+    times = [(0.0, 0.1), (0.1, 0.1), (0.2, 0.1), (0.30000000000000004, 0.1)]
+    couple(_trace_units("a", log), times, "jacobi")
+    assert [e[2] for e in log if e[0] == "step"] == [0.0, 0.1, 0.2, 0.30000000000000004]
+
+
+def test_every_for_bounds_the_rows():
+    for n, rows in ((10, 11), (1_000_000, 50_000), (7, 2), (99, 10)):
+        k = every_for(n, rows)
+        assert n // k + 1 <= rows and (k == 1 or n // (k - 1) + 1 > rows)

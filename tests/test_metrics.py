@@ -84,3 +84,51 @@ def test_convergence_time_columns():
 def test_convergence_time_errors():
     with pytest.raises(ParameterError, match=r"threshold = 0\.0: expected a finite number > 0"):
         convergence_time(T, np.zeros(11), 0.0)
+
+
+# --- online: the monitor fed sample by sample equals the offline functions ----------------
+
+from hosm_core.metrics import Exceedance, Monitor  # noqa: E402
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 1024])
+def test_monitor_fed_per_sample_equals_the_offline_figures(chunk):
+    """A decaying, chattering signal with NaN-free samples: the sups over a window and the
+    convergence times at many thresholds are the same floats online (in blocks of any size)
+    and offline."""
+    rng = np.random.default_rng(3)
+    t = np.arange(5000) * 1e-3
+    x = np.column_stack([np.exp(-t) * np.sin(40 * t) + 1e-3 * rng.standard_normal(t.size),
+                         rng.standard_normal(t.size) * np.exp(-2 * t)])
+    m = Monitor(["a", "b"], window=(2.0, 4.0), chunk=chunk, first_below=True)
+    for k in range(t.size):
+        m.push(t[k], x[k])
+    np.testing.assert_array_equal(m.sups(), sup_abs(t, x, (2.0, 4.0)))
+    for col, name in enumerate("ab"):
+        for thr in np.geomspace(1e-4, 2.0, 40):
+            for hold in (True, False):
+                assert m.convergence_time(name, thr, hold) == convergence_time(
+                    t, x[:, col], thr, hold), (name, thr, hold)
+
+
+def test_exceedance_keeps_only_the_staircase():
+    """After the transient, a bounded band adds no lasting entries: the suffix maxima kept
+    are those of the transient plus the band's few records."""
+    e = Exceedance(first_below=False)
+    t = np.arange(200_000) * 1e-3
+    a = np.abs(np.where(t < 5.0, 5.0 - t, 0.01 * np.sin(7 * t)))
+    for k in range(0, t.size, 1000):
+        e.add(t[k:k + 1000], a[k:k + 1000])
+    assert e.top.size < 5200  # 5000 decreasing transient samples + the band's records
+    assert e.hold_time(0.02) == convergence_time(t, a, 0.02)
+
+
+def test_monitor_errors_name_the_value():
+    m = Monitor(["a"], window=(5.0, 6.0))
+    m.push(0.0, [1.0])
+    with pytest.raises(ParameterError, match=r"window = \(5\.0, 6\.0\): expected at least one"):
+        m.sups()
+    with pytest.raises(ParameterError, match=r"threshold = -1\.0"):
+        m.convergence_time("a", -1.0)
+    with pytest.raises(ParameterError, match=r"hold_until_end = False"):
+        m.convergence_time("a", 1.0, hold_until_end=False)
