@@ -25,7 +25,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(HOSM) bench
+	$(HOSM) bench --json out/bench.json
+	$(PY) -m benchmarks.soak
 	$(PY) -m benchmarks.fmu_calls
 	$(PY) -m benchmarks.sweep_workers
 
