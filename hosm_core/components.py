@@ -82,7 +82,12 @@ class ControllerCore:
         self.used = self.controller.needed_derivatives  # sigma .. sigma^(used-1)
         self.differentiator = None
         kind = as_choice("differentiator", q["differentiator"], (CASCADE, ARBITRARY))
-        disc = as_choice("discretization", q["discretization"], (diff.EULER, diff.TAYLOR))
+        disc = as_choice("discretization", q["discretization"],
+                         (diff.EULER, diff.TAYLOR, diff.IMPLICIT))
+        if disc == diff.IMPLICIT and kind == CASCADE:
+            raise ParameterError(f"discretization = {disc}: expected 0 or 1 with differentiator "
+                                 "= 0 (the cascade); the implicit scheme (2) is for "
+                                 "differentiator = 1")
         gain = as_positive("differentiator_gain", q["differentiator_gain"])
         order = as_int("differentiator_order", q["differentiator_order"], 0, MAX_DERIVATIVES)
         if self.derivative_source == INTERNAL and self.used > 1:

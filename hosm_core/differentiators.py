@@ -4,13 +4,18 @@ Two objects, each a thin stateful wrapper around a pure step function:
 
 * :class:`RobustExactDifferentiator` -- the arbitrary-order differentiator of order ``n``
   (1..7) in its non-recursive form (Levant 2003), discretized by explicit Euler or by the
-  Taylor-corrected scheme of Livne & Levant (2014); step function :func:`nonrecursive_step`.
+  Taylor-corrected scheme of Livne & Levant (2014) (step function :func:`nonrecursive_step`),
+  or by implicit Euler with bias-free outputs (step function :func:`implicit_step`, outputs
+  :func:`implicit_outputs`, root finder :func:`implicit_root`; after Seeber 2024).
 * :class:`CascadeDifferentiator` -- ``k`` first-order differentiators eq. (5) in cascade, as
   in the paper's kinematic-car example (gains (7, 15) then (15, 50)); step function
   :func:`first_order_step`.
 
-Both take one sample ``f(t_k)`` and the step ``tau = t_{k+1} - t_k`` per call, return the
-estimates at ``t_k`` and advance their state to ``t_{k+1}``. The per-sample path works on
+Both take one sample ``f(t_k)`` and the step ``tau = t_{k+1} - t_k`` per call and return the
+estimates at ``t_k``. The explicit schemes return the state predicted from the samples up to
+``t_{k-1}`` and then advance it to ``t_{k+1}``; the implicit scheme first absorbs ``f(t_k)``
+(the step from ``t_{k-1}`` to ``t_k``, with the previous call's ``tau``), so its estimates at
+``t_k`` use the sample of ``t_k``. The per-sample path works on
 plain Python floats with :mod:`math`; numpy appears only in :attr:`state`.
 
 Accuracy (Levant 1998, 2003), with ``L`` a Lipschitz constant of ``f^(n)``: with noise
@@ -18,7 +23,8 @@ Accuracy (Levant 1998, 2003), with ``L`` a Lipschitz constant of ``f^(n)``: with
 sampling step ``tau`` and no noise, ``|z_i - f_0^(i)| <= nu_i L tau^(n+1-i)``. The sampling
 law holds for the Taylor scheme only: explicit Euler leaves ``z_i``, ``1 <= i <= n-1``, with
 an ``O(tau)`` bias ``i tau/2 f^(i+1)(t)`` (a half-sample secant error per integrator it sits
-behind); ``z_n`` is ``O(tau)`` under both schemes, as the law says.
+behind); ``z_n`` is ``O(tau)`` under both schemes, as the law says. The implicit scheme keeps
+the law too, and is exact, without switching, on polynomials of degree ``<= n``.
 
 References
 ----------
@@ -30,8 +36,13 @@ References
    Int. J. Control 76(9/10):924-941, 2003.
 .. [4] M. Livne and A. Levant, "Proper discretization of homogeneous differentiators",
    Automatica 50(8):2007-2014, 2014.
+.. [5] R. Seeber, "Proper implicit discretization of arbitrary-order robust exact
+   differentiators", arXiv:2404.02770, 2024.
+.. [6] V. Acary and B. Brogliato, "Implicit Euler numerical scheme and chattering-free
+   implementation of sliding mode systems", Systems & Control Letters 59(5):284-293, 2010.
 """
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -49,8 +60,17 @@ EULER = 0
 TAYLOR = 1
 """Livne & Levant (2014): Euler plus the Taylor terms ``sum_{j=2}^{n-i} tau^j/j! z_{i+j}(k)``."""
 
-_DISCRETIZATIONS = (EULER, TAYLOR, "euler", "taylor")
-_CODES = {EULER: EULER, TAYLOR: TAYLOR, "euler": EULER, "taylor": TAYLOR}
+IMPLICIT = 2
+"""Implicit Euler with bias-free outputs (:func:`implicit_step`, :func:`implicit_outputs`)."""
+
+_DISCRETIZATIONS = (EULER, TAYLOR, IMPLICIT, "euler", "taylor", "implicit")
+_CODES = {EULER: EULER, TAYLOR: TAYLOR, IMPLICIT: IMPLICIT, "euler": EULER, "taylor": TAYLOR,
+          "implicit": IMPLICIT}
+_NAMES = {EULER: "EULER", TAYLOR: "TAYLOR", IMPLICIT: "IMPLICIT"}
+
+IMPLICIT_MAX_ITER = 50
+"""Cap on the Newton iterations of :func:`implicit_root`. Measured: at most 9 evaluations of
+``G`` per root over n = 1..7, q from lt_0 (1 + 1e-16) to 1e40 (tests/test_implicit_differentiator.py)."""
 
 MAX_ORDER = 7
 
@@ -174,6 +194,191 @@ def nonrecursive_step(z, f, tau, k, c=None):
     return new
 
 
+def implicit_root(q, lt, max_iter=IMPLICIT_MAX_ITER):
+    """The root ``rho > 0`` of ``G(rho) = q`` for the implicit step (pure function).
+
+    ``G(rho) = rho^(n+1) + lt_n rho^n + ... + lt_1 rho + lt_0`` has positive coefficients, so
+    it is increasing and convex on ``rho >= 0``; for ``q > lt_0`` the root is unique and
+    positive. Newton's method started at an upper bound of the root then decreases
+    monotonically to it (convexity: every tangent lies below ``G``), and never needs a
+    bracket from below.
+
+    Start: each term alone is at most ``q - lt_0`` at the root, so
+    ``rho <= min(((q - lt_0)/lt_m)^(1/m), (q - lt_0)^(1/(n+1)))``, and that bound is at most
+    ``n + 1`` times the root. Stopping rule: stop when ``G(rho) - q <= 0`` (the iterate is on
+    or, by round-off, just below the root), when a Newton step no longer decreases ``rho``
+    (round-off reached), or after ``max_iter`` steps. Each iteration evaluates ``G`` and
+    ``G'`` by Horner's rule; the arithmetic is plain floats in a fixed order.
+
+    Parameters
+    ----------
+    q : float
+        Right-hand side, ``> lt_0``.
+    lt : sequence of float
+        ``lt_0, ..., lt_n`` (positive).
+    max_iter : int
+        Iteration cap.
+
+    Returns
+    -------
+    float
+        ``rho``, within a few units in the last place of the root.
+    """
+    n = len(lt) - 1
+    c = q - lt[0]
+    rho = c ** (1.0 / (n + 1))
+    for m in range(1, n + 1):
+        bound = (c / lt[m]) ** (1.0 / m)
+        if bound < rho:
+            rho = bound
+    for _ in range(max_iter):
+        g = 1.0  # Horner, leading coefficient 1
+        d = 0.0
+        for m in range(n, -1, -1):
+            d = d * rho + g
+            g = g * rho + lt[m]
+        g -= q
+        if g <= 0.0:
+            break
+        nxt = rho - g / d
+        if not nxt < rho:
+            break
+        rho = nxt
+    return rho
+
+
+def implicit_step(z, f, h, lt, lipschitz):
+    """One implicit-Euler step of the non-recursive differentiator (pure function).
+
+    The step from ``t_{k-1}`` to ``t_k = t_{k-1} + h`` evaluates the right-hand side at the
+    new state and the new sample ``f = f(t_k)`` (Acary & Brogliato 2010 [6]; Seeber 2024
+    [5])::
+
+        z_i(k) = z_i(k-1) + h z_{i+1}(k) - h k_i |e|^((n-i)/(n+1)) s,   i = 0..n-1
+        z_n(k) = z_n(k-1) - h k_n s,     s in Sign(e),   e = z_0(k) - f(k)
+
+    with ``k_i = lt_{n-i} L^((i+1)/(n+1))`` as in :func:`nonrecursive_step` and ``Sign`` the
+    set-valued sign (``[-1, 1]`` at 0). Given ``e`` the system is triangular. Substituting
+    it into the ``z_0`` equation leaves one scalar equation: with the prediction error
+    ``P = sum_j h^j z_j(k-1) - f(k)``, ``e = s L h^(n+1) rho^(n+1)`` and
+    ``q = |P| / (L h^(n+1))``,
+
+        s G(rho) = P / (L h^(n+1)),   G(rho) = rho^(n+1) + lt_n rho^n + ... + lt_1 rho + lt_0.
+
+    * ``q <= lt_0``: the solution is ``e = 0`` (``rho = 0``) with ``s = P / (lt_0 L h^(n+1))``
+      inside ``[-1, 1]``: the step lands on the sliding set (dead zone);
+    * otherwise ``s = sign(P)`` and ``rho`` is the unique root of ``G(rho) = q``
+      (:func:`implicit_root`).
+
+    Then, with ``m = n - i``, the corrections are ``h k_i |e|^(m/(n+1)) s = s lt_m L h^(m+1)
+    rho^m``, and the ``z_i`` follow from ``z_n`` down to ``z_0``.
+
+    Parameters
+    ----------
+    z : sequence of float
+        ``z_0(k-1), ..., z_n(k-1)``.
+    f : float
+        The sample ``f(t_k)``.
+    h : float
+        ``t_k - t_{k-1} > 0``.
+    lt : sequence of float
+        ``lt_0, ..., lt_n``, the gains of :data:`DEFAULT_GAINS` (unscaled).
+    lipschitz : float
+        ``L > 0``.
+
+    Returns
+    -------
+    list of float
+        ``z_0(k), ..., z_n(k)``.
+    """
+    n = len(z) - 1
+    p = z[n]
+    for j in range(n - 1, -1, -1):  # Horner: sum_j h^j z_j(k-1)
+        p = p * h + z[j]
+    p -= f
+    scale = lipschitz * h ** (n + 1)
+    q = abs(p) / scale
+    if q <= lt[0]:
+        s = p / (lt[0] * scale)
+        rho = 0.0
+    else:
+        s = 1.0 if p > 0.0 else -1.0
+        rho = implicit_root(q, lt)
+    new = [0.0] * (n + 1)
+    w = s * lipschitz * h  # s L h^(m+1) rho^m, m = 0 first
+    new[n] = z[n] - lt[0] * w
+    hr = h * rho
+    for m in range(1, n + 1):
+        w *= hr
+        i = n - m
+        new[i] = z[i] + h * new[i + 1] - lt[m] * w
+    return new
+
+
+def implicit_output_weights(order):
+    """The rational weights ``A_ij`` of the outputs of the implicit scheme.
+
+    ``A_ij = i! c(j, i) / j!`` for ``0 <= i <= j <= n``, zero below the diagonal, with
+    ``c(j, i)`` the unsigned Stirling numbers of the first kind, so that
+    ``B_j(s) = s (s+1) ... (s+j-1) / j! = sum_i A_ij s^i / i!``: ``A_ij`` is the i-th
+    derivative at ``s = 0`` of the Newton backward-difference basis polynomial ``B_j``.
+    Row 1 is ``1/j`` (the classical ``f'(t_k) = h^-1 sum_j nabla^j f(t_k) / j``); the
+    diagonal is 1.
+
+    Parameters
+    ----------
+    order : int
+        ``n``, 1..7.
+
+    Returns
+    -------
+    tuple of tuple of fractions.Fraction
+        ``A[i][j]``, ``(n+1) x (n+1)``, upper triangular.
+    """
+    n = as_int("order", order, 1, MAX_ORDER)
+    stirling = [[1]]  # c(j, i): row j, i = 0..j
+    for j in range(1, n + 1):
+        prev = stirling[-1] + [0]
+        stirling.append([(prev[i - 1] if i else 0) + (j - 1) * prev[i] for i in range(j + 1)])
+    return tuple(
+        tuple(Fraction(math.factorial(i) * stirling[j][i], math.factorial(j)) if j >= i else
+              Fraction(0) for j in range(n + 1))
+        for i in range(n + 1))
+
+
+def implicit_outputs(z, w):
+    """The outputs of the implicit scheme: ``y_i = sum_{j>=i} w[i][j] z_j`` (pure function).
+
+    With ``w[i][j] = A_ij h^(j-i)`` (:func:`implicit_output_weights`). On the sliding set
+    (every step in the dead zone), ``z_j = nabla^j f(t_k) / h^j``: the states are backward
+    differences, biased by about ``j h f^(j+1) / 2``. Newton's backward-difference formula
+    ``f(t_k + s h) = sum_j B_j(s) nabla^j f(t_k)``, differentiated ``i`` times at ``s = 0``,
+    turns them into the derivatives of the polynomial through the last ``n + 1`` samples:
+    exact for polynomials of degree ``<= n``, and ``O(h^(n+1-i))`` otherwise.
+
+    Parameters
+    ----------
+    z : sequence of float
+        ``z_0(k), ..., z_n(k)``.
+    w : sequence of sequence of float
+        ``w[i][j]`` for ``j >= i``.
+
+    Returns
+    -------
+    tuple of float
+        ``y_0(k), ..., y_n(k)``, the estimates of ``f(t_k), ..., f^(n)(t_k)``.
+    """
+    n = len(z) - 1
+    out = [0.0] * (n + 1)
+    for i in range(n + 1):
+        row = w[i]
+        acc = z[n] * row[n]
+        for j in range(n - 1, i - 1, -1):
+            acc += row[j] * z[j]
+        out[i] = acc
+    return tuple(out)
+
+
 def first_order_step(z, z1, x, tau, lam, mu):
     """One explicit-Euler step of the first-order differentiator eq. (5) (pure function).
 
@@ -242,10 +447,16 @@ class RobustExactDifferentiator:
         ``n``, 1..7.
     lipschitz : float
         ``L > 0``, a bound on ``|f^(n+1)|`` (units of f per s^(n+1)).
-    discretization : {TAYLOR, EULER, "taylor", "euler"}
+    discretization : {TAYLOR, EULER, IMPLICIT, "taylor", "euler", "implicit"}
         ``TAYLOR`` (default) is the Livne-Levant scheme that keeps the ``tau^(n+1-i)`` law;
         ``EULER`` is explicit Euler, whose ``z_i`` (``1 <= i <= n-1``) carry an ``O(tau)``
-        bias of about ``i tau/2 f^(i+1)``.
+        bias of about ``i tau/2 f^(i+1)``. ``IMPLICIT`` is implicit Euler
+        (:func:`implicit_step`) with the outputs ``y_i = sum_j A_ij tau^(j-i) z_j``
+        (:func:`implicit_outputs`): it keeps the ``tau^(n+1-i)`` law, and on signals with
+        ``|f^(n+1)| <= lt_0 L`` it stays on the sliding set once there, so the outputs are
+        the derivatives of the polynomial through the last ``n + 1`` samples, with no
+        switching: exact on polynomials of degree ``<= n`` (Seeber 2024 [5]). Its estimates
+        at ``t_k`` use ``f(t_k)``; it assumes a constant step for that exactness.
     gains : sequence of float, optional
         ``lt_0, ..., lt_n`` (n+1 positive numbers); default ``DEFAULT_GAINS[order]``.
 
@@ -254,7 +465,7 @@ class RobustExactDifferentiator:
     order : int
     lipschitz : float
     discretization : int
-        ``EULER`` or ``TAYLOR``.
+        ``EULER``, ``TAYLOR`` or ``IMPLICIT``.
     gains : tuple of float
         ``lt_0, ..., lt_n``.
 
@@ -262,6 +473,7 @@ class RobustExactDifferentiator:
     ----------
     .. [3] A. Levant, Int. J. Control 76(9/10):924-941, 2003.
     .. [4] M. Livne and A. Levant, Automatica 50(8):2007-2014, 2014.
+    .. [5] R. Seeber, arXiv:2404.02770, 2024.
     """
 
     def __init__(self, order, lipschitz, discretization=TAYLOR, gains=None):
@@ -277,12 +489,22 @@ class RobustExactDifferentiator:
         self._k = tuple(lt[n - i] * lip ** ((i + 1) / (n + 1)) for i in range(n)) + (lt[0] * lip,)
         self._tau = None
         self._c = None
+        self._w = None
         self.reset()
 
     def reset(self):
         """Forget the state: the next :meth:`update` sets ``z_0 = f`` and ``z_i = 0``."""
         self._z = [0.0] * (self.order + 1)
+        self._h = 0.0  # IMPLICIT: the step to the next sample, given with the last one
         self._initialised = False
+
+    def _weights(self, h):
+        if h != self._tau:
+            self._tau = h
+            a = implicit_output_weights(self.order)
+            self._w = [[float(a[i][j]) * h ** (j - i) if j >= i else 0.0
+                        for j in range(self.order + 1)] for i in range(self.order + 1)]
+        return self._w
 
     def _taylor(self, tau):
         if tau != self._tau:
@@ -306,9 +528,12 @@ class RobustExactDifferentiator:
         Returns
         -------
         tuple of float
-            ``(z_0(k), ..., z_n(k))``: the estimates of ``f, f', ..., f^(n)`` at ``t_k``,
-            i.e. the state before this sample is absorbed. On the first call after
-            :meth:`reset`, ``z_0(k)`` is first set to ``f``.
+            The estimates of ``f, f', ..., f^(n)`` at ``t_k``. ``EULER``, ``TAYLOR``:
+            ``(z_0(k), ..., z_n(k))``, the state before this sample is absorbed. ``IMPLICIT``:
+            the outputs ``y_i(k)`` of the state after the implicit step from ``t_{k-1}`` to
+            ``t_k``, which absorbs ``f(t_k)`` with the step ``tau`` of the previous call.
+            On the first call after :meth:`reset`, ``z_0(k)`` is first set to ``f`` (and
+            the other states to 0).
 
         Raises
         ------
@@ -318,6 +543,17 @@ class RobustExactDifferentiator:
             If ``tau`` is not a finite number ``> 0`` (the state is left unchanged).
         """
         f, tau = _check_sample(f, tau)
+        if self.discretization == IMPLICIT:
+            if self._initialised:
+                h = self._h
+                z = implicit_step(self._z, f, h, self.gains, self.lipschitz)
+            else:
+                h = tau
+                z = [f] + [0.0] * self.order
+                self._initialised = True
+            self._z = z
+            self._h = tau
+            return implicit_outputs(z, self._weights(h))
         z = self._z
         if not self._initialised:
             z = [f] + [0.0] * self.order
@@ -328,17 +564,29 @@ class RobustExactDifferentiator:
 
     @property
     def state(self):
-        """A copy of the state: ``[z_0, ..., z_n, initialised]`` (the flag as 0.0 or 1.0)."""
-        return np.array(self._z + [1.0 if self._initialised else 0.0], dtype=float)
+        """A copy of the state: ``[z_0, ..., z_n, initialised]`` (the flag as 0.0 or 1.0).
+
+        ``IMPLICIT`` keeps one more value before the flag: ``[z_0, ..., z_n, tau, flag]``,
+        ``tau`` being the step given with the last sample (0.0 before the first).
+        """
+        extra = [self._h] if self.discretization == IMPLICIT else []
+        return np.array(self._z + extra + [1.0 if self._initialised else 0.0], dtype=float)
 
     def set_state(self, state):
         """Restore a state returned by :attr:`state` (exactly, bit for bit)."""
-        values = _state_vector(state, self.order + 2, "z_0..z_n and the 'initialised' flag")
-        self._z = values[:-1]
+        n = self.order
+        if self.discretization == IMPLICIT:
+            values = _state_vector(state, n + 3, "z_0..z_n, the step tau and the flag")
+            if values[-1] == 1.0 and not values[-2] > 0.0:
+                _fail(f"state[{n + 1}]", values[-2], "the step tau > 0 of an initialised state")
+            self._h = values[-2]
+        else:
+            values = _state_vector(state, n + 2, "z_0..z_n and the 'initialised' flag")
+        self._z = values[:n + 1]
         self._initialised = values[-1] == 1.0
 
     def __repr__(self):
-        name = "TAYLOR" if self.discretization == TAYLOR else "EULER"
+        name = _NAMES[self.discretization]
         return (
             f"RobustExactDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
             f"discretization={name}, gains={self.gains!r})"
@@ -363,7 +611,8 @@ class CascadeDifferentiator:
         ``(lam_j, mu_j)`` per stage, 1..7 stages; see :func:`first_order_gains`.
     discretization : {EULER, TAYLOR, "euler", "taylor"}
         Accepted for symmetry with :class:`RobustExactDifferentiator`; a first-order stage
-        has no Taylor term, so both give the same result.
+        has no Taylor term, so both give the same result. ``IMPLICIT`` is not implemented
+        for the cascade and is rejected.
 
     Attributes
     ----------
@@ -386,7 +635,10 @@ class CascadeDifferentiator:
         if not 1 <= len(pairs) <= MAX_ORDER:
             _fail("gains", gains, f"1..{MAX_ORDER} (lam, mu) pairs, got {len(pairs)}")
         self.gains = tuple(positive_vector(f"gains[{j}]", p, 2) for j, p in enumerate(pairs))
-        self.discretization = _discretization(discretization)
+        if isinstance(discretization, str):
+            discretization = discretization.lower()
+        self.discretization = _CODES[as_choice("discretization", discretization,
+                                               (EULER, TAYLOR, "euler", "taylor"))]
         self.order = len(self.gains)
         self.reset()
 

@@ -374,7 +374,7 @@ def test_accepts_numpy_and_int_inputs():
         ({"order": 2, "lipschitz": 1.0, "gains": (1.1, 2.0)}, r"gains = .*: expected 3 values, got 2"),
         ({"order": 2, "lipschitz": 1.0, "gains": (1.1, 0.0, 2.0)}, r"gains\[1\] = 0\.0"),
         ({"order": 2, "lipschitz": 1.0, "gains": (1.1, 2.0, -2.0)}, r"gains\[2\] = -2\.0"),
-        ({"order": 2, "lipschitz": 1.0, "discretization": 2}, r"discretization = 2: expected one of"),
+        ({"order": 2, "lipschitz": 1.0, "discretization": 3}, r"discretization = 3: expected one of"),
         ({"order": 2, "lipschitz": 1.0, "discretization": "rk4"}, r"discretization = 'rk4'"),
     ],
 )
@@ -396,6 +396,12 @@ def test_bad_parameters(kwargs, match):
 def test_bad_cascade_gains(gains, match):
     with pytest.raises(ParameterError, match=match):
         CascadeDifferentiator(gains)
+
+
+def test_cascade_rejects_implicit():
+    for value in (2, "implicit"):
+        with pytest.raises(ParameterError, match=rf"discretization = {value!r}: expected one of"):
+            CascadeDifferentiator([(7, 15)], value)
 
 
 def test_first_order_gains_rejects_bad_lipschitz():
