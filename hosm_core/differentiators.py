@@ -498,6 +498,16 @@ class RobustExactDifferentiator:
         self._h = 0.0  # IMPLICIT: the step to the next sample, given with the last one
         self._initialised = False
 
+    def _check_implicit_step(self, tau):
+        """The implicit step divides by ``L tau^(n+1)``: it must be a normal positive float."""
+        try:
+            scale = self.lipschitz * tau ** (self.order + 1)
+        except OverflowError:
+            scale = _INF
+        if not 1e-300 < scale < 1e300:
+            _fail("tau", tau, f"a step with 1e-300 < L tau^(n+1) < 1e300 for the implicit "
+                              f"scheme (L = {self.lipschitz!r}, n = {self.order})")
+
     def _weights(self, h):
         if h != self._tau:
             self._tau = h
@@ -544,6 +554,8 @@ class RobustExactDifferentiator:
         """
         f, tau = _check_sample(f, tau)
         if self.discretization == IMPLICIT:
+            if tau != self._h:
+                self._check_implicit_step(tau)
             if self._initialised:
                 h = self._h
                 z = implicit_step(self._z, f, h, self.gains, self.lipschitz)

@@ -316,6 +316,8 @@ def test_bad_state(state, match):
         (math.nan, 0.01, MeasurementError, r"f = nan: expected a finite measurement"),
         (0.5, 0.0, ParameterError, r"tau = 0\.0: expected a finite number > 0"),
         (0.5, math.inf, ParameterError, r"tau = inf"),
+        (0.5, 1e-80, ParameterError, r"tau = 1e-80: expected a step with 1e-300 < L tau\^\(n\+1\)"),
+        (0.5, 1e100, ParameterError, r"tau = 1e\+100: expected a step"),
     ],
 )
 def test_failed_update_changes_nothing(f, tau, error, match):
@@ -356,3 +358,38 @@ def test_controller_rejects_it_for_the_cascade():
         ControllerCore(r=3, alpha=20.0, differentiator=0, discretization=2)
     with pytest.raises(ParameterError, match=r"discretization = 3: expected one of 0, 1, 2"):
         ControllerCore(r=3, alpha=20.0, differentiator=1, discretization=3)
+
+
+@pytest.mark.integration
+def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir):
+    """The built HosmController FMU (pythonfmu, run by fmpy's simulate_fmu) with
+    differentiator = 1, discretization = 2 gives the in-process core's outputs to 1e-12 over
+    256 steps of h = 2^-7 on sigma = sin 3t + 0.2 (held over each step)."""
+    from fmpy import simulate_fmu
+
+    from hosm import build
+
+    path = build.ensure_fmus(fmu_dir)["HosmController"]
+    h, count = 2.0**-7, 256
+    params = dict(r=3, alpha=2.0, differentiator=1, discretization=2, differentiator_gain=30.0,
+                  t_enable=0.05)
+    values = [math.sin(3 * k * h) + 0.2 for k in range(count)]
+    names = ControllerCore.INPUTS
+    rows = []
+    for k, v in enumerate(values):
+        row = [v if name == "sigma" else 0.0 for name in names]
+        rows += [(k * h, *row), ((k + 1) * h, *row)]
+    signal = np.array(rows, dtype=[("time", float)] + [(n, float) for n in names])
+    result = simulate_fmu(str(path), start_time=0.0, stop_time=count * h, output_interval=h,
+                          start_values=params, input=signal,
+                          output=list(ControllerCore.OUTPUTS))
+    core = ControllerCore(**params)
+    expected = [core.outputs()]
+    inputs = dict.fromkeys(names, 0.0)
+    for k, v in enumerate(values):
+        expected.append(dict(core.do_step(k * h, h, {**inputs, "sigma": v})))
+    assert len(result) == count + 1
+    for name in ("u", "sigma_hat_1", "sigma_hat_2"):
+        want = np.array([row[name] for row in expected])
+        assert np.max(np.abs(result[name] - want)) <= 1e-12, name
+    assert np.any(result["sigma_hat_2"] != 0.0)

@@ -150,20 +150,26 @@ def steady_polynomial(order, discretization, tau, window=(10.0, 20.0)):
     return np.abs(y - exact)[keep].max(axis=0), switches(y[keep, order], step)
 
 
-def cost_per_update(order, discretization, tau=1e-3, count=20000, noise=1e-3):
-    """Mean wall time of one update (us) on the sine plus uniform noise of 1e-3 (the implicit
-    scheme then leaves its dead zone and solves for the root in most steps)."""
+def cost_per_update(order, discretizations=DISCRETIZATIONS, tau=1e-3, count=20000, noise=1e-3,
+                    rounds=5):
+    """Wall time of one update (us), best of ``rounds`` interleaved rounds, per discretization.
+
+    On the sine plus i.i.d. uniform noise of 1e-3 (default_rng(2)), tau = 1e-3, L = 1: the
+    implicit scheme then leaves its dead zone and solves for the root in most steps. The
+    rounds alternate between the schemes so that a load change hits all of them alike.
+    """
     t = np.arange(count) * tau
     x = (sine(t, 0) + noise * np.random.default_rng(2).uniform(-1, 1, count)).tolist()
-    d = RobustExactDifferentiator(order, 1.0, discretization)
-    best = math.inf
-    for _ in range(3):
-        d.reset()
-        t0 = time.perf_counter()
-        for v in x:
-            d.update(v, tau)
-        best = min(best, time.perf_counter() - t0)
-    return best / count * 1e6
+    best = {d: math.inf for d in discretizations}
+    for _ in range(rounds):
+        for d in discretizations:
+            diff = RobustExactDifferentiator(order, 1.0, d)
+            update = diff.update
+            t0 = time.perf_counter()
+            for v in x:
+                update(v, tau)
+            best[d] = min(best[d], time.perf_counter() - t0)
+    return {d: best[d] / count * 1e6 for d in discretizations}
 
 
 # --- closed loop ---------------------------------------------------------------------------
@@ -183,21 +189,32 @@ def closed_loop(name, discretization, tau, lipschitz=None, order=None, stop=None
     ``derivative_source = 0``, ``differentiator = 1`` (arbitrary order, ``order`` and
     ``L = lipschitz`` as in :data:`CLOSED_LOOP` unless given), ``discretization``; ``stop``
     shortens the run (the window then is the last 5 s, or the last 2 s for chain4, before it).
-    Returns ``(sups, scenario)``.
+    ``discretization = None`` runs the same loop with the exact derivatives of the plant
+    instead (``derivative_source = 1``, sigma_d1.. connected). Returns ``(sups, scenario)``.
     """
     default_order, default_lip, _ = CLOSED_LOOP[name]
     order = default_order if order is None else order
     lipschitz = default_lip if lipschitz is None else lipschitz
     sc = scenarios.load(name)
-    sets = [f"controller.derivative_source=0", "controller.differentiator=1",
-            f"controller.differentiator_order={order}",
-            f"controller.differentiator_gain={lipschitz!r}",
-            f"controller.discretization={discretization}"]
+    if discretization is None:
+        sets = ["controller.derivative_source=1"]
+    else:
+        sets = ["controller.derivative_source=0", "controller.differentiator=1",
+                f"controller.differentiator_order={order}",
+                f"controller.differentiator_gain={lipschitz!r}",
+                f"controller.discretization={discretization}"]
     if stop is not None:
         span = sc.window[1] - sc.window[0]
         sets.append(f"window={stop - span}:{stop}")
     sc = sc.with_overrides(tau=tau, stop=stop, sets=sets)
-    res = simulate(sc.components(), sc.connections, sc.tau, sc.stop, ordering=sc.ordering,
+    connections = list(sc.connections)
+    if discretization is None:
+        r = sc.parameters["controller"]["r"]
+        for j in range(1, r):
+            link = ("plant", f"sigma_d{j}", "controller", f"sigma_d{j}")
+            if link not in connections:
+                connections.append(link)
+    res = simulate(sc.components(), connections, sc.tau, sc.stop, ordering=sc.ordering,
                    order=sc.order, record=[tuple(m.split(".", 1)) for m in sc.metrics])
     return [sup_abs(res["time"], res[m], sc.window) for m in sc.metrics], sc
 
@@ -247,10 +264,13 @@ def main(argv=None):
                 err, sw = steady_polynomial(n, d, tau)
                 cells.append(f"{NAMES[d]}: {err.max():8.1e} {err[-1]:8.1e} {sw:5d}")
             out.write(f"    n={n}  " + "  |  ".join(cells) + "\n")
-    out.write("\n4. Cost per update (us; sine + uniform noise 1e-3, tau = 1e-3, best of 3 x 20000)\n")
+    out.write("\n4. Cost per update (us, this Python; sine + uniform noise 1e-3, tau = 1e-3, "
+              "best of 5 interleaved rounds of 20000 updates; ratio to Euler in brackets)\n")
     for n in (1, 2, 3, 5, 7):
-        out.write(f"    n={n}  " + "  ".join(f"{NAMES[d]}: {cost_per_update(n, d):6.2f}"
-                                         for d in DISCRETIZATIONS) + "\n")
+        cost = cost_per_update(n)
+        out.write(f"    n={n}  " + "  ".join(
+            f"{NAMES[d]}: {cost[d]:6.2f} ({cost[d] / cost[EULER]:4.1f}x)"
+            for d in DISCRETIZATIONS) + "\n")
     if a.skip_closed_loop:
         return 0
     out.write("\n5. Closed loop in process (hosm_core.closed_loop.simulate, Gauss-Seidel), output "
@@ -266,11 +286,12 @@ def main(argv=None):
                     f"stop = {stop or sc.stop:g} s")
             out.write(head + (f"; paper: {' '.join(_fmt(v) for v in paper)}" if paper else "")
                       + "\n")
-            for d in DISCRETIZATIONS:
+            for d in DISCRETIZATIONS + (None,):
                 t0 = time.perf_counter()
                 sups, run_sc = closed_loop(name, d, tau, stop=stop)
                 dt = time.perf_counter() - t0
-                out.write(f"    {NAMES[d]:8s} window {list(run_sc.window)}: "
+                label = NAMES[d] if d is not None else "exact"
+                out.write(f"    {label:8s} window {list(run_sc.window)}: "
                           + " ".join(_fmt(s) for s in sups) + f"   ({dt:.0f} s wall)\n")
             out.flush()
     return 0
