@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 HOSM   := $(VENV)/bin/hosm
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test fmus bench clean
+.PHONY: demo test test-fast fmus bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,9 @@ fmus: $(STAMP)
 
 demo: $(STAMP)
 	$(HOSM) reproduce --json out/reproduce.json
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not integration"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -1,13 +1,27 @@
-"""Shared fixtures: the FMUs, built once per test session by the project's build command."""
+"""Shared fixtures, and the two test tiers.
+
+Tiers: ``pytest -m "not integration"`` is the fast tier (the numerical core, the interface
+tables, the FMU slave classes called directly; well under 30 s on 2 cores). Everything that
+builds or runs FMUs, runs another master, or runs a long closed loop is ``integration``: a test
+module marks itself, and any test that uses the built FMUs (:func:`fmu_dir`) or takes the
+``slow_loop`` marker is marked here as well, so a new test cannot slip into the fast tier by
+forgetting the marker.
+"""
 import pytest
 
 from hosm import build
 
 
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "fmu_dir" in getattr(item, "fixturenames", ()) or item.get_closest_marker("slow_loop"):
+            item.add_marker(pytest.mark.integration)
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
-    """A folder holding freshly built FMUs (HosmController, KinematicCar, IntegratorChain,
-    TrivialFloor), built by ``hosm.build.build_fmus``."""
+    """A folder holding freshly built FMUs (every model of ``hosm.build.FMUS``), built by
+    ``hosm.build.build_fmus``."""
     d = tmp_path_factory.mktemp("fmus")
     build.build_fmus(d, quiet=True)
     return d

@@ -30,6 +30,8 @@ import pytest
 from hosm_core import laws
 from hosm.studies.accuracy import ACCURACY_CASES, accuracy_case, accuracy_table
 
+pytestmark = pytest.mark.slow_loop  # long in-process loops: the integration tier
+
 TOLERANCE = 0.5
 
 #: Floor of a meaningful sup: far above round-off (a sup near 1e-15 would flatten a slope).

@@ -10,7 +10,7 @@ from hosm_core.errors import MeasurementError, ParameterError
 PAPER = {1e-2: (1.3e-4, 1.7e-3, 3.0e-2, 0.95), 1e-4: (1.5e-12, 1.1e-9, 2.4e-6, 0.01)}
 
 
-@pytest.mark.parametrize("tau", [1e-2, 1e-4])
+@pytest.mark.parametrize("tau", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow_loop)])
 def test_chain4_in_process_within_3x_of_the_paper(tau):
     """x'''' = u, sigma = x - z, x(0) = x'(0) = x''(0) = x'''(0) = 1, 4-sliding nested law with
     eq. (4), alpha = 40, exact ZOH, Gauss-Seidel (controller first, no extra delay),

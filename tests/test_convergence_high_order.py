@@ -19,6 +19,8 @@ import pytest
 from hosm_core import laws
 from hosm.studies.gain_search import run_case, sphere_points, suggested_alpha
 
+pytestmark = pytest.mark.slow_loop  # long in-process loops: the integration tier
+
 NESTED, QC = laws.NESTED, laws.QUASI_CONTINUOUS
 
 #: Bound H on h over the late window: the nested law's sampled 5-sliding mode chatters more
