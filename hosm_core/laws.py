@@ -43,7 +43,7 @@ NESTED_BETA = {
 }
 
 #: Default beta_1..beta_{r-1} of the quasi-continuous law [L05]: r <= 4 as in
-#: ``literature.md`` (the paper's r = 2, 3, 4 numbers); r >= 5 from the gain search, all
+#: ``docs/literature.md`` (the paper's r = 2, 3, 4 numbers); r >= 5 from the gain search, all
 #: geometric beta_i = b q^(i-1): r = 5 b = 0.25, q = 2 (converged at alpha = 10..1000,
 #: suggested 50); r = 6 b = 0.15, q = 2 (alpha = 20..200, suggested 100); r = 7 b = 0.15,
 #: q = 1.75 (alpha = 50..1000, suggested 300); r = 8 b = 0.1, q = 1.85 (alpha = 300..3000,

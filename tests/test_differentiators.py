@@ -49,7 +49,7 @@ def estimation_errors(order, tau, horizon, lipschitz=1.0, discretization=TAYLOR,
 
 
 def test_default_gains_table():
-    """The non-recursive table of literature.md, n = 1..7, with lt_0 = 1.1 throughout."""
+    """The non-recursive table of docs/literature.md, n = 1..7, with lt_0 = 1.1 throughout."""
     assert sorted(DEFAULT_GAINS) == list(range(1, 8))
     for n, lt in DEFAULT_GAINS.items():
         assert len(lt) == n + 1 and lt[0] == 1.1

@@ -34,7 +34,7 @@ def paper_u(d, alpha):
 
 
 def paper_qc(d, alpha):
-    """literature.md, quasi-continuous r <= 4 explicit forms."""
+    """docs/literature.md, quasi-continuous r <= 4 explicit forms."""
     r = len(d)
     if r == 1:
         return -alpha * sgn(d[0])
