@@ -196,5 +196,28 @@ class ChainCore:
         return self.outputs()
 
 
+class FloorCore:
+    """y = u: the benchmark floor's equation (the pythonfmu ``TrivialFloor`` is bare pythonfmu
+    and does not use it; the native build and the docs take its interface from here)."""
+
+    PARAMETERS = Interface("TrivialFloor", "parameter")
+    INPUTS = Interface("TrivialFloor", "input")
+    OUTPUTS = Interface("TrivialFloor", "output")
+
+    def __init__(self, **params):
+        _with_defaults("floor", self.PARAMETERS, params)
+        self.reset()
+
+    def reset(self):
+        self._out = {"y": 0.0}
+
+    def outputs(self):
+        return dict(self._out)
+
+    def do_step(self, t, tau, inputs):
+        self._out["y"] = inputs["u"]
+        return self._out
+
+
 COMPONENTS = {"HosmController": ControllerCore, "KinematicCar": CarCore,
-              "IntegratorChain": ChainCore}
+              "IntegratorChain": ChainCore, "TrivialFloor": FloorCore}
