@@ -13,7 +13,8 @@ import numpy as np
 
 from hosm_core import components as core_components
 from hosm_core.closed_loop import check_ordering, simulate, step_count
-from hosm_core.errors import ScenarioError
+from hosm_core.errors import ParameterError, ScenarioError
+from hosm_core.interface import parse_value
 from hosm_core.metrics import convergence_time, sup_abs
 
 REPO = Path(__file__).resolve().parent.parent
@@ -162,23 +163,12 @@ def _window(value, item):
 
 
 def _parse_like(text, default, item):
-    """Parse ``text`` as the type of the parameter's default (bool, int or float)."""
-    t = text.lower()
-    if isinstance(default, bool):
-        if t in ("1", "true", "yes", "on"):
-            return True
-        if t in ("0", "false", "no", "off"):
-            return False
-        raise ScenarioError(f"--set {item!r}: expected true or false")
+    """Parse ``text`` as the type of the parameter's default (bool, int or float), with the
+    one typed-value parser, :func:`hosm_core.interface.parse_value`."""
     try:
-        v = float(text)
-    except ValueError:
-        raise ScenarioError(f"--set {item!r}: expected a number") from None
-    if isinstance(default, int):
-        if v != int(v):
-            raise ScenarioError(f"--set {item!r}: expected an integer")
-        return int(v)
-    return v
+        return parse_value(text, type(default), "--set " + item.split("=", 1)[0].strip())
+    except ParameterError as e:
+        raise ScenarioError(str(e)) from None
 
 
 def available():
