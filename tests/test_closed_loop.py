@@ -7,9 +7,6 @@ from hosm_core.closed_loop import simulate, step_count
 from hosm_core.components import ChainCore, ControllerCore
 from hosm_core.errors import MeasurementError, ParameterError
 
-PAPER = {1e-2: (1.3e-4, 1.7e-3, 3.0e-2, 0.95), 1e-4: (1.5e-12, 1.1e-9, 2.4e-6, 0.01)}
-
-
 @pytest.mark.parametrize("tau", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow_loop)])
 def test_chain4_in_process_within_3x_of_the_paper(tau):
     """x'''' = u, sigma = x - z, x(0) = x'(0) = x''(0) = x'''(0) = 1, 4-sliding nested law with
@@ -17,7 +14,7 @@ def test_chain4_in_process_within_3x_of_the_paper(tau):
     horizon [0, 12], sup over t in [10, 12] (the paper's window)."""
     s = sc.load("chain4").with_overrides(tau=tau)
     ours = sc.accuracy(sc.run_in_process(s), s)
-    for j, (o, p) in enumerate(zip(ours, PAPER[tau])):
+    for j, (o, p) in enumerate(zip(ours, s.paper_values(tau))):  # the scenario file's figures
         assert 1 / 3 <= o / p <= 3, (j, o, p)
 
 

@@ -37,17 +37,16 @@ import time
 
 import numpy as np
 
+from hosm.scenario import load as load_scenario
 from hosm_core import metrics
 from hosm_core.closed_loop import simulate
 from hosm_core.components import CarCore, ControllerCore
 from hosm_core.controller import SlidingController
 
-#: The paper's reported accuracies, sup |sigma|, |sigma'|, |sigma''| (, |sigma'''|) [L01].
-PAPER = {
-    ("car3", 1e-3): (3.6e-3, 2.6e-2, 1.94),
-    ("car3", 2e-5): (2.8e-6, 1.1e-4, 0.11),
-    ("car4", 1e-4): (9.6e-6, 1.2e-4, 3.1e-3, 0.33),
-}
+#: The paper's reported accuracies, sup |sigma^(j)| [L01], read from the scenario files
+#: (the one place they live).
+PAPER = {(name, tau): tuple(values) for name in ("car3", "car4")
+         for tau, values in load_scenario(name).paper}
 
 PAPER_GAINS = ((7.0, 15.0), (15.0, 50.0))
 
