@@ -42,6 +42,7 @@ FMUS = {
     "HosmController": ("hosm_controller_fmu.py", True),
     "KinematicCar": ("kinematic_car_fmu.py", True),
     "IntegratorChain": ("integrator_chain_fmu.py", True),
+    "RobustDifferentiator": ("robust_differentiator_fmu.py", True),
     "TrivialFloor": ("trivial_floor_fmu.py", False),
 }
 

@@ -25,6 +25,7 @@ from . import laws
 from .controller import SlidingController
 from .errors import MeasurementError, ParameterError
 from .interface import Interface
+from .noise import UniformNoise
 from .plants import IntegratorChain, KinematicCar
 from .validation import as_choice, as_int, as_nonnegative, as_positive, as_real
 
@@ -148,19 +149,25 @@ class CarCore:
     OUTPUTS = Interface("KinematicCar", "output")
 
     def __init__(self, **params):
-        self.car = KinematicCar(**_with_defaults("car", self.PARAMETERS, params))
+        q = _with_defaults("car", self.PARAMETERS, params)
+        self.noise = UniformNoise(q.pop("noise_amplitude"), q.pop("noise_seed"))
+        self.car = KinematicCar(**q)
+        self.reset()
 
     def reset(self):
         self.car.reset()
+        self.noise.reset()
+        self._n = self.noise.draw()  # the noise on the sample published at t = 0
 
     def outputs(self):
         x, y, phi, theta = self.car.x
         s = self.car.sigma()
-        return dict(x=x, y=y, phi=phi, theta=theta, sigma=s[0], sigma_d1=s[1], sigma_d2=s[2],
-                    sigma_d3=s[3])
+        return dict(x=x, y=y, phi=phi, theta=theta, sigma=s[0], sigma_measured=s[0] + self._n,
+                    sigma_d1=s[1], sigma_d2=s[2], sigma_d3=s[3])
 
     def do_step(self, t, tau, inputs):
         self.car.step(inputs["u"], tau)
+        self._n = self.noise.draw()
         return self.outputs()
 
 
@@ -180,21 +187,73 @@ class ChainCore:
                                      f"length n = {n} (initial values x0_0..x0_{n - 1})")
         self.chain = IntegratorChain(n, [q[f"x0_{j}"] for j in range(n)], q["reference"],
                                      q["disturbance_amplitude"], q["disturbance_frequency"])
+        self.noise = UniformNoise(q["noise_amplitude"], q["noise_seed"])
+        self.reset()
 
     def reset(self):
         self.chain.reset()
+        self.noise.reset()
+        self._n = self.noise.draw()  # the noise on the sample published at t = 0
 
     def outputs(self):
         s = self.chain.sigma()
-        out = {"sigma": s[0]}
+        out = {"sigma": s[0], "sigma_measured": s[0] + self._n}
         for j in range(1, MAX_DERIVATIVES + 1):
             out[f"sigma_d{j}"] = s[j] if j < len(s) else 0.0
         return out
 
     def do_step(self, t, tau, inputs):
         self.chain.step(inputs["u"], tau, t)
+        self._n = self.noise.draw()
         return self.outputs()
 
 
+class DifferentiatorCore:
+    """The arbitrary-order robust exact differentiator alone (the ``RobustDifferentiator`` FMU).
+
+    ``do_step(t_k, tau, {"f": f(t_k)})`` absorbs the sample and publishes ``z_i(k+1)``, the
+    estimates of ``f^(i)(t_k + tau)`` from the samples up to ``t_k`` (the differentiator's state
+    after the step; Levant 2003, non-recursive form, see
+    :class:`hosm_core.differentiators.RobustExactDifferentiator`). Before the first step every
+    output is 0; the first sample sets ``z_0 = f``, ``z_i = 0`` (i >= 1) before it is absorbed.
+    Outputs ``z_i`` with ``i > order`` stay 0.
+    """
+
+    PARAMETERS = Interface("RobustDifferentiator", "parameter")
+    INPUTS = Interface("RobustDifferentiator", "input")
+    OUTPUTS = Interface("RobustDifferentiator", "output")
+
+    def __init__(self, **params):
+        q = _with_defaults("differentiator", self.PARAMETERS, params)
+        order = as_int("order", q["order"], 1, MAX_DERIVATIVES)
+        gain = as_positive("L", q["L"])
+        codes = tuple(c for c in (diff.EULER, diff.TAYLOR, getattr(diff, "IMPLICIT", None))
+                      if c is not None)
+        disc = as_choice("discretization", q["discretization"], codes)
+        self.differentiator = diff.RobustExactDifferentiator(order, gain, disc)
+        self.order = order
+        self.reset()
+
+    def reset(self):
+        self.differentiator.reset()
+        self._out = {name: 0.0 for name in self.OUTPUTS}
+
+    def outputs(self):
+        return dict(self._out)
+
+    def do_step(self, t, tau, inputs):
+        """Absorb ``f(t)`` and publish the estimates at ``t + tau``."""
+        tau = as_positive("step size", tau)
+        f = inputs["f"]
+        if not math.isfinite(f):
+            raise MeasurementError(f"f = {f!r} at t = {t}: expected a finite measurement")
+        self.differentiator.update(f, tau)
+        z = self.differentiator.state
+        out = self._out
+        for i in range(self.order + 1):
+            out[f"z_{i}"] = float(z[i])
+        return out
+
+
 COMPONENTS = {"HosmController": ControllerCore, "KinematicCar": CarCore,
-              "IntegratorChain": ChainCore}
+              "IntegratorChain": ChainCore, "RobustDifferentiator": DifferentiatorCore}

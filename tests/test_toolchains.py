@@ -40,12 +40,12 @@ pytestmark = pytest.mark.integration
 TOL = 1e-9            # the issue's bound on max |sigma difference| between masters
 PRINTED = 5e-7        # half a unit of the Ecos CLI's sixth decimal
 SYSTEMS = list(tc.CROSS_MASTER_CASES)
-MODELS = ["HosmController", "KinematicCar", "IntegratorChain"]
+MODELS = ["HosmController", "KinematicCar", "IntegratorChain", "RobustDifferentiator"]
 
 
 @pytest.fixture(scope="module")
 def build_dir(tmp_path_factory):
-    """The three FMUs and build/Car3.ssp, made as `hosm build` makes them."""
+    """The project FMUs and build/Car3.ssp, made as `hosm build` makes them."""
     from hosm.build import ensure_fmus
     dest = tmp_path_factory.mktemp("toolchain_build")
     ensure_fmus(dest, names=MODELS)
@@ -273,7 +273,7 @@ def test_cross_check_tree_passes_fmpy_cross_check(build_dir, tmp_path):
     assert set(report) == set(MODELS)
     for model, entry in report.items():
         assert entry["passed"], (model, entry["messages"])
-    assert validate_repo(str(tmp_path)) == (3, 0, [])
+    assert validate_repo(str(tmp_path)) == (len(MODELS), 0, [])
     # the in-process reference is what the FMU gives under fmpy.simulate_fmu, bit for bit
     for model, folder in written.items():
         ref = read_csv(str(folder / f"{model}_ref.csv"))
@@ -289,7 +289,7 @@ def test_cross_check_and_ssp_commands(build_dir, tmp_path, capsys):
     out = tmp_path / "cc"
     assert tc.main(["--build-dir", str(build_dir), "-q", "crosscheck", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert all(f"{m}" in printed for m in MODELS) and printed.count("passed") == 3
+    assert all(f"{m}" in printed for m in MODELS) and printed.count("passed") == len(MODELS)
     ssp = tmp_path / "Chain4.ssp"
     assert tc.main(["--build-dir", str(build_dir), "-q", "ssp", "chain4", "--out", str(ssp),
                     "--stop", "2"]) == 0

@@ -569,6 +569,15 @@ CROSS_CHECK_CASES = {
              "u = cos t sampled and held over each step. The FMU's step is exact under the "
              "zero-order hold; the continuous-input solution cos t - 1 + t^2/2 differs from it "
              "by the hold's drift, O(tau t^3) (0.78 at t = 10 s)."),
+    "RobustDifferentiator": dict(
+        stop=10.0, step=1e-2,
+        inputs=lambda t: {"f": np.sin(t)},
+        outputs=("z_0", "z_1", "z_2"),
+        text="The default differentiator (order 2, L = 1, Taylor discretization) fed f = sin t "
+             "(the third derivative is bounded by 1 = L). The row at t_(k+1) holds z_i(k+1), the "
+             "estimates of f^(i)(t_(k+1)) from the samples up to t_k: after t = 5 s, z_0, z_1 "
+             "and z_2 are within 0.002, 0.033 and 0.12 of sin t, cos t and -sin t (the accuracy "
+             "at this step, of order L tau^(3-i)); z_3..z_7 stay 0."),
 }
 
 
