@@ -186,7 +186,8 @@ def test_integrator_chain_reference_result():
     s.exit_initialization_mode()
     for k in range(4):
         out = step(s, k * 0.25, 0.25, u=-1.0)
-    assert out == {"sigma": 0.5, "sigma_d1": -1.0, **{f"sigma_d{j}": 0.0 for j in range(2, 8)}}
+    assert out == {"sigma": 0.5, "sigma_measured": 0.5, "sigma_d1": -1.0,
+                   **{f"sigma_d{j}": 0.0 for j in range(2, 8)}}
 
 
 # --- bad input: one line naming variable, value and what is allowed; the call fails ---------------
