@@ -14,7 +14,8 @@ EXAMPLES = """examples:
   hosm build                                  build the FMUs into build/
   hosm run chain4 --tau 1e-4                  co-simulate a scenario, print its accuracy
   hosm run car3 --set controller.alpha=25 --out out/car3
-  hosm reproduce --json out/reproduce.json    every row of the paper's table
+  hosm reproduce --json out/reproduce.json    every row of the paper's table (and beyond it)
+  hosm tune --r 3 --C 1.56 --Km 19.9 --KM 23.3 --alpha 20    alpha and L for a plant's bounds
   hosm plot out/car3/result.csv               figures from a saved result
   hosm bench                                  microseconds per communication step
 """
@@ -119,9 +120,12 @@ REPRODUCE_ROWS = [("chain4", 1e-2), ("chain4", 1e-4), ("car4", 1e-4), ("car3", 1
 
 def cmd_reproduce(args):
     from . import scenario as sc
-    from .report import FACTOR, SCHEMA, case_record, format_table
-    records = []
+    from .report import (FACTOR, OUTPUT_ROWS, SCHEMA, case_record, exact_variant,
+                         format_output_table, format_table, output_record)
+    records, beyond = [], []
     rows = [(n, t) for n, t in REPRODUCE_ROWS if not args.only or n in args.only]
+    out_rows = [] if args.paper_only else [(n, t) for n, t in OUTPUT_ROWS
+                                           if not args.only or n in args.only]
     for name, tau in rows:
         s = sc.load(name).with_overrides(tau=tau, sets=args.set or ())
         if not args.quiet:
@@ -129,14 +133,37 @@ def cmd_reproduce(args):
         result, seconds = _simulate(s, args, desc=f"{name} tau={tau:g}")
         records.append(case_record(s, sc.accuracy(result, s), seconds,
                                    sc.sigma_convergence_time(result, s)))
-    print("The paper's table (Levant 2001) against our co-simulation, sup |sigma^(j)| over "
-          f"the window; ratio = ours / paper (within {FACTOR:g}x is the target)")
-    print(format_table(records))
+    for name, tau in out_rows:
+        s = sc.load(name).with_overrides(tau=tau, sets=args.set or ())
+        if not args.quiet:
+            print(f"running {name} at tau = {tau:g} (and with exact derivatives) ...",
+                  file=sys.stderr, flush=True)
+        result, seconds = _simulate(s, args, desc=f"{name} tau={tau:g}")
+        ex = exact_variant(s)
+        exact, _ = _simulate(ex, args, desc=f"{name} exact tau={tau:g}")
+        beyond.append(output_record(s, sc.accuracy(result, s), sc.accuracy(exact, ex), seconds,
+                                    sc.sigma_convergence_time(result, s)))
+    if records:
+        print("The paper's table (Levant 2001) against our co-simulation, sup |sigma^(j)| over "
+              f"the window; ratio = ours / paper (within {FACTOR:g}x is the target)")
+        print(format_table(records))
+    if beyond:
+        print()
+        print("Beyond the paper: sigma alone fed back (the controller's arbitrary-order "
+              "differentiator, the tuning rule's L), beside the paper and the same loop fed "
+              "exact derivatives; through the FMUs, windows as the paper's rows")
+        print(format_output_table(beyond))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"schema": SCHEMA, "cases": records}, indent=2))
+        Path(args.json).write_text(json.dumps({"schema": SCHEMA, "cases": records + beyond},
+                                              indent=2))
         print(f"wrote {args.json}")
     return 0
+
+
+def cmd_tune(args):
+    from .studies.tuning import run
+    return run(args)
 
 
 def cmd_plot(args):
@@ -208,9 +235,19 @@ def parser():
                                           "FMUs; print ours, the paper's and their ratio")
     rp.add_argument("--json", metavar="FILE", help="write the JSON report (schema in README)")
     rp.add_argument("--only", action="append", metavar="CASE",
-                    help="only these cases (chain4, car4, car3); repeatable")
+                    help="only these cases (chain4, car4, car3, car3-output, chain4-output); "
+                         "repeatable")
+    rp.add_argument("--paper-only", action="store_true",
+                    help="only the paper's rows (not the output-feedback rows)")
     scenario_opts(rp)
     rp.set_defaults(func=cmd_reproduce)
+
+    from .studies.tuning import add_arguments as tune_arguments
+    tu = sub.add_parser("tune", help="suggest alpha and the differentiator gain L from the "
+                                     "plant's bounds (|h| <= C, Km <= g <= KM), with the "
+                                     "measured margin")
+    tune_arguments(tu)
+    tu.set_defaults(func=cmd_tune)
 
     pl = sub.add_parser("plot", help="figures from a result CSV")
     pl.add_argument("result", help="result.csv written by `hosm run`")

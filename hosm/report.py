@@ -19,9 +19,21 @@ JSON schema (``hosm reproduce --json FILE``), version 1::
           "ok": true,                   # every ratio within [1/3, 3]
           "convergence_time": 8.1,      # first t after which |sigma| < 10 x its window sup
           "seconds": 4.2                # wall time of the co-simulation
+        },
+        {
+          "case": "car3-output", ...    # the output-only cases (sigma alone fed back): the
+                                        # same fields, and
+          "exact": [...],               # sup |sigma^(j)| of the same loop fed the plant's exact
+                                        # derivatives (derivative_source = 1), through the FMUs
+          "exact_ratio": [...],         # ours / exact
+          "goals": {"sigma_10x_below_paper": true,
+                    "derivatives_within_1_5x_of_exact": false}
         }
       ]
     }
+
+The output cases run at the paper's taus (car3-output at 1e-3 and 2e-5, chain4-output at 1e-2
+and 1e-4); ``within_factor``/``ok`` keep their meaning (within 3x of the paper).
 """
 import math
 
@@ -62,4 +74,66 @@ def format_table(records):
                          f"{(f'{p:.2e}' if p else '-'):>10} "
                          f"{(f'{r:.2f}' if r is not None else '-'):>7}  "
                          f"[{rec['window'][0]:g}, {rec['window'][1]:g}]{flag}")
+    return "\n".join(lines)
+
+
+# --- beyond the paper: output feedback beside the exact-derivative loop ---------------------------
+
+#: The output-only cases of ``hosm reproduce`` at the paper's taus.
+OUTPUT_ROWS = [("car3-output", 1e-3), ("car3-output", 2e-5), ("chain4-output", 1e-2),
+               ("chain4-output", 1e-4)]
+SIGMA_GOAL = 10.0      # sup |sigma| at least this factor below the paper's figure
+DERIVATIVE_GOAL = 1.5  # sup |sigma^(j)|, j >= 1, within this factor of the exact-derivative run
+
+
+def exact_variant(scenario):
+    """The same loop fed the plant's exact derivatives: ``derivative_source = 1`` with
+    ``plant.sigma_d1..sigma_d(r-1)`` connected (and the noise-free ``plant.sigma``)."""
+    from dataclasses import replace
+    params = {k: dict(v) for k, v in scenario.parameters.items()}
+    ctrl = params["controller"]
+    ctrl["derivative_source"] = 1
+    r = int(ctrl.get("r", 3))
+    conns = [c for c in scenario.connections if c[2:] != ("controller", "sigma")]
+    conns.insert(0, ("plant", "sigma", "controller", "sigma"))
+    conns[1:1] = [("plant", f"sigma_d{j}", "controller", f"sigma_d{j}") for j in range(1, r)]
+    return replace(scenario, parameters=params, connections=tuple(conns)).validate()
+
+
+def output_record(scenario, ours, exact, seconds, conv_time):
+    """:func:`case_record` plus ``exact`` (the exact-derivative sups), ``exact_ratio``
+    (ours / exact) and ``goals`` (sigma at least 10x below the paper; every derivative within
+    1.5x of the exact run)."""
+    rec = case_record(scenario, ours, seconds, conv_time)
+    er = [o / e if e else None for o, e in zip(ours, exact)]
+    rec["exact"] = list(exact)
+    rec["exact_ratio"] = er
+    paper = rec["paper"]
+    rec["goals"] = dict(
+        sigma_10x_below_paper=bool(paper and math.isfinite(ours[0])
+                                   and ours[0] <= paper[0] / SIGMA_GOAL),
+        derivatives_within_1_5x_of_exact=all(r is not None and math.isfinite(r)
+                                             and r <= DERIVATIVE_GOAL for r in er[1:]))
+    return rec
+
+
+def format_output_table(records):
+    """The "beyond the paper" table: ours (output feedback) / paper / exact derivatives."""
+    lines = [f"{'case':<14} {'tau':>6} {'j':>2} {'output fb':>10} {'paper':>9} {'/paper':>8} "
+             f"{'exact der.':>10} {'/exact':>7}  goal"]
+    for rec in records:
+        for j, o in enumerate(rec["ours"]):
+            p = rec["paper"][j] if rec["paper"] else None
+            e = rec["exact"][j]
+            rp = o / p if p else None
+            re_ = rec["exact_ratio"][j]
+            if j == 0:
+                goal = "met" if rec["goals"]["sigma_10x_below_paper"] else "MISSED"
+                goal += f" (<= paper/{SIGMA_GOAL:g})"
+            else:
+                goal = ("met" if re_ is not None and re_ <= DERIVATIVE_GOAL else "MISSED") + \
+                    f" (<= {DERIVATIVE_GOAL:g} exact)"
+            lines.append(f"{rec['case']:<14} {rec['tau']:>6.0e} {j:>2} {o:>10.3e} "
+                         f"{(f'{p:.2e}' if p else '-'):>9} {(f'{rp:.3g}' if rp else '-'):>8} "
+                         f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7}  {goal}")
     return "\n".join(lines)

@@ -1,0 +1,259 @@
+"""Tuning the output-feedback loop: alpha and the differentiator's L from the plant's bounds.
+
+What a user knows (Levant 2001, condition (2)): ``sigma^(r) = h + g u`` with ``|h| <= C`` and
+``0 < K_m <= g <= K_M`` over the operating region. The rule:
+
+1. **alpha.** ``alpha >= a_r C / K_m``, with ``a_r`` the alpha / C at which the default betas
+   converged from the homogeneous unit sphere (:data:`hosm.studies.gain_search.SUGGESTED_ALPHA`,
+   found with g = 1, C = 1; a larger alpha converges faster from a given state and coarsens the
+   sampled mode). The paper's car uses alpha = 20, 16x this minimum, to converge in about 8 s
+   from sigma(0) = sigma'(0) = -5.
+2. **L.** In the closed loop the differentiated signal is sigma itself, and
+   ``|sigma^(r)| <= C + K_M |alpha| = L_rule``. The differentiator of order ``n = r - 1`` needs
+   ``L >= sup |f^(n+1)| = sup |sigma^(r)|`` (Levant 2003). Suggested: ``L = 2 L_rule``.
+   With the discrete form eq. (4) the law reads sigma..sigma^(r-2) only; use the order
+   ``r - 1`` all the same (``differentiator_order = r - 1``), since no plant bound gives a
+   Lipschitz constant of sigma^(r-1).
+
+The margin, measured (:func:`margin_sweep`, in process, ``hosm_core`` only, the same loop as
+through the FMUs): L / L_rule below about 0.75 diverges on the car (the estimates lose sigma
+when the control switches), about 1 is at the edge (sigma 15x worse than at the best), 1.5 to 4
+is the best plateau, and above about 4 the estimates' own sampling chatter (of order
+``lt_0 L tau`` on ``z_(r-1)``) coarsens the loop. ``python -m hosm.studies.tuning --measure``
+(or ``hosm tune ... --measure car3``) prints the table.
+
+References
+----------
+A. Levant, IEEE TAC 46(9):1447-1451, 2001 (condition (2), the car).
+A. Levant, Int. J. Control 76(9/10):924-941, 2003 (L >= sup |f^(n+1)|; output feedback).
+"""
+import argparse
+import math
+import sys
+from dataclasses import replace
+
+from hosm_core import laws
+from hosm_core.errors import ParameterError
+from hosm_core.validation import as_nonnegative, as_positive
+
+from .gain_search import suggested_alpha
+
+MARGIN = 2.0
+"""The suggested L / L_rule (the middle of the measured plateau, in log scale)."""
+
+MARGIN_RATIOS = (0.5, 0.65, 0.75, 0.85, 1.0, 1.5, 2.0, 3.0, 4.0, 8.0, 16.0)
+
+#: The bounds of the project's plants over their operating region, as a user would state them.
+#: car: sigma''' = h + g u from hosm_core.plants.car_sigma, sampled over one period of the path
+#: with the heading within 0.1 rad of the path's and |theta| <= 0.2 rad (:func:`car_bounds`);
+#: chain: sigma'''' = u - z'''' with |z''''| = |2 sin t - 4 sqrt(2) sin(sqrt(2) t)| <= 2 + 4 sqrt(2).
+PLANTS = {
+    "car3": dict(r=3, C=1.56, Km=19.9, KM=23.3, alpha=20.0),
+    "chain4": dict(r=4, C=2.0 + 4.0 * math.sqrt(2.0), Km=1.0, KM=1.0, alpha=40.0),
+}
+
+
+def car_bounds(v=10.0, l=5.0, amplitude=10.0, wavenumber=0.05, offset=5.0, heading=0.1,
+               theta=0.2, points=200):
+    """(C, K_m, K_M) of the car's sigma''' = h + g u over one period of the path, the heading
+    within ``heading`` rad of the path's and ``|theta| <= theta`` (a grid; a user's estimate)."""
+    from hosm_core.plants import car_sigma
+    hs, gs = [], []
+    period = 2.0 * math.pi / wavenumber
+    for i in range(points):
+        x = period * i / points
+        g1 = amplitude * wavenumber * math.cos(wavenumber * x)
+        for dphi in (-heading, 0.0, heading):
+            for th in (-theta, -theta / 2, 0.0, theta / 2, theta):
+                state = (x, 0.0, math.atan(g1) + dphi, th)
+                h = car_sigma(state, v, l, amplitude, wavenumber, offset, 0.0)[3]
+                g = car_sigma(state, v, l, amplitude, wavenumber, offset, 1.0)[3] - h
+                hs.append(abs(h))
+                gs.append(g)
+    return max(hs), min(gs), max(gs)
+
+
+def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN):
+    """The tuning rule: alpha, the differentiator order and L for a plant's bounds.
+
+    Parameters
+    ----------
+    r : int
+        Relative degree 1..8.
+    C : float
+        ``|h| <= C`` (>= 0), units of sigma / s^r.
+    Km, KM : float
+        ``0 < K_m <= g <= K_M``.
+    alpha : float, optional
+        The control magnitude if already chosen; default ``a_r max(C, 1) / K_m`` (see the module
+        docstring; ``max(C, 1)`` because a_r was found at C = 1).
+    law : int
+        0 nested, 1 quasi-continuous (selects a_r).
+    margin : float
+        L / L_rule, default :data:`MARGIN`.
+
+    Returns
+    -------
+    dict
+        ``alpha``, ``alpha_min`` (= a_r C / K_m), ``order`` (r - 1), ``L_rule``
+        (= C + K_M |alpha|), ``L`` (= margin L_rule), ``margin``.
+    """
+    r = laws.check_order(r)
+    C = as_nonnegative("C", C)
+    Km = as_positive("Km", Km)
+    KM = as_positive("KM", KM)
+    if KM < Km:
+        raise ParameterError(f"KM = {KM!r}: expected KM >= Km = {Km!r}")
+    margin = as_positive("margin", margin)
+    a_r = suggested_alpha(r, law)
+    alpha_min = a_r * C / Km
+    if alpha is None:
+        alpha = a_r * max(C, 1.0) / Km
+    alpha = laws.check_alpha(alpha)
+    L_rule = C + KM * abs(alpha)
+    return dict(r=r, C=C, Km=Km, KM=KM, alpha=alpha, alpha_min=alpha_min, order=max(r - 1, 1),
+                L_rule=L_rule, L=margin * L_rule, margin=margin)
+
+
+def for_plant(name, margin=MARGIN):
+    """:func:`suggest` for one of :data:`PLANTS` with its scenario's alpha."""
+    p = PLANTS[name]
+    return suggest(p["r"], p["C"], p["Km"], p["KM"], alpha=p["alpha"], margin=margin)
+
+
+def output_scenario(name, tau=None, stop=None, window=None, L=None, discretization=None):
+    """The output-only scenario ``<name>-output`` with overrides (in process or FMUs)."""
+    from hosm import scenario as sc
+    sets = []
+    if L is not None:
+        sets.append(f"controller.differentiator_gain={L!r}")
+    if discretization is not None:
+        sets.append(f"controller.discretization={int(discretization)}")
+    if window is not None:
+        sets.append(f"window={window[0]}:{window[1]}")
+    return sc.load(f"{name}-output").with_overrides(tau=tau, stop=stop, sets=sets)
+
+
+def margin_sweep(name, ratios=MARGIN_RATIOS, tau=None, stop=None, window=None,
+                 discretization=None):
+    """sup |sigma^(j)| over the window against L / L_rule, in process.
+
+    Returns a list of (ratio, L, sups) with sups None where the loop failed (non-finite state).
+    """
+    from hosm import scenario as sc
+    rule = for_plant(name)
+    rows = []
+    for q in ratios:
+        L = q * rule["L_rule"]
+        s = output_scenario(name, tau, stop, window, L, discretization)
+        try:
+            res = sc.run_in_process(s)
+            sups = sc.accuracy(res, s)
+            if not all(math.isfinite(v) for v in sups):
+                sups = None
+        except (ValueError, OverflowError, ZeroDivisionError):
+            sups = None
+        rows.append((q, L, sups))
+    return rows
+
+
+def classify(rows, worse=10.0):
+    """Label each row: "not converged" (failed or sup |sigma| > 1e-2 and 100x the best), 'edge'
+    (more than ``worse`` x the best sup |sigma|), 'best' (the smallest), 'coarse' (above the
+    best L and more than 2x the best), or 'good'."""
+    ok = [r for r in rows if r[2] is not None]
+    best = min(ok, key=lambda r: r[2][0]) if ok else None
+    labels = []
+    for q, L, sups in rows:
+        if sups is None or (best and sups[0] > max(1e-2, 100 * best[2][0])):
+            labels.append("not converged")
+        elif (q, L, sups) == best:
+            labels.append("best")
+        elif sups[0] > worse * best[2][0]:
+            labels.append("edge" if q < best[0] else "coarse")
+        elif q > best[0] and sups[0] > 2 * best[2][0]:
+            labels.append("coarse")
+        else:
+            labels.append("good")
+    return labels
+
+
+def format_suggestion(rec):
+    return "\n".join([
+        f"relative degree r = {rec['r']}, |h| <= C = {rec['C']:g}, "
+        f"{rec['Km']:g} <= g <= {rec['KM']:g}",
+        f"alpha       = {rec['alpha']:g}   (minimum a_r C / K_m = {rec['alpha_min']:.3g}; "
+        "larger converges faster)",
+        f"order       = {rec['order']}   (differentiator_order = r - 1, differentiator = 1)",
+        f"L_rule      = C + K_M alpha = {rec['L_rule']:.4g}   (= sup |sigma^(r)| in the loop)",
+        f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain)",
+        "measured margin (L / L_rule): < 0.75 diverges, about 1 at the edge, 1.5..4 best, "
+        "> 4 coarsens (car3; chain4 similar)",
+    ])
+
+
+def format_sweep(name, rows, scenario):
+    labels = classify(rows)
+    j = len(scenario.metrics)
+    head = (f"{name}-output, tau = {scenario.tau:g}, horizon {scenario.stop:g} s, window "
+            f"[{scenario.window[0]:g}, {scenario.window[1]:g}], differentiator order "
+            f"{scenario.parameters['controller'].get('differentiator_order', 0) or 'r-1'}, "
+            f"discretization {scenario.parameters['controller'].get('discretization', 0)}, "
+            "in process")
+    lines = [head, f"{'L/L_rule':>8} {'L':>9}  " + "  ".join(f"{'s^(%d)' % i:>9}" for i in range(j))
+             + "  verdict"]
+    for (q, L, sups), lab in zip(rows, labels):
+        vals = "  ".join(f"{v:>9.2e}" for v in sups) if sups else "  ".join(["      nan"] * j)
+        lines.append(f"{q:>8g} {L:>9.4g}  {vals}  {lab}")
+    return "\n".join(lines)
+
+
+def add_arguments(p):
+    p.add_argument("--r", type=int, help="relative degree")
+    p.add_argument("--C", type=float, help="bound of |h| in sigma^(r) = h + g u")
+    p.add_argument("--Km", type=float, help="lower bound of g > 0")
+    p.add_argument("--KM", type=float, help="upper bound of g")
+    p.add_argument("--alpha", type=float, help="alpha if already chosen")
+    p.add_argument("--margin", type=float, default=MARGIN, help="L / L_rule (default %(default)s)")
+    p.add_argument("--plant", choices=sorted(PLANTS), help="the bounds of a project plant")
+    p.add_argument("--measure", action="append", choices=sorted(PLANTS), metavar="PLANT",
+                   help="also run the margin sweep of car3 or chain4 in process (repeatable)")
+    p.add_argument("--tau", type=float, help="tau of the sweep (default: the scenario's)")
+
+
+def run(args):
+    if args.plant:
+        p = PLANTS[args.plant]
+        rec = suggest(p["r"], p["C"], p["Km"], p["KM"],
+                      alpha=args.alpha if args.alpha is not None else p["alpha"],
+                      margin=args.margin)
+    elif None in (args.r, args.C, args.Km, args.KM):
+        if not args.measure:
+            raise ParameterError("--r, --C, --Km and --KM: expected all four (or --plant "
+                                 f"{'/'.join(sorted(PLANTS))})")
+        rec = None
+    else:
+        rec = suggest(args.r, args.C, args.Km, args.KM, alpha=args.alpha, margin=args.margin)
+    if rec:
+        print(format_suggestion(rec))
+    for name in args.measure or ():
+        rows = margin_sweep(name, tau=args.tau)
+        print()
+        print(format_sweep(name, rows, output_scenario(name, tau=args.tau)))
+    return 0
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m hosm.studies.tuning",
+                                description=__doc__.split("\n")[0])
+    add_arguments(p)
+    args = p.parse_args(argv)
+    try:
+        return run(args)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
