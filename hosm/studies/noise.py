@@ -1,0 +1,88 @@
+"""Closed-loop accuracy under measurement noise: car3-output against eps.
+
+``python -m hosm.studies.noise [--tau 1e-4] [--out docs/figures/noise.png]`` runs car3-output
+(sigma alone fed back, the tuning rule's L) in process with uniform noise of amplitude eps on
+the measured sigma (``plant.noise_amplitude``, seeded SplitMix64, ``plant.noise_seed``), and
+prints sup |sigma^(j)| over the window against eps with the fitted log-log slopes beside
+Levant's (2003) law ``eps^((r-j)/r)`` (r = 3). The same runs go through the FMUs with
+``hosm sweep car3-output --grid plant.noise_amplitude=1e-2,1e-3,1e-4,1e-5``.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+from hosm_core.metrics import loglog_slope
+
+EPS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
+
+
+def noise_table(eps=EPS, tau=1e-4, stop=30.0, seed=1, scenario="car3-output"):
+    """[(eps, [sup |sigma^(j)| over the window])] and the scenario, in process."""
+    from hosm import scenario as sc
+    rows = []
+    for e in eps:
+        s = sc.load(scenario).with_overrides(tau=tau, stop=stop, sets=[
+            f"plant.noise_amplitude={e!r}", f"plant.noise_seed={seed}"])
+        rows.append((e, sc.accuracy(sc.run_in_process(s), s)))
+    return rows, s
+
+
+def slopes(rows):
+    eps = [e for e, _ in rows]
+    return [loglog_slope(eps, [v[j] for _, v in rows]) for j in range(len(rows[0][1]))]
+
+
+def format_noise(rows, s):
+    r = len(s.metrics)
+    lines = [f"{s.name}: tau = {s.tau:g}, horizon {s.stop:g} s, window [{s.window[0]:g}, "
+             f"{s.window[1]:g}], L = {s.parameters['controller']['differentiator_gain']:g}, "
+             f"discretization {s.parameters['controller']['discretization']}, uniform noise "
+             f"on sigma, seed {s.parameters['plant']['noise_seed']}, in process",
+             f"{'eps':>8}  " + "  ".join(f"{'s^(%d)' % j:>9}" for j in range(r))]
+    for e, v in rows:
+        lines.append(f"{e:>8.0e}  " + "  ".join(f"{x:>9.2e}" for x in v))
+    fit = slopes(rows)
+    lines.append(f"{'slope':>8}  " + "  ".join(f"{x:>9.2f}" for x in fit))
+    lines.append(f"{'Levant':>8}  " + "  ".join(f"{(r - j) / r:>9.2f}" for j in range(r)))
+    return "\n".join(lines)
+
+
+def figure(rows, s, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    eps = [e for e, _ in rows]
+    r = len(s.metrics)
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for j in range(r):
+        ys = [v[j] for _, v in rows]
+        ax.loglog(eps, ys, "o-", label=f"sup |sigma^({j})|")
+        ax.loglog(eps, [ys[0] * (e / eps[0]) ** ((r - j) / r) for e in eps], "k:", lw=0.8)
+    ax.set_xlabel("noise amplitude eps")
+    ax.set_ylabel(f"sup over [{s.window[0]:g}, {s.window[1]:g}] s")
+    ax.set_title(f"{s.name}, tau = {s.tau:g}; dotted: eps^((r-j)/r)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m hosm.studies.noise",
+                                description=__doc__.split("\n")[0])
+    p.add_argument("--tau", type=float, default=1e-4)
+    p.add_argument("--stop", type=float, default=30.0)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--out", default="docs/figures/noise.png")
+    a = p.parse_args(argv)
+    rows, s = noise_table(tau=a.tau, stop=a.stop, seed=a.seed)
+    print(format_noise(rows, s))
+    print(f"wrote {figure(rows, s, a.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""The tuning rule (hosm.studies.tuning): L = 2 (C + K_M alpha) keeps the output-feedback loop
+converged where L well below C + K_M alpha loses it, on the car, the chain and a third-order
+plant the rule was not fitted on."""
+import math
+
+import pytest
+
+from hosm.studies import tuning
+from hosm_core.closed_loop import simulate
+from hosm_core.components import ControllerCore
+from hosm_core.metrics import sup_abs
+from hosm_core.plants import car_sigma  # noqa: F401  (the car's bounds come from it)
+
+
+def test_rule_formula_and_bad_input():
+    rec = tuning.suggest(3, C=0.5, Km=1.0, KM=3.0, alpha=6.0)
+    assert rec["L_rule"] == 0.5 + 3.0 * 6.0 and rec["L"] == 2 * rec["L_rule"]
+    assert rec["order"] == 2 and rec["alpha"] == 6.0 and rec["alpha_min"] == 5.0
+    assert tuning.suggest(3, C=0.5, Km=1.0, KM=3.0)["alpha"] == 10.0  # a_3 max(C, 1) / K_m
+    with pytest.raises(ValueError, match="KM = 0.5: expected KM >= Km = 1.0"):
+        tuning.suggest(3, C=1.0, Km=1.0, KM=0.5)
+    with pytest.raises(ValueError, match="Km = 0.0: expected a finite number > 0"):
+        tuning.suggest(3, C=1.0, Km=0.0, KM=1.0)
+
+
+def test_car_bounds_are_those_stated():
+    C, km, kM = tuning.car_bounds()
+    p = tuning.PLANTS["car3"]
+    assert C == pytest.approx(p["C"], abs=0.01)
+    assert km == pytest.approx(p["Km"], abs=0.05) and kM == pytest.approx(p["KM"], abs=0.05)
+
+
+@pytest.mark.integration
+def test_rule_on_the_car():
+    rows = dict((q, s) for q, _, s in tuning.margin_sweep("car3", ratios=(0.5, 2.0)))
+    assert rows[0.5] is None or rows[0.5][0] > 1.0          # half the rule: the loop is lost
+    assert rows[2.0][0] < 3.6e-3 / 10                       # the rule: 10x below the paper
+
+
+@pytest.mark.integration
+def test_rule_on_the_chain():
+    rows = dict((q, s) for q, _, s in tuning.margin_sweep("chain4", ratios=(0.5, 2.0), tau=1e-3,
+                                                          stop=20.0, window=(15.0, 20.0)))
+    assert rows[2.0][0] < 1e-3                              # converged (1.2e-4 measured)
+    assert rows[0.5] is None or rows[0.5][0] > 1000 * rows[2.0][0]  # lost
+
+
+class ThirdOrderPlant:
+    """x''' = h(t) + g(x) u, sigma = x, with g = 2 + sin(x) in [1, 3] and h = 0.5 cos(2 t)
+    (|h| <= 0.5): not a plant the rule was fitted on. Classical RK4 with u held, 4 sub-steps."""
+
+    PARAMETERS = {}
+    INPUTS = ("u",)
+    OUTPUTS = ("sigma", "sigma_d1", "sigma_d2")
+
+    def __init__(self):
+        self.x = (1.0, 0.0, 0.0)
+
+    def _rhs(self, t, x, u):
+        return (x[1], x[2], 0.5 * math.cos(2.0 * t) + (2.0 + math.sin(x[0])) * u)
+
+    def outputs(self):
+        return dict(zip(self.OUTPUTS, self.x))
+
+    def do_step(self, t, tau, inputs):
+        u, h, x = inputs["u"], tau / 4, self.x
+        for i in range(4):
+            s = t + i * h
+            k1 = self._rhs(s, x, u)
+            k2 = self._rhs(s + h / 2, [a + h / 2 * b for a, b in zip(x, k1)], u)
+            k3 = self._rhs(s + h / 2, [a + h / 2 * b for a, b in zip(x, k2)], u)
+            k4 = self._rhs(s + h, [a + h * b for a, b in zip(x, k3)], u)
+            x = tuple(a + h / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4))
+        self.x = x
+        return self.outputs()
+
+
+def third_order_loop(L, alpha, tau=1e-3, stop=30.0):
+    comps = {"controller": ControllerCore(r=3, alpha=alpha, differentiator=1,
+                                          differentiator_order=2, differentiator_gain=L),
+             "plant": ThirdOrderPlant()}
+    conns = [("plant", "sigma", "controller", "sigma"), ("controller", "u", "plant", "u")]
+    try:
+        res = simulate(comps, conns, tau, stop, record=[("plant", "sigma"), ("plant", "sigma_d1")])
+    except ValueError:
+        return math.inf
+    return sup_abs(res["time"], res["plant.sigma"], (25.0, 30.0))
+
+
+@pytest.mark.integration
+def test_rule_on_a_third_order_plant_it_was_not_fitted_on():
+    rec = tuning.suggest(3, C=0.5, Km=1.0, KM=3.0)   # alpha = 10, L_rule = 30.5, L = 61
+    good = third_order_loop(rec["L"], rec["alpha"])
+    lost = third_order_loop(0.5 * rec["L_rule"], rec["alpha"])
+    # measured: 1.3e-5 at L = 2 L_rule (4.9e-6 at L_rule, 1.1e-5 at 4 L_rule); 64 at L_rule / 2
+    assert good < 1e-4, good
+    assert not lost < 100 * good, (lost, good)
