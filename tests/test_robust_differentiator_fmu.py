@@ -2,7 +2,6 @@
 built FMU run by fmpy (integration), with the helpers of tests/test_fmu_slaves.py and
 tests/test_fmu_integration.py."""
 import math
-import re
 
 import numpy as np
 import pytest
@@ -98,16 +97,13 @@ def test_non_finite_input_fails_the_step_with_one_line(value):
 
 # --- fast tier: the slave class -------------------------------------------------------------------
 
-def test_variables_and_readme_table():
+def test_variables_mirror_the_interface_table():
+    # the README's table is generated from the same table (tests/test_interface.py checks it)
     s = fast.slave_class(MODEL)(instance_name="x", resources=str(fast.FMU_SRC))
     cls = COMPONENTS[MODEL]
     assert [v.name for v in s.vars.values()] == list(cls.PARAMETERS) + list(cls.INPUTS) + list(cls.OUTPUTS)
     s.to_xml()
-    text = (fast.FMU_SRC / MODEL / "README.md").read_text()
-    rows = re.findall(r"^\| `(\w+)` \| (\w+) \| (\w+) \| (\w+) \| ([^|]+) \|", text, re.M)
-    expected = [(v.name, v.causality.name, v.variability.name, type(v).__name__, repr(v.start))
-                for v in s.vars.values()]
-    assert [(n, c, va, ty, d.strip()) for n, c, va, ty, d in rows] == expected
+    assert [var.start for var in s.vars.values() if var.name in cls.OUTPUTS] == [0.0] * 8
 
 
 def test_slave_equals_the_core_bitwise_and_restores_its_state():
