@@ -25,7 +25,7 @@ def one_line_error(rc, err, pattern):
 
 
 @pytest.mark.parametrize("args, pattern", [
-    (["run", "car9"], r"unknown scenario 'car9': expected one of car3, car4, chain4"),
+    (["run", "car9"], r"unknown scenario 'car9': expected one of car3, car3-output, car4, chain4, chain4-output"),
     (["run", "chain4", "--set", "controller.gain=2"],
      r"unknown parameter 'gain' of controller \(HosmController\): expected one of alpha"),
     (["run", "chain4", "--set", "brake.alpha=2"], r"unknown instance 'brake'"),
