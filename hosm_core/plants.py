@@ -116,7 +116,8 @@ class KinematicCar:
             tau = as_positive("tau", tau)
         self.u = u
         self.x = car_step(self.x, u, tau, self.v, self.l, self.solver, self.substeps)
-        if not all(math.isfinite(q) for q in self.x):
+        x, y, phi, theta = self.x
+        if x * 0.0 + y * 0.0 + phi * 0.0 + theta * 0.0 != 0.0:  # NaN iff one is not finite
             raise ParameterError(f"car state became non-finite ({self.x}) with u = {u}")
 
     def sigma(self):
