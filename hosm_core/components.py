@@ -232,9 +232,8 @@ class DifferentiatorCore:
         q = _with_defaults("differentiator", self.PARAMETERS, params)
         order = as_int("order", q["order"], 1, MAX_DERIVATIVES)
         gain = as_positive("L", q["L"])
-        codes = tuple(c for c in (diff.EULER, diff.TAYLOR, getattr(diff, "IMPLICIT", None))
-                      if c is not None)
-        disc = as_choice("discretization", q["discretization"], codes)
+        disc = as_choice("discretization", q["discretization"],
+                         (diff.EULER, diff.TAYLOR, diff.IMPLICIT))
         self.differentiator = diff.RobustExactDifferentiator(order, gain, disc)
         self.order = order
         self.reset()

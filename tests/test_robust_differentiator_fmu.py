@@ -68,7 +68,7 @@ BAD = [
     (dict(order=8), "order = 8: expected an integer in 1..7"),
     (dict(L=0.0), "L = 0.0: expected a finite number > 0"),
     (dict(L=-1.0), "L = -1.0: expected a finite number > 0"),
-    (dict(discretization=5), "discretization = 5: expected one of 0, 1"),
+    (dict(discretization=5), "discretization = 5: expected one of 0, 1, 2"),
 ]
 
 
