@@ -34,7 +34,7 @@ def main():
     plan = sweep.plan("chain4", grid=[f"tau={args.taus}"])
     report = sweep.run_sweep(plan, args.out, workers=args.workers, build_dir=args.build_dir,
                              resume=True, quiet=True)
-    rows = report.ordered()          # one dict per point, in the plan's order
+    rows = [report.rows[p.id] for p in plan.points]     # one dict per point (a results row)
     failed = [r for r in rows if r["status"] != "ok"]
     if failed:
         raise SystemExit(f"{len(failed)} points failed, e.g. {failed[0]['message']}")

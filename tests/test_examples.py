@@ -41,3 +41,67 @@ def test_car3_in_plain_fmpy_reproduces_the_paper_row(fmu_dir, tmp_path):
     master = sc.accuracy(sc.run_fmus(s, fmu_dir), s)
     assert [float(f"{m:.3g}") for m in master] == ours
     assert (tmp_path / "car3_sigma.png").stat().st_size > 10_000
+
+
+def test_own_plant_is_tracked_from_sigma_alone_at_two_taus(fmu_dir, tmp_path):
+    from hosm.studies.gain_search import suggested_alpha
+    out = run_example("own_plant_dc_motor.py", "--build-dir", str(fmu_dir), "--stop", "4",
+                      "--taus", "1e-3,1e-4", "--out", str(tmp_path / "own"), cwd=tmp_path)
+    # the tuning printed is the project's rule on the printed bounds
+    C, Km, KM = (float(x) for x in re.search(
+        r"\|h\| <= C = ([-+0-9.eE]+), ([-+0-9.eE]+) <= g <= ([-+0-9.eE]+)", out).groups())
+    assert re.search(r"^r = 2;", out, re.M)
+    [alpha], [L] = figures(out, "alpha ="), figures(out, "alpha) =")
+    assert alpha == pytest.approx(suggested_alpha(2) * C / Km, rel=1e-3)
+    assert L == pytest.approx(2 * (C + KM * alpha), rel=1e-3)
+    sigma, sigma_d1 = figures(out, "|sigma|"), figures(out, "|sigma'|")
+    assert len(sigma) == len(sigma_d1) == 2
+    # tau = 1e-3, then 1e-4, sup over [2, 4] s (converged at about 1.3 s)
+    assert sigma[0] < 1e-2 and sigma[1] < 1e-4, sigma
+    assert sigma_d1[0] < 2.0 and sigma_d1[1] < 0.2, sigma_d1
+    # Levant's accuracy law tau^(r - j), fitted over the two taus
+    s0, s1 = (float(x) for x in re.search(
+        r"against tau: sigma ([-+0-9.eE]+) \(r = 2\), sigma' ([-+0-9.eE]+)", out).groups())
+    assert abs(s0 - 2) < 0.3 and abs(s1 - 1) < 0.3, (s0, s1)
+    # the run stayed in the operating region the bounds were computed for (|theta'| <= 2)
+    assert all(w <= 2.0 for w in figures(out, "over the run"))
+    assert (tmp_path / "own" / "DcMotorArm.fmu").is_file()
+    assert (tmp_path / "own" / "own_plant.png").stat().st_size > 10_000
+
+
+def test_differentiator_on_a_noisy_signal(fmu_dir, tmp_path):
+    out = run_example("differentiator_on_a_signal.py", "--fmu",
+                      str(fmu_dir / "RobustDifferentiator.fmu"), "--stop", "10",
+                      "--eps", "0,1e-3", cwd=tmp_path)
+    err = {}
+    for m in re.finditer(r"(\w+)\s+\(discretization (\d)\), eps ([-+0-9.eE]+): (.*)", out):
+        err[m.group(1), float(m.group(3))] = [float(x) for x in re.findall(
+            r"\|z_\d - f\^\(\d\)\| ([-+0-9.eE]+)", m.group(4))]
+    assert len(err) == 6 and all(len(v) == 3 for v in err.values()), out
+    # no noise: Taylor removes Euler's O(tau) bias on z_1 (about tau/2 |f''| = 1.3e-3)
+    assert 1e-3 < err["Euler", 0.0][1] < 2e-3
+    assert err["Taylor", 0.0][1] < err["Euler", 0.0][1] / 10
+    assert max(err["Euler", 0.0][0], err["Taylor", 0.0][0]) < 1e-6
+    # eps = 1e-3: every scheme within a small factor of the noise law's scale
+    # L^(i/3) eps^((3-i)/3) (its error is noise, not discretization)
+    scale = [5.0 ** (i / 3) * 1e-3 ** ((3 - i) / 3) for i in range(3)]
+    assert figures(out, "scale_0") == [float(f"{scale[0]:.3g}")]
+    for name in ("Euler", "Taylor", "implicit"):
+        for e, s in zip(err[name, 1e-3], scale):
+            assert 0.5 * s < e < 4 * s, (name, e, s)
+    assert (tmp_path / "differentiator_signal.png").stat().st_size > 10_000
+
+
+def test_sweep_from_a_script_gives_levants_slopes(fmu_dir, tmp_path):
+    import numpy as np
+    out = run_example("sweep_to_numpy.py", "--build-dir", str(fmu_dir), "--workers", "2",
+                      "--out", str(tmp_path / "sw"), cwd=tmp_path)
+    fits = re.findall(r"sigma\^\((\d)\): slope ([-+0-9.eE]+)\s+tau_slopes ([-+0-9.eE]+)\s+"
+                      r"Levant r - j = (\d)", out)
+    assert [int(j) for j, *_ in fits] == [0, 1, 2, 3]
+    for j, numpy_slope, project_slope, expected in fits:
+        assert numpy_slope == project_slope       # the array holds the sweep's figures
+        assert abs(float(numpy_slope) - int(expected)) <= 0.5, (j, numpy_slope)
+    table = np.loadtxt(tmp_path / "sw" / "table.csv", delimiter=",")
+    assert table.shape == (3, 5) and list(table[:, 0]) == [2.5e-3, 5e-3, 1e-2]
+    assert (tmp_path / "sw" / "slopes.png").stat().st_size > 10_000
