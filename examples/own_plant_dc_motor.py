@@ -18,6 +18,7 @@ tracking theta_ref(t) = sin t from theta(0) = 0.5 rad at rest: sigma = theta - t
 import builtins
 import math
 
+import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 # pythonfmu 0.7.0 re-executes an FMU script at every instantiation and then releases a
@@ -51,24 +52,24 @@ class DcMotorArm(Fmi2Slave):
         self.theta, self.omega = self.theta0, 0.0
         self.publish(0.0)
 
-    def rhs(self, t, theta, omega):
+    def rhs(self, t, x):
+        theta, omega = x
         torque = self.K / self.R * (self.u - self.K * omega) - self.b * omega
-        return omega, (torque - self.Mgl * math.sin(theta) - self.d0 * math.sin(2 * t)) / self.J
+        return np.array([omega, (torque - self.Mgl * math.sin(theta)
+                                 - self.d0 * math.sin(2 * t)) / self.J])
 
     def publish(self, t):
         self.sigma, self.sigma_d1 = self.theta - math.sin(t), self.omega - math.cos(t)
 
     def do_step(self, current_time, step_size):
-        h, x = step_size / 4, (self.theta, self.omega)
+        h, x = step_size / 4, np.array([self.theta, self.omega])
         for i in range(4):
             t = current_time + i * h
-            k1 = self.rhs(t, *x)
-            k2 = self.rhs(t + h / 2, *(a + h / 2 * k for a, k in zip(x, k1)))
-            k3 = self.rhs(t + h / 2, *(a + h / 2 * k for a, k in zip(x, k2)))
-            k4 = self.rhs(t + h, *(a + h * k for a, k in zip(x, k3)))
-            x = tuple(a + h / 6 * (p + 2 * q + 2 * s + v)
-                      for a, p, q, s, v in zip(x, k1, k2, k3, k4))
-        self.theta, self.omega = x
+            k1 = self.rhs(t, x)
+            k2 = self.rhs(t + h / 2, x + h / 2 * k1)
+            k3 = self.rhs(t + h / 2, x + h / 2 * k2)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + self.rhs(t + h, x + h * k3))
+        self.theta, self.omega = float(x[0]), float(x[1])
         self.publish(current_time + step_size)
         return True
 
@@ -89,40 +90,38 @@ def tuning():
 def run(build_dir, plant_fmu, tau, stop, rec):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
-    fmus, refs = [], []
-    for path, params in ((f"{build_dir}/HosmController.fmu",
-                          dict(r=rec["r"], alpha=rec["alpha"], derivative_source=0,
-                               differentiator=1, differentiator_order=rec["order"],
-                               differentiator_gain=rec["L"])),
-                         (plant_fmu, {})):
-        md = read_model_description(path)
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), instanceName=md.modelName,
-                        modelIdentifier=md.coSimulation.modelIdentifier)
-        fmu.instantiate()
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        for name, value in params.items():     # r and differentiator* are Integers
-            (fmu.setInteger if isinstance(value, int) else fmu.setReal)([vr[name]], [value])
-        fmu.exitInitializationMode()
-        fmus.append(fmu)
-        refs.append(vr)
-    (ctrl, plant), (cv, pv) = fmus, refs
-    outs = [pv[n] for n in ("sigma", "sigma_d1", "omega")]
-    n = round(stop / tau)
-    trace = []                                  # t, sigma, sigma', omega after each step
+    controller = dict(r=rec["r"], alpha=rec["alpha"], derivative_source=0, differentiator=1,
+                      differentiator_order=rec["order"], differentiator_gain=rec["L"])
+    fmus, refs, trace = [], [], []     # trace: t, sigma, sigma', theta' after each step
     try:
+        for path, params in ((f"{build_dir}/HosmController.fmu", controller), (plant_fmu, {})):
+            md = read_model_description(path)
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+                            instanceName=md.modelName,
+                            modelIdentifier=md.coSimulation.modelIdentifier)
+            fmu.instantiate()
+            fmus.append(fmu)
+            vr = {v.name: v.valueReference for v in md.modelVariables}
+            refs.append(vr)
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            for name, value in params.items():     # r and differentiator* are Integers
+                (fmu.setInteger if isinstance(value, int) else fmu.setReal)([vr[name]], [value])
+            fmu.exitInitializationMode()
+        (ctrl, plant), (cv, pv) = fmus, refs
+        outs = [pv[n] for n in ("sigma", "sigma_d1", "omega")]
         s = plant.getReal(outs)
-        for i in range(n):
+        for i in range(round(stop / tau)):
             ctrl.setReal([cv["sigma"]], [s[0]])     # sigma alone: no derivatives measured
-            ctrl.doStep(i * tau, tau)
+            ctrl.doStep(i * tau, tau)               # controller first: no extra delay
             plant.setReal([pv["u"]], ctrl.getReal([cv["u"]]))
             plant.doStep(i * tau, tau)
             s = plant.getReal(outs)
             trace.append(((i + 1) * tau, *s))
-    finally:
         for fmu in fmus:
             fmu.terminate()
+    finally:
+        for fmu in fmus:
             fmu.freeInstance()
     return trace
 
@@ -136,7 +135,6 @@ def main():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--taus", default="1e-3,1e-4", help="comma-separated steps [s]")
@@ -145,8 +143,10 @@ def main():
     ap.add_argument("--out", default="own_plant", help="for DcMotorArm.fmu and the figure")
     args = ap.parse_args()
     out = Path(args.out)
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", __file__, "-d", str(out)],
-                   check=True, capture_output=True)
+    built = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", __file__, "-d",
+                            str(out)], capture_output=True, text=True)
+    if built.returncode:
+        raise SystemExit(f"pythonfmu build failed:\n{built.stdout}{built.stderr}")
     rec = tuning()
     print(f"r = {rec['r']}; sigma'' = h + g u with |h| <= C = {rec['C']:.3g}, "
           f"{rec['Km']:.3g} <= g <= {rec['KM']:.3g}, for |theta'| <= {W:g} rad/s")
