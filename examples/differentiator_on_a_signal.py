@@ -5,8 +5,8 @@ Run after `hosm build` (which writes build/RobustDifferentiator.fmu):
     python examples/differentiator_on_a_signal.py [--tau 1e-3] [--stop 20] [--eps 0,1e-3]
 
 The signal is f(t) = sin t + 0.5 sin 2t plus uniform noise in [-eps, eps] (numpy seed 1),
-sampled every tau, for each eps. The FMU (order n = 2, L = 5 >= sup |f'''|) estimates f, f', f''. It runs
-three times, once per discretization (0 explicit Euler, 1 Livne-Levant Taylor, 2 implicit),
+sampled every tau, for each eps. The FMU (order n = 2, L = 5 >= sup |f'''|) estimates f, f',
+f''. It runs once per discretization (0 explicit Euler, 1 Livne-Levant Taylor, 2 implicit),
 and the script prints sup |z_i - f^(i)| over the second half of the horizon beside the noise
 law's scale L^(i/(n+1)) eps^((n+1-i)/(n+1)) (Levant 2003: the error is mu_i times it), then
 writes differentiator_signal.png (the estimates of f' and f'' against the true ones).
