@@ -27,8 +27,15 @@ from .controller import SlidingController
 from .errors import MeasurementError, ParameterError
 from .interface import Interface
 from .noise import UniformNoise
-from .plants import IntegratorChain, KinematicCar
-from .validation import as_choice, as_int, as_nonnegative, as_positive, as_real
+from .plants import IntegratorChain, KinematicCar, car_sigma
+from .validation import (
+    as_choice,
+    as_int,
+    as_nonnegative,
+    as_positive,
+    as_real,
+    finite_measurement,
+)
 
 MAX_DERIVATIVES = 7
 _INF = math.inf
@@ -108,6 +115,7 @@ class ControllerCore:
                     lam0, mu0 = diff.first_order_gains(gain)
                     stages.append((lam or lam0, mu or mu0))
                 self.differentiator = diff.CascadeDifferentiator(stages, disc)
+        self._cascade = isinstance(self.differentiator, diff.CascadeDifferentiator)
         self.reset()
 
     def reset(self):
@@ -123,26 +131,29 @@ class ControllerCore:
         """Read the sample at ``t`` and publish the control held over [t, t + tau).
 
         The boundary: ``tau`` and the measurements are checked here, once per step; the
-        differentiator and the law run on trusted floats."""
+        differentiator (its ``advance``) and the law (:meth:`SlidingController.step`) run on
+        trusted floats."""
         if tau.__class__ is not float or not 0.0 < tau < _INF:
             tau = as_positive("step size", tau)
-        sigma = _measurement("sigma", inputs["sigma"], t)
+        sigma = inputs["sigma"]
+        if sigma.__class__ is not float or sigma - sigma != 0.0:  # NaN for NaN and +-inf
+            sigma = _measurement("sigma", sigma, t)
+        differentiator = self.differentiator
         if self.derivative_source == MEASURED:
             d = [sigma]
             for name in _MEASURED[1:self.used]:
                 d.append(_measurement(name, inputs[name], t))
-        elif self.differentiator is not None:
-            est = self.differentiator.update(sigma, tau)
-            d = [sigma, *est[1:]]
+        elif differentiator is None:
+            d = (sigma,)
+        elif self._cascade:  # the cascade returns (f, v_1, ..., v_k): f is sigma itself
+            d = differentiator.advance(sigma, tau)
         else:
-            d = [sigma]
-        enabled = t + 1e-9 * tau >= self.t_enable
-        u, phi = self.controller.step(d, tau, enabled)
+            d = (sigma, *differentiator.advance(sigma, tau)[1:])
+        u, phi = self.controller.step(d, tau, t + 1e-9 * tau >= self.t_enable)
         out = self._out
         out["u"] = u
         out["phi"] = phi
-        for name, v in zip(_ESTIMATES, d):  # the unused estimates stay 0 (set by reset)
-            out[name] = v
+        out.update(zip(_ESTIMATES, d))  # the unused estimates stay 0 (set by reset)
         return out
 
 
@@ -171,18 +182,41 @@ class CarCore:
     def reset(self):
         self.car.reset()
         self.noise.reset()
+        self._noisy = self.noise.amplitude != 0.0
         self._n = self.noise.draw()  # the noise on the sample published at t = 0
+        self._out = {name: 0.0 for name in self.OUTPUTS}
+        self._publish(self.car.x)
+
+    def _publish(self, state):
+        """Write the outputs of ``state`` (and the car's last u) into the output dict."""
+        car = self.car
+        amplitude, wavenumber, offset = car.path
+        s0, s1, s2, s3 = car_sigma(state, car.v, car.l, amplitude, wavenumber, offset, car.u)
+        out = self._out
+        out["x"], out["y"], out["phi"], out["theta"] = state
+        out["sigma"] = s0
+        out["sigma_measured"] = s0 + self._n
+        out["sigma_d1"] = s1
+        out["sigma_d2"] = s2
+        out["sigma_d3"] = s3
+        return out
 
     def outputs(self):
-        x, y, phi, theta = self.car.x
-        s = self.car.sigma()
-        return dict(x=x, y=y, phi=phi, theta=theta, sigma=s[0], sigma_measured=s[0] + self._n,
-                    sigma_d1=s[1], sigma_d2=s[2], sigma_d3=s[3])
+        return dict(self._out)
 
     def do_step(self, t, tau, inputs):
-        self.car.step(inputs["u"], tau)
-        self._n = self.noise.draw()
-        return self.outputs()
+        """Advance over [t, t + tau) with ``u`` held and publish the outputs at t + tau.
+
+        The boundary: ``u`` and ``tau`` are checked here, once per step."""
+        u = inputs["u"]
+        if u.__class__ is not float or u - u != 0.0:  # plain finite floats pass at once
+            u = finite_measurement("u", u)
+        if tau.__class__ is not float or not 0.0 < tau < _INF:
+            tau = as_positive("tau", tau)
+        state = self.car.advance(u, tau)
+        if self._noisy:
+            self._n = self.noise.draw()
+        return self._publish(state)
 
 
 class ChainCore:
@@ -207,19 +241,35 @@ class ChainCore:
     def reset(self):
         self.chain.reset()
         self.noise.reset()
+        self._noisy = self.noise.amplitude != 0.0
         self._n = self.noise.draw()  # the noise on the sample published at t = 0
+        self._out = {name: 0.0 for name in self.OUTPUTS}  # sigma_d{j}, j >= n, stay 0
+        self._publish()
 
-    def outputs(self):
+    def _publish(self):
         s = self.chain.sigma()
-        out = {"sigma": s[0], "sigma_measured": s[0] + self._n}
-        for j in range(1, MAX_DERIVATIVES + 1):
-            out[f"sigma_d{j}"] = s[j] if j < len(s) else 0.0
+        out = self._out
+        out["sigma"] = s[0]
+        out["sigma_measured"] = s[0] + self._n
+        out.update(zip(_MEASURED[1:], s[1:]))
         return out
 
+    def outputs(self):
+        return dict(self._out)
+
     def do_step(self, t, tau, inputs):
-        self.chain.step(inputs["u"], tau, t)
-        self._n = self.noise.draw()
-        return self.outputs()
+        """Advance over [t, t + tau) with ``u`` held and publish the outputs at t + tau.
+
+        The boundary: ``u`` and ``tau`` are checked here, once per step."""
+        u = inputs["u"]
+        if u.__class__ is not float or u - u != 0.0:  # plain finite floats pass at once
+            u = finite_measurement("u", u)
+        if tau.__class__ is not float or not 0.0 < tau < _INF:
+            tau = as_positive("tau", tau)
+        self.chain.advance(u, tau, t)
+        if self._noisy:
+            self._n = self.noise.draw()
+        return self._publish()
 
 
 class DifferentiatorCore:

@@ -70,6 +70,10 @@ class SlidingController:
         self._weights = tuple(self.time_scale ** -j for j in range(self.r))
         self._unscaled = all(w == 1.0 for w in self._weights)
         self._needed = self.needed_derivatives
+        # the common case, decided once: the continuous nested law, lambda = 1, no eq. (4),
+        # no control integrators (then step() is one call of nested_law)
+        self._plain_nested = (self.law == laws.NESTED and self._unscaled
+                              and not self.discrete and not self.control_integrators)
         self.reset()
 
     @property
@@ -160,6 +164,9 @@ class SlidingController:
     def step(self, d, tau, enabled=True):
         """:meth:`update` on trusted arguments (finite floats, tau > 0): the per-sample
         path of the component, which checks its inputs once per step."""
+        if self._plain_nested:  # law_output and integrate reduced to what they do here
+            w, phi = laws.nested_law(d[:self._needed], self._magnitude, self.beta, self.p)
+            return (w if enabled else 0.0), phi
         w, phi = self.law_output(d, tau)
         if not enabled:
             w = 0.0

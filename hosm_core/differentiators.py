@@ -553,6 +553,15 @@ class RobustExactDifferentiator:
             If ``tau`` is not a finite number ``> 0`` (the state is left unchanged).
         """
         f, tau = _check_sample(f, tau)
+        return self.advance(f, tau)
+
+    def advance(self, f, tau):
+        """:meth:`update` on trusted arguments: ``f`` a finite float, ``tau`` a float > 0.
+
+        The per-sample path of a component that has checked its inputs once at its own
+        boundary (:class:`hosm_core.components.ControllerCore`). Same arithmetic as
+        :meth:`update`, which calls it after the checks.
+        """
         if self.discretization == IMPLICIT:
             if tau != self._h:
                 self._check_implicit_step(tau)
@@ -571,7 +580,8 @@ class RobustExactDifferentiator:
             z = [f] + [0.0] * self.order
             self._initialised = True
         out = tuple(z)
-        self._z = nonrecursive_step(z, f, tau, self._k, self._taylor(tau))
+        self._z = nonrecursive_step(z, f, tau, self._k,
+                                    self._c if tau == self._tau else self._taylor(tau))
         return out
 
     @property
@@ -681,19 +691,34 @@ class CascadeDifferentiator:
             As :meth:`RobustExactDifferentiator.update`; the state is left unchanged.
         """
         f, tau = _check_sample(f, tau)
+        return self.advance(f, tau)
+
+    def advance(self, f, tau):
+        """:meth:`update` on trusted arguments: ``f`` a finite float, ``tau`` a float > 0.
+
+        The per-sample path of a component that has checked its inputs once at its own
+        boundary; :meth:`update` calls it after the checks. Each stage is one
+        :func:`first_order_step`.
+        """
+        if not self._initialised:  # each z_j starts at its input, z1_j at 0
+            z = self._z
+            x = f
+            out = [f]
+            i = 0
+            for lam, mu in self.gains:
+                x, z[i], z[i + 1] = first_order_step(x, 0.0, x, tau, lam, mu)
+                out.append(x)
+                i += 2
+            self._initialised = True
+            return tuple(out)
         z = self._z
-        init = not self._initialised
-        new = [0.0] * len(z)
-        out = [f]
         x = f
-        for j, (lam, mu) in enumerate(self.gains):
-            if init:
-                x, new[2 * j], new[2 * j + 1] = first_order_step(x, 0.0, x, tau, lam, mu)
-            else:
-                x, new[2 * j], new[2 * j + 1] = first_order_step(z[2 * j], z[2 * j + 1], x, tau, lam, mu)
+        out = [f]
+        i = 0
+        for lam, mu in self.gains:
+            x, z[i], z[i + 1] = first_order_step(z[i], z[i + 1], x, tau, lam, mu)
             out.append(x)
-        self._z = new
-        self._initialised = True
+            i += 2
         return tuple(out)
 
     @property

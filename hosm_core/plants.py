@@ -114,11 +114,18 @@ class KinematicCar:
             u = finite_measurement("u", u)
         if tau.__class__ is not float or not 0.0 < tau < math.inf:
             tau = as_positive("tau", tau)
+        self.advance(u, tau)
+
+    def advance(self, u, tau):
+        """:meth:`step` on trusted arguments (``u`` a finite float, ``tau`` a float > 0): the
+        per-step path of :class:`hosm_core.components.CarCore`, which checks them once.
+        Returns the new state; raises if it is not finite."""
         self.u = u
-        self.x = car_step(self.x, u, tau, self.v, self.l, self.solver, self.substeps)
-        x, y, phi, theta = self.x
+        self.x = s = car_step(self.x, u, tau, self.v, self.l, self.solver, self.substeps)
+        x, y, phi, theta = s
         if x * 0.0 + y * 0.0 + phi * 0.0 + theta * 0.0 != 0.0:  # NaN iff one is not finite
-            raise ParameterError(f"car state became non-finite ({self.x}) with u = {u}")
+            raise ParameterError(f"car state became non-finite ({s}) with u = {u}")
+        return s
 
     def sigma(self):
         """sigma and its first three derivatives at the current state (the third with the last u)."""
@@ -199,6 +206,11 @@ class IntegratorChain:
         """Advance over [t, t + tau] with u held (t defaults to the internal time)."""
         u = finite_measurement("u", u)
         tau = as_positive("tau", tau)
+        self.advance(u, tau, t)
+
+    def advance(self, u, tau, t=None):
+        """:meth:`step` on trusted arguments (``u`` a finite float, ``tau`` a float > 0): the
+        per-step path of :class:`hosm_core.components.ChainCore`, which checks them once."""
         if self.d_freq == 0.0:
             u = u + self.d_amp
         self.y = chain_step(self.y, u, tau)
