@@ -78,7 +78,9 @@ def couple(units, times, ordering="gauss-seidel", initial_transfer=True, after_s
     ----------
     units : sequence of (pull, step)
         In stepping order. ``pull()`` copies the unit's inputs from the current outputs of
-        the units it is connected to; ``step(t, h)`` advances it from t to t + h.
+        the units it is connected to; ``step(t, h)`` advances it from t to t + h. In
+        Gauss-Seidel order with the initial transfer, every ``pull`` may be None: then each
+        ``step`` pulls its own inputs first (the same schedule, one call less per unit).
     times : iterable of (t, h)
         The communication points and steps (the time convention: :func:`hosm_times`, or a
         tool's own arithmetic).
@@ -95,27 +97,58 @@ def couple(units, times, ordering="gauss-seidel", initial_transfer=True, after_s
     int
         The number of steps taken.
     """
+    units = list(units)
+    if all(p is None for p, _ in units) and not check_ordering(ordering) == "jacobi" \
+            and initial_transfer:  # steps that pull their own inputs
+        steps = [s for _, s in units]
+        k = 0
+        if after_step is None:
+            for t, h in times:
+                for step in steps:
+                    step(t, h)
+                k += 1
+        else:
+            for t, h in times:
+                for step in steps:
+                    step(t, h)
+                k += 1
+                after_step(k)
+        return k
     pulls = [p for p, _ in units]
     steps = [s for _, s in units]
     units = list(zip(pulls, steps))
     jacobi = check_ordering(ordering) == "jacobi"
+    times = iter(times)
     k = 0
-    for t, h in times:
-        if k or initial_transfer:
-            if jacobi:
-                for pull in pulls:
-                    pull()
-                for step in steps:
-                    step(t, h)
-            else:
-                for pull, step in units:
-                    pull()
-                    step(t, h)
-        else:
+    if not initial_transfer:  # the first step without pulls
+        for t, h in times:
             for step in steps:
                 step(t, h)
-        k += 1
-        if after_step is not None:
+            k = 1
+            if after_step is not None:
+                after_step(k)
+            break
+    if jacobi:
+        for t, h in times:
+            for pull in pulls:
+                pull()
+            for step in steps:
+                step(t, h)
+            k += 1
+            if after_step is not None:
+                after_step(k)
+    elif after_step is None:
+        for t, h in times:
+            for pull, step in units:
+                pull()
+                step(t, h)
+            k += 1
+    else:
+        for t, h in times:
+            for pull, step in units:
+                pull()
+                step(t, h)
+            k += 1
             after_step(k)
     return k
 
@@ -154,6 +187,8 @@ class Recorder:
         self.monitor, self.read_monitored = monitor, read_monitored
         self.progress = progress
         self.progress_every = max(1, min(5000, n // 100))
+        if monitor is None and progress is None:  # decided once: rows only
+            self.after_step = self._keep_every
 
     def keep(self, t):
         row = self.buf[self.kept]
@@ -176,6 +211,12 @@ class Recorder:
         if self.progress is not None and k % self.progress_every == 0:
             self.progress(k)
 
+    def _keep_every(self, k):
+        """:meth:`after_step` with no monitor and no progress: keep every ``every``-th row."""
+        self.k = k
+        if k % self.every == 0:
+            self.keep(self.start + k * self.tau)
+
     def result(self, record):
         """The rows kept so far as a structured array (fields time and the record)."""
         out = np.zeros(self.kept, dtype=result_dtype(record))
@@ -185,21 +226,35 @@ class Recorder:
         return out
 
 
-def _unit(name, component, incoming, current):
-    """(pull, step) of an in-process component; ``current`` maps names to output dicts."""
+def _unit(name, component, incoming, current, fused=False):
+    """(pull, step) of an in-process component; ``current`` maps names to output dicts.
+    ``fused``: (None, step), the step pulling its inputs first (see :func:`couple`)."""
     inputs = {dv: 0.0 for _, _, dv in incoming}
     links = tuple(incoming)
-
-    def pull():
-        for s, sv, dv in links:
-            inputs[dv] = current[s][sv]
-
     do_step = component.do_step
+    if len(links) == 1:  # one connection (the loops here): no loop over the links
+        ((src, src_var, dst_var),) = links
+
+        def pull():
+            inputs[dst_var] = current[src][src_var]
+
+        def pull_step(t, h):
+            inputs[dst_var] = current[src][src_var]
+            current[name] = do_step(t, h, inputs)
+    else:
+        def pull():
+            for s, sv, dv in links:
+                inputs[dv] = current[s][sv]
+
+        def pull_step(t, h):
+            for s, sv, dv in links:
+                inputs[dv] = current[s][sv]
+            current[name] = do_step(t, h, inputs)
 
     def step(t, h):
         current[name] = do_step(t, h, inputs)
 
-    return pull, step
+    return (None, pull_step) if fused else (pull, step)
 
 
 def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=None,
@@ -252,7 +307,8 @@ def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=
     incoming = {name: [(s, sv, dv) for s, sv, d, dv in connections if d == name]
                 for name in components}
     current = {name: c.outputs() for name, c in components.items()}
-    units = [_unit(name, components[name], incoming[name], current) for name in order]
+    fused = initial_transfer and check_ordering(ordering) == "gauss-seidel"
+    units = [_unit(name, components[name], incoming[name], current, fused) for name in order]
     cols = [(i, v) for i, v in record]
     watch = [tuple(m.split(".", 1)) for m in (monitored or (monitor.names if monitor else ()))]
     rec = Recorder([f"{i}.{v}" for i, v in record],

@@ -153,7 +153,18 @@ class ControllerCore:
         out = self._out
         out["u"] = u
         out["phi"] = phi
-        out.update(zip(_ESTIMATES, d))  # the unused estimates stay 0 (set by reset)
+        # d[j] -> sigma_hat_j; the unused estimates stay 0 (set by reset). Unpacked into
+        # the dict for the usual lengths (a zip costs more than the stores).
+        n = len(d)
+        if n == 3:
+            out["sigma_hat_0"], out["sigma_hat_1"], out["sigma_hat_2"] = d
+        elif n == 4:
+            out["sigma_hat_0"], out["sigma_hat_1"], out["sigma_hat_2"], out["sigma_hat_3"] = d
+        elif n == 2:
+            out["sigma_hat_0"], out["sigma_hat_1"] = d
+        else:
+            for name, v in zip(_ESTIMATES, d):
+                out[name] = v
         return out
 
 
@@ -177,6 +188,7 @@ class CarCore:
         q = _with_defaults("car", self.PARAMETERS, params)
         self.noise = UniformNoise(q.pop("noise_amplitude"), q.pop("noise_seed"))
         self.car = KinematicCar(**q)
+        self._params = (self.car.v, self.car.l, *self.car.path)  # fixed: read once
         self.reset()
 
     def reset(self):
@@ -189,9 +201,8 @@ class CarCore:
 
     def _publish(self, state):
         """Write the outputs of ``state`` (and the car's last u) into the output dict."""
-        car = self.car
-        amplitude, wavenumber, offset = car.path
-        s0, s1, s2, s3 = car_sigma(state, car.v, car.l, amplitude, wavenumber, offset, car.u)
+        v, l, amplitude, wavenumber, offset = self._params
+        s0, s1, s2, s3 = car_sigma(state, v, l, amplitude, wavenumber, offset, self.car.u)
         out = self._out
         out["x"], out["y"], out["phi"], out["theta"] = state
         out["sigma"] = s0

@@ -9,7 +9,7 @@ Two objects, each a thin stateful wrapper around a pure step function:
   :func:`implicit_outputs`, root finder :func:`implicit_root`; after Seeber 2024).
 * :class:`CascadeDifferentiator` -- ``k`` first-order differentiators eq. (5) in cascade, as
   in the paper's kinematic-car example (gains (7, 15) then (15, 50)); step function
-  :func:`first_order_step`.
+  :func:`cascade_step` (one stage: :func:`first_order_step`).
 
 Both take one sample ``f(t_k)`` and the step ``tau = t_{k+1} - t_k`` per call and return the
 estimates at ``t_k``. The explicit schemes return the state predicted from the samples up to
@@ -402,14 +402,62 @@ def first_order_step(z, z1, x, tau, lam, mu):
     (float, float, float)
         ``(v, z(k+1), z1(k+1))`` where ``v`` is the derivative estimate at ``t_k``.
     """
-    e = z - x
-    if e > 0.0:
-        v = z1 - lam * math.sqrt(e)
-        return v, z + tau * v, z1 - tau * mu
-    if e < 0.0:
-        v = z1 + lam * math.sqrt(-e)
-        return v, z + tau * v, z1 + tau * mu
-    return z1, z + tau * z1, z1
+    est, new = cascade_step((z, z1), x, tau, ((lam, mu),))
+    return est[1], new[0], new[1]
+
+
+def cascade_step(z, f, tau, gains):
+    """One explicit-Euler step of ``k`` cascaded first-order differentiators eq. (5) (pure
+    function; :func:`first_order_step` is its one-stage case).
+
+    Stage ``j`` differentiates ``x_j`` (``x_1 = f``, ``x_j = v_{j-1}``)::
+
+        v_j = z1_j - lam_j |z_j - x_j|^(1/2) sign(z_j - x_j)
+        z_j(k+1) = z_j + tau v_j,   z1_j(k+1) = z1_j - tau mu_j sign(z_j - x_j)
+
+    (Levant 1998 [1]; eq. (5) of [2]); where ``z_j = x_j`` the stage holds
+    ``v_j = z1_j``.
+
+    Parameters
+    ----------
+    z : sequence of float
+        ``z_1, z1_1, ..., z_k, z1_k`` at ``t_k``.
+    f : float
+        The sample ``f(t_k)``.
+    tau : float
+        ``t_{k+1} - t_k > 0``.
+    gains : sequence of (float, float)
+        ``(lam_j, mu_j)``, one pair per stage.
+
+    Returns
+    -------
+    (tuple of float, list of float)
+        ``(f, v_1, ..., v_k)`` at ``t_k`` and the state at ``t_{k+1}`` (same layout as ``z``).
+    """
+    sqrt = math.sqrt
+    out = [f]
+    new = []
+    x = f
+    i = 0
+    for lam, mu in gains:
+        zj = z[i]
+        z1 = z[i + 1]
+        e = zj - x
+        if e > 0.0:
+            x = z1 - lam * sqrt(e)
+            new.append(zj + tau * x)
+            new.append(z1 - tau * mu)
+        elif e < 0.0:
+            x = z1 + lam * sqrt(-e)
+            new.append(zj + tau * x)
+            new.append(z1 + tau * mu)
+        else:
+            x = z1
+            new.append(zj + tau * z1)
+            new.append(z1)
+        out.append(x)
+        i += 2
+    return tuple(out), new
 
 
 def _state_vector(state, length, what):
@@ -697,8 +745,8 @@ class CascadeDifferentiator:
         """:meth:`update` on trusted arguments: ``f`` a finite float, ``tau`` a float > 0.
 
         The per-sample path of a component that has checked its inputs once at its own
-        boundary; :meth:`update` calls it after the checks. Each stage is one
-        :func:`first_order_step`.
+        boundary; :meth:`update` calls it after the checks. One :func:`cascade_step` (the
+        first sample: one :func:`first_order_step` per stage, from ``z_j`` = its input).
         """
         if not self._initialised:  # each z_j starts at its input, z1_j at 0
             z = self._z
@@ -711,15 +759,8 @@ class CascadeDifferentiator:
                 i += 2
             self._initialised = True
             return tuple(out)
-        z = self._z
-        x = f
-        out = [f]
-        i = 0
-        for lam, mu in self.gains:
-            x, z[i], z[i + 1] = first_order_step(z[i], z[i + 1], x, tau, lam, mu)
-            out.append(x)
-            i += 2
-        return tuple(out)
+        out, self._z = cascade_step(self._z, f, tau, self.gains)
+        return out
 
     @property
     def state(self):
