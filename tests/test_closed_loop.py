@@ -126,3 +126,14 @@ def test_every_for_bounds_the_rows():
     for n, rows in ((10, 11), (1_000_000, 50_000), (7, 2), (99, 10)):
         k = every_for(n, rows)
         assert n // k + 1 <= rows and (k == 1 or n // (k - 1) + 1 > rows)
+
+
+def test_couple_with_steps_that_pull_equals_pull_then_step():
+    """Gauss-Seidel units given as (None, step) (the step pulls first): the same calls in the
+    same order as (pull, step), and the same step count and after_step calls."""
+    log_a, log_b, done_a, done_b = [], [], [], []
+    units = _trace_units("ab", log_a)
+    fused = [(None, (lambda t, h, p=p, s=s: (p(), s(t, h)))) for p, s in _trace_units("ab", log_b)]
+    ka = couple(units, hosm_times(0.5, 3), "gauss-seidel", True, done_a.append)
+    kb = couple(fused, hosm_times(0.5, 3), "gauss-seidel", True, done_b.append)
+    assert log_a == log_b and len(log_a) == 12 and ka == kb == 3 and done_a == done_b == [1, 2, 3]
