@@ -1,0 +1,389 @@
+/* HosmController, native: Levant's r-sliding controller plus a robust exact differentiator.
+
+   The equations of hosm_core, operation for operation, so the doubles are the same:
+   laws.py (nested eq. (3), discrete form eq. (4), quasi-continuous law), controller.py
+   (time scaling, previous sample, control integrators and their mean over the step),
+   differentiators.py (the eq. (5) cascade; the arbitrary-order differentiator, Euler and
+   Taylor), components.py (ControllerCore: parameter checks with the same messages, t_enable,
+   the published estimates). Python's x ** y is py_pow, abs is fabs, math.sqrt is sqrt.
+   Variables: interface.csv -> variables.h (VR_*). */
+#include "hosm_model.h"
+
+#define MAX_R 8
+#define MAX_DER 7
+
+typedef struct ModelData {
+    int32_t r, law, discrete, k, source, used, kind, order, taylor, initialised, has_c, spare;
+    double alpha, p, time_scale, magnitude, t_enable;
+    double beta[MAX_R - 1];
+    double weights[MAX_R];
+    double prev_top;               /* sigma^(r-2) at the previous sample (NaN: none yet) */
+    double integ[MAX_R - 1];       /* the control integrators u, u', ..., u^(k-1) */
+    double lam[MAX_DER], mu[MAX_DER];  /* cascade gains per stage */
+    double gain_k[MAX_DER + 1];    /* k_0..k_n of the arbitrary-order differentiator */
+    double z[2 * MAX_DER + 2];     /* differentiator state */
+    double c[MAX_DER + 1], c_tau;  /* Taylor coefficients tau^j / j! for c_tau */
+} ModelData;
+
+enum { NESTED = 0, QUASI_CONTINUOUS = 1 };
+enum { INTERNAL = 0, MEASURED = 1 };
+enum { NONE = -1, CASCADE = 0, ARBITRARY = 1 };
+enum { EULER = 0, TAYLOR = 1 };
+
+/* the table's beta_j, cascade_lambda_j, cascade_mu_j, sigma_dj, sigma_hat_j are consecutive */
+typedef char hosm_table_order_check[(VR_beta_7 - VR_beta_1 == 6 &&
+                                     VR_cascade_lambda_7 - VR_cascade_lambda_1 == 6 &&
+                                     VR_cascade_mu_7 - VR_cascade_mu_1 == 6 &&
+                                     VR_sigma_d7 - VR_sigma_d1 == 6 &&
+                                     VR_sigma_hat_7 - VR_sigma_hat_0 == 7) ? 1 : -1];
+
+/* laws.NESTED_BETA and laws.QC_BETA */
+static const double NESTED_BETA[MAX_R + 1][MAX_R - 1] = {
+    {0}, {0}, {1.0}, {1.0, 2.0}, {0.5, 1.0, 3.0}, {0.3, 0.5, 1.5, 7.5},
+    {0.2, 0.3, 0.5, 2.0, 10.0}, {0.1, 0.2, 0.3, 0.5, 2.5, 15.0},
+    {0.05, 0.1, 0.2, 0.3, 0.5, 2.5, 15.0}};
+static const double QC_BETA[MAX_R + 1][MAX_R - 1] = {
+    {0}, {0}, {1.0}, {1.0, 2.0}, {0.5, 1.0, 3.0}, {0.25, 0.5, 1.0, 2.0},
+    {0.15, 0.3, 0.6, 1.2, 2.4}, {0.15, 0.2625, 0.4594, 0.8039, 1.4070, 2.4622},
+    {0.1, 0.185, 0.3423, 0.6332, 1.1714, 2.1671, 4.0092}};
+
+/* differentiators.DEFAULT_GAINS: lt_0..lt_n per order n */
+static const double DEFAULT_GAINS[MAX_DER + 1][MAX_DER + 1] = {
+    {0}, {1.1, 1.5}, {1.1, 2.12, 2.0}, {1.1, 3.06, 4.16, 3.0}, {1.1, 4.57, 9.30, 10.03, 5.0},
+    {1.1, 6.75, 20.26, 32.24, 23.72, 7.0}, {1.1, 9.91, 43.65, 101.96, 110.08, 47.69, 10.0},
+    {1.1, 14.13, 88.78, 295.74, 455.40, 281.37, 84.14, 12.0}};
+
+static const char *const BETA_NAMES[] = {"beta_1", "beta_2", "beta_3", "beta_4", "beta_5",
+                                         "beta_6", "beta_7"};
+static const char *const LAMBDA_NAMES[] = {"cascade_lambda_1", "cascade_lambda_2",
+                                           "cascade_lambda_3", "cascade_lambda_4",
+                                           "cascade_lambda_5", "cascade_lambda_6",
+                                           "cascade_lambda_7"};
+static const char *const MU_NAMES[] = {"cascade_mu_1", "cascade_mu_2", "cascade_mu_3",
+                                       "cascade_mu_4", "cascade_mu_5", "cascade_mu_6",
+                                       "cascade_mu_7"};
+static const char *const MEASURED_NAMES[] = {"sigma", "sigma_d1", "sigma_d2", "sigma_d3",
+                                             "sigma_d4", "sigma_d5", "sigma_d6", "sigma_d7"};
+
+static double sign_of(double x)
+{
+    return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);
+}
+
+/* --- laws.py -------------------------------------------------------------------------------- */
+
+/* _accumulate: add b^p to M^p S, kept as (M, S) with M = max b */
+static void accumulate(hosm_err *e, double *m, double *s, double b, double p)
+{
+    if (b > *m) {
+        *s = (*m > 0.0 ? *s * py_pow(e, *m / b, p) : 0.0) + 1.0;
+        *m = b;
+    } else if (*m > 0.0) {
+        *s += py_pow(e, b / *m, p);
+    }
+}
+
+/* _nested_chain: phi_{len-1,r} of eq. (3) and the running (M, S) */
+static double nested_chain(hosm_err *e, const double *d, int len, const double *beta, double p,
+                           int r, double *m_out, double *s_out)
+{
+    double phi = d[0], m = 0.0, s = 0.0, n;
+    int i;
+    for (i = 1; i < len; i++) {
+        accumulate(e, &m, &s, py_pow(e, fabs(d[i - 1]), 1.0 / (double)(r - i + 1)), p);
+        n = m > 0.0 ? py_pow(e, m, (double)(r - i)) * py_pow(e, s, (double)(r - i) / p) : 0.0;
+        phi = d[i] + beta[i - 1] * n * sign_of(phi);
+    }
+    *m_out = m;
+    *s_out = s;
+    return phi;
+}
+
+/* nested_discrete_phi, eq. (4): d holds r - 1 values */
+static double nested_discrete_phi(hosm_err *e, const double *d, int r, double prev_top,
+                                  double tau, const double *beta, double p)
+{
+    double m, s, n, phi = nested_chain(e, d, r - 1, beta, p, r, &m, &s);
+    accumulate(e, &m, &s, py_pow(e, fabs(d[r - 2]), 0.5), p);
+    n = m > 0.0 ? m * py_pow(e, s, 1.0 / p) : 0.0;
+    return (d[r - 2] - prev_top) + beta[r - 2] * tau * n * sign_of(phi);
+}
+
+/* qc_phi_n: (phi_{r-1}, N_{r-1}) of the quasi-continuous law */
+static double qc_phi_n(hosm_err *e, const double *d, int r, const double *beta, double *n_out)
+{
+    double phi = d[0], n = fabs(phi), w, psi;
+    int i;
+    for (i = 1; i < r; i++) {
+        w = beta[i - 1] * py_pow(e, n, (double)(r - i) / (double)(r - i + 1));
+        psi = n > 0.0 ? phi / n : 0.0;
+        phi = d[i] + w * psi;
+        n = fabs(d[i]) + w;
+    }
+    *n_out = n;
+    return phi;
+}
+
+/* --- differentiators.py --------------------------------------------------------------------- */
+
+/* CascadeDifferentiator.update: out = (f, v_1, ..., v_k) at t_k; advances z */
+static void cascade_update(hosm_err *e, ModelData *m, double f, double tau, double *out)
+{
+    double new_z[2 * MAX_DER], x = f;
+    int j, init = !m->initialised;
+    (void)e;
+    out[0] = f;
+    for (j = 0; j < m->order; j++) {
+        double z = init ? x : m->z[2 * j], z1 = init ? 0.0 : m->z[2 * j + 1];
+        double lam = m->lam[j], mu = m->mu[j], err = z - x, v;
+        if (err > 0.0) {
+            v = z1 - lam * sqrt(err);
+            new_z[2 * j] = z + tau * v;
+            new_z[2 * j + 1] = z1 - tau * mu;
+        } else if (err < 0.0) {
+            v = z1 + lam * sqrt(-err);
+            new_z[2 * j] = z + tau * v;
+            new_z[2 * j + 1] = z1 + tau * mu;
+        } else {
+            v = z1;
+            new_z[2 * j] = z + tau * z1;
+            new_z[2 * j + 1] = z1;
+        }
+        x = v;
+        out[j + 1] = x;
+    }
+    for (j = 0; j < 2 * m->order; j++) m->z[j] = new_z[j];
+    m->initialised = 1;
+}
+
+/* RobustExactDifferentiator.update with nonrecursive_step: out = z(k); advances z */
+static void arbitrary_update(hosm_err *e, ModelData *m, double f, double tau, double *out)
+{
+    int n = m->order, i, j;
+    double *z = m->z, new_z[MAX_DER + 1], err, s, r, w;
+    if (!m->initialised) {
+        z[0] = f;
+        for (i = 1; i <= n; i++) z[i] = 0.0;
+        m->initialised = 1;
+    }
+    for (i = 0; i <= n; i++) out[i] = z[i];
+    if (m->taylor && !(m->has_c && tau == m->c_tau)) {
+        for (j = 0; j <= n; j++) m->c[j] = py_pow(e, tau, (double)j) / hosm_factorial(j);
+        m->c_tau = tau;
+        m->has_c = 1;
+    }
+    err = z[0] - f;
+    s = err > 0.0 ? 1.0 : (err < 0.0 ? -1.0 : 0.0);
+    r = py_pow(e, fabs(err), 1.0 / (double)(n + 1));
+    new_z[n] = z[n] - tau * m->gain_k[n] * s;
+    w = r * s;
+    for (i = n - 1; i >= 0; i--) {
+        double zi = z[i] + tau * (z[i + 1] - m->gain_k[i] * w);
+        if (m->taylor)
+            for (j = 2; j < n - i + 1; j++) zi += m->c[j] * z[i + j];
+        new_z[i] = zi;
+        w *= r;
+    }
+    for (i = 0; i <= n; i++) z[i] = new_z[i];
+}
+
+/* --- components.ControllerCore ------------------------------------------------------------ */
+
+static long lcm_1_to(int r)
+{
+    long a = 1, b, x, y;
+    int i;
+    for (i = 2; i <= r; i++) {
+        x = a;
+        y = i;
+        while (y) {
+            b = x % y;
+            x = y;
+            y = b;
+        }
+        a = a / x * i;
+    }
+    return a;
+}
+
+static void reset_outputs(double *v)
+{
+    int j;
+    v[VR_u] = 0.0;
+    v[VR_phi] = 0.0;
+    for (j = 0; j <= MAX_DER; j++) v[VR_sigma_hat_0 + j] = 0.0;
+}
+
+static void model_setup(ModelData *m, double *v, hosm_err *e)
+{
+    int r, law, j, needed, disc;
+    double lambda, gain;
+    r = (int)v[VR_r];
+    if (!hosm_check_int(e, "r", r, 1, MAX_R)) return;
+    law = (int)v[VR_law];
+    if (!hosm_check_int(e, "law", law, 0, 1)) return;
+    for (j = 0; j < MAX_DER; j++) {
+        if (!hosm_check_nonnegative(e, BETA_NAMES[j], v[VR_beta_1 + j])) return;
+        if (!hosm_check_nonnegative(e, LAMBDA_NAMES[j], v[VR_cascade_lambda_1 + j])) return;
+        if (!hosm_check_nonnegative(e, MU_NAMES[j], v[VR_cascade_mu_1 + j])) return;
+    }
+    for (j = 0; j < r - 1; j++) {
+        double b = v[VR_beta_1 + j];
+        m->beta[j] = b != 0.0 ? b : (law == NESTED ? NESTED_BETA : QC_BETA)[r][j];
+    }
+    if (!hosm_check_nonnegative(e, "p", v[VR_p])) return;
+    /* SlidingController */
+    m->r = r;
+    m->law = law;
+    m->alpha = v[VR_alpha];
+    if (!hosm_check_nonzero(e, "alpha", m->alpha)) return;
+    m->p = v[VR_p] != 0.0 ? v[VR_p] : (double)lcm_1_to(r);
+    lambda = v[VR_lambda_time];
+    if (!hosm_check_positive(e, "lambda_time", lambda)) return;
+    m->time_scale = lambda;
+    m->discrete = v[VR_discrete_delta] != 0.0;
+    if (m->discrete && r < 2) {
+        hosm_fail(e, "discrete_delta = True with r = %d: eq. (4) needs r >= 2", r);
+        return;
+    }
+    if (m->discrete && law != NESTED) {
+        hosm_fail(e, "discrete_delta = True with law = quasi-continuous: eq. (4) is defined for "
+                  "the nested law (law = 0) only");
+        return;
+    }
+    m->k = (int)v[VR_control_integrators];
+    if (!hosm_check_int(e, "control_integrators", m->k, 0, r - 1)) return;
+    m->magnitude = py_pow(e, lambda, (double)r) * m->alpha;
+    for (j = 0; j < r; j++) m->weights[j] = py_pow(e, lambda, (double)(-j));
+    if (e->failed) return;
+    /* the rest of ControllerCore */
+    m->source = (int)v[VR_derivative_source];
+    if (!hosm_check_choice(e, "derivative_source", m->source, 2)) return;
+    m->t_enable = v[VR_t_enable];
+    if (!hosm_check_real(e, "t_enable", m->t_enable)) return;
+    m->used = m->discrete ? r - 1 : r;
+    m->kind = (int)v[VR_differentiator];
+    if (!hosm_check_choice(e, "differentiator", m->kind, 2)) return;
+    disc = (int)v[VR_discretization];
+    if (!hosm_check_choice(e, "discretization", disc, 2)) return;
+    gain = v[VR_differentiator_gain];
+    if (!hosm_check_positive(e, "differentiator_gain", gain)) return;
+    m->order = (int)v[VR_differentiator_order];
+    if (!hosm_check_int(e, "differentiator_order", m->order, 0, MAX_DER)) return;
+    if (m->source == INTERNAL && m->used > 1) {
+        needed = m->used - 1;
+        if (m->order && m->order < needed) {
+            hosm_fail(e, "differentiator_order = %d: expected 0 (automatic) or at least %d for "
+                      "r = %d", m->order, needed, r);
+            return;
+        }
+        if (!m->order) m->order = needed;
+        if (m->kind == ARBITRARY) {
+            int n = m->order, i;
+            for (i = 0; i < n; i++)
+                m->gain_k[i] = DEFAULT_GAINS[n][n - i] *
+                               py_pow(e, gain, (double)(i + 1) / (double)(n + 1));
+            m->gain_k[n] = DEFAULT_GAINS[n][0] * gain;
+            m->taylor = disc == TAYLOR && n >= 2;
+        } else {
+            double lam0 = 1.5 * sqrt(gain), mu0 = 1.1 * gain;
+            for (j = 0; j < m->order; j++) {
+                double lam = v[VR_cascade_lambda_1 + j], mu = v[VR_cascade_mu_1 + j];
+                m->lam[j] = lam != 0.0 ? lam : lam0;
+                m->mu[j] = mu != 0.0 ? mu : mu0;
+            }
+        }
+    } else {
+        m->kind = NONE;
+        m->order = 0;
+    }
+    if (e->failed) return;
+    /* reset */
+    m->prev_top = NAN;
+    m->initialised = 0;
+    m->has_c = 0;
+    reset_outputs(v);
+}
+
+static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *e)
+{
+    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    double d[MAX_DER + 1], ds[MAX_R], sigma = v[VR_sigma], w, phi, u;
+    int nd, j, enabled, needed = m->used;
+    if (!hosm_isfinite(sigma)) {
+        hosm_fail(e, "sigma = %s at t = %s: expected a finite measurement", py_repr(sigma, b1),
+                  py_repr(t, b2));
+        return;
+    }
+    if (m->source == MEASURED) {
+        d[0] = sigma;
+        for (j = 1; j < m->used; j++) {
+            double x = v[VR_sigma_d1 + j - 1];
+            if (!hosm_isfinite(x)) {
+                hosm_fail(e, "%s = %s at t = %s: expected a finite measurement",
+                          MEASURED_NAMES[j], py_repr(x, b1), py_repr(t, b2));
+                return;
+            }
+            d[j] = x;
+        }
+        nd = m->used;
+    } else if (m->kind == CASCADE) {
+        cascade_update(e, m, sigma, tau, d);
+        nd = m->order + 1;
+    } else if (m->kind == ARBITRARY) {
+        arbitrary_update(e, m, sigma, tau, d);
+        d[0] = sigma;
+        nd = m->order + 1;
+    } else {
+        d[0] = sigma;
+        nd = 1;
+    }
+    if (e->failed) return;
+    enabled = t + 1e-9 * tau >= m->t_enable;
+    /* SlidingController.update */
+    for (j = 0; j < needed && j < nd; j++) {
+        char name[32];
+        snprintf(name, sizeof name, "sigma_hat[%d]", j);
+        if (!hosm_check_measurement(e, name, d[j])) return;
+    }
+    for (j = 0; j < needed; j++) ds[j] = d[j] * m->weights[j];
+    if (m->discrete) {
+        double prev = m->prev_top;
+        if (prev != prev) prev = ds[needed - 1];
+        phi = nested_discrete_phi(e, ds, m->r, prev, m->time_scale * tau, m->beta, m->p);
+        m->prev_top = ds[needed - 1];
+        w = -m->magnitude * sign_of(phi);
+    } else if (m->law == NESTED) {
+        double mm, ss;
+        phi = nested_chain(e, ds, m->r, m->beta, m->p, m->r, &mm, &ss);
+        w = -m->magnitude * sign_of(phi);
+    } else {
+        double n;
+        phi = qc_phi_n(e, ds, m->r, m->beta, &n);
+        w = n > 0.0 ? -m->magnitude * phi / n : 0.0;
+    }
+    if (!enabled) w = 0.0;
+    if (m->k) {
+        u = hosm_chain_mean(e, m->integ, m->k, w, tau);
+        hosm_chain_step(e, m->integ, m->k, w, tau);
+    } else {
+        u = w;
+    }
+    if (e->failed) return;
+    v[VR_u] = u;
+    v[VR_phi] = phi;
+    for (j = 0; j < nd; j++) v[VR_sigma_hat_0 + j] = d[j];
+}
+
+static int model_check(const ModelData *m)
+{
+    if (m->r < 1 || m->r > MAX_R || m->law < 0 || m->law > 1) return 0;
+    if (m->k < 0 || m->k > m->r - 1 || m->used < 0 || m->used > m->r) return 0;
+    if (m->source != INTERNAL && m->source != MEASURED) return 0;
+    if (m->kind < NONE || m->kind > ARBITRARY || m->order < 0 || m->order > MAX_DER) return 0;
+    if (m->kind != NONE && m->order < 1) return 0;
+    if ((m->discrete != 0 && m->discrete != 1) || (m->taylor != 0 && m->taylor != 1)) return 0;
+    if ((m->initialised != 0 && m->initialised != 1) || (m->has_c != 0 && m->has_c != 1))
+        return 0;
+    return 1;
+}

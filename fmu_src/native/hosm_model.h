@@ -1,0 +1,54 @@
+/* The contract between the shared FMI 2.0 plumbing (hosm_fmi2.c) and one model (model.c).
+
+   The native FMUs are compiled as one translation unit, all.c (written by hosm/native.py):
+       #include "variables.h"     generated from fmu_src/<Model>/interface.csv
+       #include "model.c"         the model's equations: ModelData and the model_* functions
+       #include "hosm_fmi2.c"     every fmi2 function, the state machine, FMU state, logger
+   so everything but the fmi2 functions is static.
+
+   A model sees its variables as one array of doubles indexed by value reference
+   (Integer and Boolean values are stored exactly as doubles) and reports a failure through
+   hosm_fail(), which keeps the first message; the plumbing logs it as one line,
+   "<model> '<instance>': <call> failed: <message>", the same text as the pythonfmu FMU. */
+#ifndef HOSM_MODEL_H
+#define HOSM_MODEL_H
+
+#include <float.h>
+#include <stdint.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { HOSM_PARAMETER = 0, HOSM_INPUT = 1, HOSM_OUTPUT = 2 };
+enum { HOSM_REAL = 0, HOSM_INTEGER = 1, HOSM_BOOLEAN = 2 };
+
+/* One row of the generated variable table; the value reference is the row index. */
+typedef struct {
+    const char *name;
+    int causality;
+    int type;
+    double start;
+} hosm_var;
+
+#define HOSM_MESSAGE_SIZE 1024
+
+/* Where a model reports why a call failed; the first failure wins. */
+typedef struct {
+    int failed;
+    char message[HOSM_MESSAGE_SIZE];
+} hosm_err;
+
+/* The helpers of hosm_pymath.c that a model does not call are not warnings. */
+#if defined(__GNUC__)
+#define HOSM_HELPER __attribute__((unused))
+#else
+#define HOSM_HELPER
+#endif
+
+/* Python's repr() of a float, written into a buffer of this size. */
+#define HOSM_REPR_SIZE 40
+
+#endif

@@ -1,0 +1,194 @@
+"""Test support for the native FMUs: each FMU and each hosm_core component behind the one
+component interface of :mod:`hosm_core.closed_loop` (``outputs()``, ``do_step(t, tau, inputs)``),
+so that ``closed_loop.simulate`` runs both with the same loop, and random configurations.
+
+A failure of either side is raised as :class:`Failure` with the one line the FMU logs
+("<model> '<instance>': <call> failed: <reason>"); for the Python side that line is made the
+way ``fmu_src/hosm_fmu_adapter.py`` makes it, so the two texts can be compared.
+"""
+import random
+import shutil
+from ctypes import byref
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException, calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.logging import addLoggerProxy
+
+from hosm_core import components
+from hosm_core.errors import HosmError
+
+
+class Failure(Exception):
+    """A component failed; ``str()`` is the FMU's logged line."""
+
+
+def _python_reason(exc):
+    if isinstance(exc, (HosmError, ValueError)):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}"
+
+
+class PyComponent:
+    """A hosm_core component whose failures read like the pythonfmu FMU's logged line."""
+
+    def __init__(self, model, params, name="c"):
+        self.model, self.name = model, name
+        cls = components.COMPONENTS[model]
+        self.OUTPUTS = cls.OUTPUTS
+        try:
+            self.core = cls(**params)
+        except Exception as exc:
+            raise Failure(f"{model} {name!r}: fmi2ExitInitializationMode failed: "
+                          f"{_python_reason(exc)}") from None
+
+    def outputs(self):
+        return self.core.outputs()
+
+    def do_step(self, t, tau, inputs):
+        try:
+            return self.core.do_step(t, tau, inputs)
+        except Exception as exc:
+            raise Failure(f"{self.model} {self.name!r}: fmi2DoStep at t = {t!r} failed: "
+                          f"{_python_reason(exc)}") from None
+
+
+class NativeComponent:
+    """One native FMU instance (fmpy's FMU2Slave) as a closed-loop component."""
+
+    def __init__(self, path, params, name="c", start=0.0):
+        self.md = read_model_description(str(path))
+        self.unzipdir = extract(str(path))
+        self.model = self.md.coSimulation.modelIdentifier
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.OUTPUTS = tuple(v.name for v in self.md.modelVariables if v.causality == "output")
+        self._out_vrs = [self.vars[n].valueReference for n in self.OUTPUTS]
+        self.log = []
+
+        def logger(env, instance, status, category, message):
+            self.log.append((status, message.decode(errors="replace")))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self._callbacks))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=self.model, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.live = True
+        self.fmu.setupExperiment(startTime=start)
+        self.set(params)
+        self.fmu.enterInitializationMode()
+        self._call(self.fmu.exitInitializationMode)
+
+    def set(self, values):
+        for name, value in values.items():
+            v = self.vars[name]
+            if v.type == "Real":
+                self._call(self.fmu.setReal, [v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                self._call(self.fmu.setInteger, [v.valueReference], [int(value)])
+            else:
+                self._call(self.fmu.setBoolean, [v.valueReference], [bool(value)])
+
+    def _call(self, fn, *args):
+        try:
+            return fn(*args)
+        except FMICallException:
+            errors = [m for s, m in self.log if s == 3]
+            raise Failure(errors[-1] if errors else "no message logged") from None
+
+    def outputs(self):
+        return dict(zip(self.OUTPUTS, self.fmu.getReal(self._out_vrs)))
+
+    def do_step(self, t, tau, inputs):
+        if inputs:
+            self._call(self.fmu.setReal, [self.vars[n].valueReference for n in inputs],
+                       [float(x) for x in inputs.values()])
+        self._call(self.fmu.doStep, t, tau)
+        return self.outputs()
+
+    def close(self):
+        if self.live:
+            self.fmu.freeInstance()
+            self.live = False
+        shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+def same_bits(a, b):
+    """True when two float arrays hold the same doubles bit for bit."""
+    a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+def max_rel_diff(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    both = np.isfinite(a) & np.isfinite(b)
+    if not np.array_equal(np.isfinite(a), np.isfinite(b)):
+        return np.inf
+    if not both.any():
+        return 0.0
+    d = np.abs(a[both] - b[both]) / np.maximum(np.maximum(np.abs(a[both]), np.abs(b[both])),
+                                               1e-300)
+    return float(d.max())
+
+
+def random_config(seed):
+    """One seeded random closed loop: (controller params, plant model, plant params,
+    connections, tau, steps). Covers r = 1..8, both laws, eq. (4), both differentiators and
+    discretizations, control integrators, measured and estimated derivatives, both plants."""
+    rng = random.Random(seed)
+    plant = "KinematicCar" if rng.random() < 0.3 else "IntegratorChain"
+    if plant == "KinematicCar":
+        k = rng.choice([0, 0, 1, 2])
+        r = 3 + k
+    else:
+        r = rng.randint(1, 8)
+        k = rng.randint(0, r - 1) if rng.random() < 0.4 else 0
+    law = rng.randint(0, 1)
+    discrete = law == 0 and r >= 2 and rng.random() < 0.35
+    used = r - 1 if discrete else r
+    measured = rng.random() < 0.3 and used - 1 <= (3 if plant == "KinematicCar" else 7)
+    if plant == "KinematicCar" and k > 0:
+        measured = False  # the car's sigma derivatives are those of the plant, not of the loop
+    ctrl = {"r": r, "law": law, "discrete_delta": discrete, "control_integrators": k,
+            "derivative_source": 1 if measured else 0,
+            "differentiator": rng.randint(0, 1), "discretization": rng.randint(0, 1),
+            "alpha": rng.choice([1.0, 2.0, 5.0, 20.0, 50.0]) * rng.choice([1, 1, 1, -1]),
+            "differentiator_gain": rng.choice([1.0, 5.0, 20.0, 100.0]),
+            "t_enable": rng.choice([0.0, 0.0, 0.05, 0.5])}
+    if rng.random() < 0.3:
+        ctrl["lambda_time"] = rng.choice([0.5, 2.0, 3.0])
+    if rng.random() < 0.3:
+        ctrl["p"] = rng.choice([1.0, 2.0, 7.5])
+    if rng.random() < 0.3:
+        for j in range(1, r):
+            ctrl[f"beta_{j}"] = rng.choice([0.0, 0.5, 1.0, 2.5])
+    if rng.random() < 0.3 and used > 1:
+        ctrl["differentiator_order"] = rng.randint(used - 1, 7)
+    if ctrl["differentiator"] == 0 and rng.random() < 0.4:
+        for j in range(1, 8):
+            ctrl[f"cascade_lambda_{j}"] = rng.choice([0.0, 7.0, 15.0])
+            ctrl[f"cascade_mu_{j}"] = rng.choice([0.0, 15.0, 50.0])
+    connections = [("plant", "sigma", "controller", "sigma"), ("controller", "u", "plant", "u")]
+    if measured:
+        connections += [("plant", f"sigma_d{j}", "controller", f"sigma_d{j}")
+                        for j in range(1, used)]
+    if plant == "KinematicCar":
+        pp = {"solver": rng.randint(0, 1), "substeps": rng.choice([1, 1, 2, 5]),
+              "v": rng.choice([10.0, 5.0]), "y0": rng.uniform(-2.0, 2.0),
+              "phi0": rng.uniform(-0.2, 0.2)}
+        ctrl["alpha"] = abs(ctrl["alpha"])
+    else:
+        n = r - k
+        pp = {"n": n, "reference": rng.randint(0, 1),
+              "disturbance_amplitude": rng.choice([0.0, 0.0, 0.5]),
+              "disturbance_frequency": rng.choice([0.0, 1.0, 2.0])}
+        for j in range(n):
+            pp[f"x0_{j}"] = rng.uniform(-1.0, 1.0)
+    tau = rng.choice([1e-3, 2e-3, 5e-3, 1e-2])
+    steps = rng.choice([200, 400, 600])
+    return ctrl, plant, pp, connections, tau, steps
