@@ -171,7 +171,7 @@ def _dest(dest):
     return dest if dest.is_absolute() else REPO / dest
 
 
-def build_fmus(dest="build", names=None, force=False, quiet=False):
+def build_fmus(dest="build", names=None, force=False, quiet=False, native=True):
     """Build the FMUs that are missing or stale (all of them with ``force``).
 
     Parameters
@@ -185,6 +185,9 @@ def build_fmus(dest="build", names=None, force=False, quiet=False):
         Rebuild even when up to date.
     quiet : bool
         Print nothing.
+    native : bool
+        Also build the native (C) FMUs of these models into ``<dest>/native``
+        (:func:`hosm.native.build_native`; needs gcc).
 
     Returns
     -------
@@ -219,12 +222,15 @@ def build_fmus(dest="build", names=None, force=False, quiet=False):
         if not quiet:
             print(f"{name}: built {target}")
         paths[name] = target
+    if native:
+        from .native import build_native
+        build_native(dest / "native", names=names, force=force, quiet=quiet)
     return paths
 
 
 def ensure_fmus(dest="build", names=None, quiet=True):
     """The FMUs in ``dest``, building those that are missing or stale (see :func:`build_fmus`)."""
-    return build_fmus(dest, names=names, force=False, quiet=quiet)
+    return build_fmus(dest, names=names, force=False, quiet=quiet, native=False)
 
 
 def main(argv=None):

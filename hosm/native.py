@@ -36,7 +36,8 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from hosm_core import interface
-from hosm_core.errors import HosmError
+
+from .build import BuildError, fmu_guid
 
 REPO = Path(__file__).resolve().parent.parent
 FMU_SRC = REPO / "fmu_src"
@@ -64,7 +65,7 @@ _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 _GENERATOR = "hosm.native"
 
 
-class NativeBuildError(HosmError, RuntimeError):
+class NativeBuildError(BuildError):
     """A native FMU could not be generated, compiled or validated."""
 
 
@@ -278,11 +279,6 @@ def build_one(model, target):
         _zip(root, target)
     validate(target)
     return target
-
-
-def fmu_guid(path):
-    from hosm.build import fmu_guid as read_guid
-    return read_guid(path)
 
 
 def build_native(dest="build/native", names=None, force=False, quiet=False):
