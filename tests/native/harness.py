@@ -40,6 +40,7 @@ class PyComponent:
         self.OUTPUTS = cls.OUTPUTS
         try:
             self.core = cls(**params)
+            self.core.outputs()  # the pythonfmu FMU publishes them in exit_initialization_mode
         except Exception as exc:
             raise Failure(f"{model} {name!r}: fmi2ExitInitializationMode failed: "
                           f"{_python_reason(exc)}") from None
