@@ -341,11 +341,13 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
     if (e->failed) return;
     enabled = t + 1e-9 * tau >= m->t_enable;
     /* SlidingController.update */
-    for (j = 0; j < needed && j < nd; j++) {
-        char name[32];
-        snprintf(name, sizeof name, "sigma_hat[%d]", j);
-        if (!hosm_check_measurement(e, name, d[j])) return;
-    }
+    for (j = 0; j < needed && j < nd; j++)
+        if (!hosm_isfinite(d[j])) {
+            char name[32];
+            snprintf(name, sizeof name, "sigma_hat[%d]", j);
+            hosm_check_measurement(e, name, d[j]);
+            return;
+        }
     for (j = 0; j < needed; j++) ds[j] = d[j] * m->weights[j];
     if (m->discrete) {
         double prev = m->prev_top;

@@ -328,9 +328,18 @@ static int hosm_check_refs(hosm_instance *c, const char *call, const fmi2ValueRe
     return 1;
 }
 
+/* Python's repr of a value of FMI type `type` (stored as a double). */
+static const char *hosm_value_text(double x, int type, char *buf)
+{
+    if (type == HOSM_REAL) return py_repr(x, buf);
+    if (type == HOSM_BOOLEAN) return x != 0.0 ? "True" : "False";
+    snprintf(buf, HOSM_REPR_SIZE, "%d", (int)x);
+    return buf;
+}
+
 /* May `value` be written to variable vr now? Logs and fails otherwise. */
 static int hosm_check_writable(hosm_instance *c, const char *call, fmi2ValueReference vr,
-                               double value, const char *shown)
+                               double value)
 {
     const hosm_var *v = &HOSM_VARS[vr];
     if (v->causality == HOSM_OUTPUT) {
@@ -342,17 +351,10 @@ static int hosm_check_writable(hosm_instance *c, const char *call, fmi2ValueRefe
         double now = c->s.values[vr];
         int same = value == now || (value != value && now != now);
         if (!same) {
-            char b[HOSM_REPR_SIZE];
-            const char *cur;
-            if (v->type == HOSM_REAL) cur = py_repr(now, b);
-            else if (v->type == HOSM_BOOLEAN) cur = now != 0.0 ? "True" : "False";
-            else {
-                snprintf(b, sizeof b, "%d", (int)now);
-                cur = b;
-            }
+            char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
             hosm_error(c, call, "%s = %s: expected no change after fmi2ExitInitializationMode "
-                       "(a fixed parameter; the running component uses %s)", v->name, shown,
-                       cur);
+                       "(a fixed parameter; the running component uses %s)", v->name,
+                       hosm_value_text(value, v->type, b1), hosm_value_text(now, v->type, b2));
             return 0;
         }
     }
@@ -407,12 +409,10 @@ fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], s
                        const fmi2Real value[])
 {
     size_t i;
-    char b[HOSM_REPR_SIZE];
     HOSM_ENTER("fmi2SetReal", SET_STATES);
     if (!hosm_check_refs(c, "fmi2SetReal", vr, nvr, value, HOSM_REAL)) return fmi2Error;
     for (i = 0; i < nvr; i++)
-        if (!hosm_check_writable(c, "fmi2SetReal", vr[i], value[i], py_repr(value[i], b)))
-            return fmi2Error;
+        if (!hosm_check_writable(c, "fmi2SetReal", vr[i], value[i])) return fmi2Error;
     for (i = 0; i < nvr; i++) c->s.values[vr[i]] = value[i];
     return fmi2OK;
 }
@@ -421,14 +421,11 @@ fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[]
                           const fmi2Integer value[])
 {
     size_t i;
-    char b[HOSM_REPR_SIZE];
     HOSM_ENTER("fmi2SetInteger", SET_STATES);
     if (!hosm_check_refs(c, "fmi2SetInteger", vr, nvr, value, HOSM_INTEGER)) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        snprintf(b, sizeof b, "%d", (int)value[i]);
-        if (!hosm_check_writable(c, "fmi2SetInteger", vr[i], (double)value[i], b))
+    for (i = 0; i < nvr; i++)
+        if (!hosm_check_writable(c, "fmi2SetInteger", vr[i], (double)value[i]))
             return fmi2Error;
-    }
     for (i = 0; i < nvr; i++) c->s.values[vr[i]] = (double)value[i];
     return fmi2OK;
 }
@@ -440,8 +437,7 @@ fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[]
     HOSM_ENTER("fmi2SetBoolean", SET_STATES);
     if (!hosm_check_refs(c, "fmi2SetBoolean", vr, nvr, value, HOSM_BOOLEAN)) return fmi2Error;
     for (i = 0; i < nvr; i++)
-        if (!hosm_check_writable(c, "fmi2SetBoolean", vr[i], value[i] ? 1.0 : 0.0,
-                                 value[i] ? "True" : "False"))
+        if (!hosm_check_writable(c, "fmi2SetBoolean", vr[i], value[i] ? 1.0 : 0.0))
             return fmi2Error;
     for (i = 0; i < nvr; i++) c->s.values[vr[i]] = value[i] ? 1.0 : 0.0;
     return fmi2OK;
@@ -473,6 +469,13 @@ static double hosm_time_tolerance(double t, double expected, double h)
     return 16.0 * DBL_EPSILON * big + 1e-9 * h;
 }
 
+static const char *hosm_step_call(char *call, size_t size, double t)
+{
+    char b[HOSM_REPR_SIZE];
+    snprintf(call, size, "fmi2DoStep at t = %s", py_repr(t, b));
+    return call;
+}
+
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
@@ -481,22 +484,20 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
     hosm_err e;
     HOSM_ENTER("fmi2DoStep", ST_STEP);
     (void)noSetFMUStatePriorToCurrentPoint;
-    snprintf(call, sizeof call, "fmi2DoStep at t = %s", py_repr(t, b1));
     if (!(h > 0.0 && h < HUGE_VAL)) {
         if (h != h || isinf(h))
-            return hosm_error(c, call, "communicationStepSize = %s: expected a finite real "
-                              "number", py_repr(h, b2));
-        return hosm_error(c, call, "communicationStepSize = %s: expected a finite number > 0",
-                          py_repr(h, b2));
+            return hosm_error(c, hosm_step_call(call, sizeof call, t), "communicationStepSize "
+                              "= %s: expected a finite real number", py_repr(h, b2));
+        return hosm_error(c, hosm_step_call(call, sizeof call, t), "communicationStepSize = "
+                          "%s: expected a finite number > 0", py_repr(h, b2));
     }
     if (!hosm_isfinite(t) || fabs(t - c->s.next_time) > hosm_time_tolerance(t, c->s.next_time, h))
-        return hosm_error(c, call, "currentCommunicationPoint = %s: expected %s, the previous "
-                          "communication point plus its step", py_repr(t, b1),
-                          py_repr(c->s.next_time, b2));
+        return hosm_error(c, hosm_step_call(call, sizeof call, t), "currentCommunicationPoint "
+                          "= %s: expected %s, the previous communication point plus its step",
+                          py_repr(t, b1), py_repr(c->s.next_time, b2));
     e.failed = 0;
-    e.message[0] = '\0';
     model_step(&c->s.model, c->s.values, t, h, &e);
-    if (e.failed) return hosm_error(c, call, "%s", e.message);
+    if (e.failed) return hosm_error(c, hosm_step_call(call, sizeof call, t), "%s", e.message);
     c->s.next_time = t + h;
     c->s.last_time = t + h;
     return fmi2OK;

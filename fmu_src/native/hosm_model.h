@@ -22,6 +22,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* No fused multiply-add: each * and + rounds, as in Python. -std=c99 already implies it for
+   gcc; this also covers a build in GNU mode (fmpy's CMake) on a target with FMA (ARM64,
+   -march=native) and clang, whose default contracts within an expression. */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 enum { HOSM_PARAMETER = 0, HOSM_INPUT = 1, HOSM_OUTPUT = 2 };
 enum { HOSM_REAL = 0, HOSM_INTEGER = 1, HOSM_BOOLEAN = 2 };
 

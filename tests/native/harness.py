@@ -56,6 +56,34 @@ class PyComponent:
                           f"{_python_reason(exc)}") from None
 
 
+#: (status, message) of every line any native FMU logged in this process.
+LOG = []
+
+
+def _logger(env, instance, status, category, message):
+    LOG.append((status, message.decode(errors="replace")))
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_logger)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
+
+
+def _callbacks():
+    """Callbacks whose logger is fmpy's formatting proxy, pointed at :data:`LOG`.
+
+    The proxy forwards to ONE Python logger per process, the one of the last
+    ``addLoggerProxy`` call; ``hosm.master.cosimulate`` points it at its own logger, which is
+    freed when it returns. So this is called again before every FMI call: it points the
+    proxy back at :func:`_logger` (which lives as long as the module)."""
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER
+    cb.allocateMemory = _ALLOCATE
+    cb.freeMemory = _FREE
+    addLoggerProxy(byref(cb))
+    return cb
+
+
 class NativeComponent:
     """One native FMU instance (fmpy's FMU2Slave) as a closed-loop component."""
 
@@ -66,19 +94,10 @@ class NativeComponent:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.OUTPUTS = tuple(v.name for v in self.md.modelVariables if v.causality == "output")
         self._out_vrs = [self.vars[n].valueReference for n in self.OUTPUTS]
-        self.log = []
-
-        def logger(env, instance, status, category, message):
-            self.log.append((status, message.decode(errors="replace")))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._callbacks))
+        self.fmu_log = LOG
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.model, instanceName=name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
         self.live = True
         self.fmu.setupExperiment(startTime=start)
         self.set(params)
@@ -96,10 +115,12 @@ class NativeComponent:
                 self._call(self.fmu.setBoolean, [v.valueReference], [bool(value)])
 
     def _call(self, fn, *args):
+        _callbacks()
+        mark = len(LOG)
         try:
             return fn(*args)
         except FMICallException:
-            errors = [m for s, m in self.log if s == 3]
+            errors = [m for s, m in LOG[mark:] if s == 3]
             raise Failure(errors[-1] if errors else "no message logged") from None
 
     def outputs(self):
