@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 HOSM   := $(VENV)/bin/hosm
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test fmus bench clean
+.PHONY: demo test test-fast fmus bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,13 +21,16 @@ fmus: $(STAMP)
 demo: $(STAMP)
 	$(HOSM) reproduce --json out/reproduce.json
 
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not integration"
+
 test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(HOSM) bench
-	$(PY) -m hosm.bench_fmu
-	$(PY) -m hosm.sweep_bench
+	$(PY) -m benchmarks.fmu_calls
+	$(PY) -m benchmarks.sweep_workers
 
 clean:
 	rm -rf build/*.fmu out .pytest_cache
