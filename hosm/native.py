@@ -42,7 +42,7 @@ from .build import BuildError, fmu_guid
 REPO = Path(__file__).resolve().parent.parent
 FMU_SRC = REPO / "fmu_src"
 SHARED = FMU_SRC / "native"
-SHARED_FILES = ("hosm_model.h", "hosm_pymath.c", "hosm_fmi2.c")
+SHARED_FILES = ("hosm_model.h", "hosm_pymath.c", "hosm_differentiator.c", "hosm_fmi2.c")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 MODELS = {
@@ -51,6 +51,8 @@ MODELS = {
     "KinematicCar": "The paper's kinematic car (Levant 2001, Sec. III), native C",
     "IntegratorChain": "x^(n) = u + d(t), sigma = x - z(t), exact under zero-order hold, "
                        "native C",
+    "RobustDifferentiator": "The arbitrary-order robust exact differentiator (Levant 2003), "
+                            "sampled, native C",
     "TrivialFloor": "y = u: the floor cost of a native FMU",
 }
 
@@ -77,8 +79,6 @@ def fmi_headers_dir():
 
 def output_starts(model):
     """name -> start value of each output: the component's outputs at the parameter defaults."""
-    if model == "TrivialFloor":
-        return {"y": 0.0}  # y = u with u at its start 0.0 (the pythonfmu FMU's start)
     from hosm_core.components import COMPONENTS
     return {k: float(v) for k, v in COMPONENTS[model]().outputs().items()}
 
@@ -132,6 +132,7 @@ def all_c(model):
         "#undef FMI2_FUNCTION_PREFIX",
         '#include "variables.h"',
         '#include "hosm_pymath.c"',
+        '#include "hosm_differentiator.c"',
         '#include "model.c"',
         '#include "hosm_fmi2.c"', ""])
 

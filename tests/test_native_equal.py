@@ -5,7 +5,7 @@
   bit for bit, as the pythonfmu co-simulation and as the in-process hosm_core loop;
 - 200 seeded random closed loops (``tests/native/harness.py: random_config``: r = 1..8, both
   laws, eq. (4), both differentiators and discretizations, control integrators, measured and
-  estimated derivatives, both plants), each native FMU against its hosm_core component in
+  estimated derivatives, both plants, the plants' noise), each native FMU against its hosm_core component in
   ``hosm_core.closed_loop.simulate``: u and sigma bit for bit;
 - every parameter check and step failure: the native FMU's logged line is the pythonfmu
   FMU's text, "<model> '<instance>': <call> failed: <reason>".
@@ -152,6 +152,13 @@ BAD_PARAMETERS = [
     ("IntegratorChain", {"disturbance_frequency": -1.0}),
     ("IntegratorChain", {"disturbance_frequency": INF}),
     ("IntegratorChain", {"disturbance_amplitude": 1.0, "disturbance_frequency": 1e-300}),
+    ("IntegratorChain", {"noise_amplitude": -1.0}), ("IntegratorChain", {"noise_seed": -1}),
+    ("KinematicCar", {"noise_amplitude": NAN}), ("KinematicCar", {"noise_seed": -5, "l": 0.0}),
+    ("HosmController", {"discretization": 2}),             # implicit with the cascade
+    ("HosmController", {"discretization": 3, "differentiator": 1}),
+    ("RobustDifferentiator", {"order": 0}), ("RobustDifferentiator", {"order": 8}),
+    ("RobustDifferentiator", {"L": 0.0}), ("RobustDifferentiator", {"L": NAN}),
+    ("RobustDifferentiator", {"discretization": 3}),
 ]
 
 
@@ -194,6 +201,10 @@ BAD_STEPS = [
     ("KinematicCar", {"solver": 1}, 1.0, [{"u": 1e308}, {"u": 1e308}, {"u": 1e308}]),
     ("IntegratorChain", {}, 1.0, [{"u": 0.1}, {"u": INF}]),
     ("IntegratorChain", {"n": 3}, 1e150, [{"u": 1.0}]),   # tau ** 3 overflows
+    ("HosmController", {"differentiator": 1, "discretization": 2}, 1e-200,
+     [{"sigma": 1.0}]),                                     # L tau^(n+1) below 1e-300
+    ("RobustDifferentiator", {"discretization": 2}, 1e120, [{"f": 1.0}]),
+    ("RobustDifferentiator", {}, 1.0, [{"f": 1.0}, {"f": NAN}]),
 ]
 
 
@@ -220,3 +231,24 @@ def test_step_failures_equal(model, params, tau, inputs, native_dir):
     assert nat_err == py_err
     assert py_err is not None and " fmi2DoStep at t = " in py_err
     assert same_bits(nat_seen, py_seen)
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_robust_differentiator_bit_equal(seed, native_dir):
+    """The RobustDifferentiator FMU against DifferentiatorCore: n = 1..7, every
+    discretization, a noisy polynomial-plus-sine signal; every output bit for bit."""
+    import random
+    rng = random.Random(1000 + seed)
+    params = {"order": rng.randint(1, 7), "L": rng.choice([0.5, 1.0, 10.0, 100.0]),
+              "discretization": seed % 3}
+    tau = rng.choice([1e-3, 1e-2, 5e-2])
+    a, w = rng.uniform(-2, 2), rng.uniform(0.5, 3)
+    inputs = [{"f": a * (k * tau) ** 2 + math.sin(w * k * tau) + rng.uniform(-1e-3, 1e-3)}
+              for k in range(400)]
+    runs = []
+    for c in (PyComponent("RobustDifferentiator", params),
+              NativeComponent(native_dir / "RobustDifferentiator.fmu", params)):
+        runs.append([list(c.do_step(k * tau, tau, x).values()) for k, x in enumerate(inputs)])
+        if hasattr(c, "close"):
+            c.close()
+    assert same_bits(runs[0], runs[1]), max_rel_diff(runs[0], runs[1])

@@ -190,7 +190,10 @@ def test_fmu_state_round_trips(model, native_dir):
     corrupt, truncated and foreign bytes are rejected with one line."""
     params = {"HosmController": {"r": 4, "differentiator": 1, "discretization": 1,
                                  "control_integrators": 1, "discrete_delta": True},
-              "IntegratorChain": {"n": 3, "reference": 1, "disturbance_amplitude": 0.5}
+              "IntegratorChain": {"n": 3, "reference": 1, "disturbance_amplitude": 0.5,
+                                  "noise_amplitude": 1e-3, "noise_seed": 7},
+              "RobustDifferentiator": {"order": 3, "discretization": 2},
+              "KinematicCar": {"solver": 1, "noise_amplitude": 1e-3}
               }.get(model, {})
     a = NativeComponent(native_dir / f"{model}.fmu", params, name="c")
     b = NativeComponent(native_dir / f"{model}.fmu", params, name="c")

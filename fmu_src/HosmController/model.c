@@ -3,8 +3,8 @@
    The equations of hosm_core, operation for operation, so the doubles are the same:
    laws.py (nested eq. (3), discrete form eq. (4), quasi-continuous law), controller.py
    (time scaling, previous sample, control integrators and their mean over the step),
-   differentiators.py (the eq. (5) cascade; the arbitrary-order differentiator, Euler and
-   Taylor), components.py (ControllerCore: parameter checks with the same messages, t_enable,
+   differentiators.py (the eq. (5) cascade here; the arbitrary-order differentiator, Euler,
+   Taylor and implicit, in fmu_src/native/hosm_differentiator.c), components.py (ControllerCore: parameter checks with the same messages, t_enable,
    the published estimates). Python's x ** y is py_pow, abs is fabs, math.sqrt is sqrt.
    Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
@@ -13,22 +13,20 @@
 #define MAX_DER 7
 
 typedef struct ModelData {
-    int32_t r, law, discrete, k, source, used, kind, order, taylor, initialised, has_c, spare;
+    int32_t r, law, discrete, k, source, used, kind, order, initialised, spare;
     double alpha, p, time_scale, magnitude, t_enable;
     double beta[MAX_R - 1];
     double weights[MAX_R];
     double prev_top;               /* sigma^(r-2) at the previous sample (NaN: none yet) */
     double integ[MAX_R - 1];       /* the control integrators u, u', ..., u^(k-1) */
     double lam[MAX_DER], mu[MAX_DER];  /* cascade gains per stage */
-    double gain_k[MAX_DER + 1];    /* k_0..k_n of the arbitrary-order differentiator */
-    double z[2 * MAX_DER + 2];     /* differentiator state */
-    double c[MAX_DER + 1], c_tau;  /* Taylor coefficients tau^j / j! for c_tau */
+    double z[2 * MAX_DER];         /* cascade state */
+    hosm_red red;                  /* the arbitrary-order differentiator */
 } ModelData;
 
 enum { NESTED = 0, QUASI_CONTINUOUS = 1 };
 enum { INTERNAL = 0, MEASURED = 1 };
 enum { NONE = -1, CASCADE = 0, ARBITRARY = 1 };
-enum { EULER = 0, TAYLOR = 1 };
 
 /* the table's beta_j, cascade_lambda_j, cascade_mu_j, sigma_dj, sigma_hat_j are consecutive */
 typedef char hosm_table_order_check[(VR_beta_7 - VR_beta_1 == 6 &&
@@ -46,12 +44,6 @@ static const double QC_BETA[MAX_R + 1][MAX_R - 1] = {
     {0}, {0}, {1.0}, {1.0, 2.0}, {0.5, 1.0, 3.0}, {0.25, 0.5, 1.0, 2.0},
     {0.15, 0.3, 0.6, 1.2, 2.4}, {0.15, 0.2625, 0.4594, 0.8039, 1.4070, 2.4622},
     {0.1, 0.185, 0.3423, 0.6332, 1.1714, 2.1671, 4.0092}};
-
-/* differentiators.DEFAULT_GAINS: lt_0..lt_n per order n */
-static const double DEFAULT_GAINS[MAX_DER + 1][MAX_DER + 1] = {
-    {0}, {1.1, 1.5}, {1.1, 2.12, 2.0}, {1.1, 3.06, 4.16, 3.0}, {1.1, 4.57, 9.30, 10.03, 5.0},
-    {1.1, 6.75, 20.26, 32.24, 23.72, 7.0}, {1.1, 9.91, 43.65, 101.96, 110.08, 47.69, 10.0},
-    {1.1, 14.13, 88.78, 295.74, 455.40, 281.37, 84.14, 12.0}};
 
 static const char *const BETA_NAMES[] = {"beta_1", "beta_2", "beta_3", "beta_4", "beta_5",
                                          "beta_6", "beta_7"};
@@ -156,37 +148,6 @@ static void cascade_update(hosm_err *e, ModelData *m, double f, double tau, doub
     m->initialised = 1;
 }
 
-/* RobustExactDifferentiator.update with nonrecursive_step: out = z(k); advances z */
-static void arbitrary_update(hosm_err *e, ModelData *m, double f, double tau, double *out)
-{
-    int n = m->order, i, j;
-    double *z = m->z, new_z[MAX_DER + 1], err, s, r, w;
-    if (!m->initialised) {
-        z[0] = f;
-        for (i = 1; i <= n; i++) z[i] = 0.0;
-        m->initialised = 1;
-    }
-    for (i = 0; i <= n; i++) out[i] = z[i];
-    if (m->taylor && !(m->has_c && tau == m->c_tau)) {
-        for (j = 0; j <= n; j++) m->c[j] = py_pow(e, tau, (double)j) / hosm_factorial(j);
-        m->c_tau = tau;
-        m->has_c = 1;
-    }
-    err = z[0] - f;
-    s = err > 0.0 ? 1.0 : (err < 0.0 ? -1.0 : 0.0);
-    r = py_pow(e, fabs(err), 1.0 / (double)(n + 1));
-    new_z[n] = z[n] - tau * m->gain_k[n] * s;
-    w = r * s;
-    for (i = n - 1; i >= 0; i--) {
-        double zi = z[i] + tau * (z[i + 1] - m->gain_k[i] * w);
-        if (m->taylor)
-            for (j = 2; j < n - i + 1; j++) zi += m->c[j] * z[i + j];
-        new_z[i] = zi;
-        w *= r;
-    }
-    for (i = 0; i <= n; i++) z[i] = new_z[i];
-}
-
 /* --- components.ControllerCore ------------------------------------------------------------ */
 
 static long lcm_1_to(int r)
@@ -265,7 +226,12 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     m->kind = (int)v[VR_differentiator];
     if (!hosm_check_choice(e, "differentiator", m->kind, 2)) return;
     disc = (int)v[VR_discretization];
-    if (!hosm_check_choice(e, "discretization", disc, 2)) return;
+    if (!hosm_check_choice(e, "discretization", disc, 3)) return;
+    if (disc == HOSM_IMPLICIT && m->kind == CASCADE) {
+        hosm_fail(e, "discretization = %d: expected 0 or 1 with differentiator = 0 (the "
+                  "cascade); the implicit scheme (2) is for differentiator = 1", disc);
+        return;
+    }
     gain = v[VR_differentiator_gain];
     if (!hosm_check_positive(e, "differentiator_gain", gain)) return;
     m->order = (int)v[VR_differentiator_order];
@@ -279,12 +245,7 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
         }
         if (!m->order) m->order = needed;
         if (m->kind == ARBITRARY) {
-            int n = m->order, i;
-            for (i = 0; i < n; i++)
-                m->gain_k[i] = DEFAULT_GAINS[n][n - i] *
-                               py_pow(e, gain, (double)(i + 1) / (double)(n + 1));
-            m->gain_k[n] = DEFAULT_GAINS[n][0] * gain;
-            m->taylor = disc == TAYLOR && n >= 2;
+            hosm_red_setup(e, &m->red, m->order, gain, disc);
         } else {
             double lam0 = 1.5 * sqrt(gain), mu0 = 1.1 * gain;
             for (j = 0; j < m->order; j++) {
@@ -301,7 +262,6 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     /* reset */
     m->prev_top = NAN;
     m->initialised = 0;
-    m->has_c = 0;
     reset_outputs(v);
 }
 
@@ -331,7 +291,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
         cascade_update(e, m, sigma, tau, d);
         nd = m->order + 1;
     } else if (m->kind == ARBITRARY) {
-        arbitrary_update(e, m, sigma, tau, d);
+        hosm_red_update(e, &m->red, sigma, tau, d);
         d[0] = sigma;
         nd = m->order + 1;
     } else {
@@ -384,8 +344,8 @@ static int model_check(const ModelData *m)
     if (m->source != INTERNAL && m->source != MEASURED) return 0;
     if (m->kind < NONE || m->kind > ARBITRARY || m->order < 0 || m->order > MAX_DER) return 0;
     if (m->kind != NONE && m->order < 1) return 0;
-    if ((m->discrete != 0 && m->discrete != 1) || (m->taylor != 0 && m->taylor != 1)) return 0;
-    if ((m->initialised != 0 && m->initialised != 1) || (m->has_c != 0 && m->has_c != 1))
+    if ((m->discrete != 0 && m->discrete != 1) || (m->initialised != 0 && m->initialised != 1))
         return 0;
+    if (m->kind == ARBITRARY && (!hosm_red_valid(&m->red) || m->red.n != m->order)) return 0;
     return 1;
 }

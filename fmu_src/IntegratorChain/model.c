@@ -1,7 +1,7 @@
 /* IntegratorChain, native: x^(n) = u + d(t), d(t) = a cos(w t), sigma = x - z(t), exact
    under zero-order hold.
 
-   hosm_core/plants.py (IntegratorChain, paper_reference) and components.ChainCore operation
+   hosm_core/plants.py (IntegratorChain, paper_reference) and components.ChainCore (with the seeded noise on sigma_measured) operation
    for operation, with the exact chain step of hosm_core/zoh.py: the disturbance is split off
    as x = y + P(t), P^(n) = d. Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
@@ -14,6 +14,8 @@ typedef struct ModelData {
     double d_amp, d_freq;
     double t;
     double y[MAX_CHAIN];
+    hosm_noise noise;
+    double noise_sample;  /* the noise on the published sigma_measured */
 } ModelData;
 
 typedef char hosm_table_order_check[(VR_x0_7 - VR_x0_0 == 7 && VR_sigma_d7 - VR_sigma_d1 == 6)
@@ -49,6 +51,7 @@ static void publish(hosm_err *e, const ModelData *m, double *v)
     }
     if (e->failed) return;
     v[VR_sigma] = s[0];
+    v[VR_sigma_measured] = s[0] + m->noise_sample;
     for (j = 1; j < MAX_CHAIN; j++) v[VR_sigma_d1 + j - 1] = j < m->n ? s[j] : 0.0;
 }
 
@@ -82,6 +85,8 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     m->t = 0.0;
     for (j = 0; j < n; j++) m->y[j] = v[VR_x0_0 + j] - particular(e, m, 0.0, j);
     if (e->failed) return;
+    if (!hosm_noise_setup(e, &m->noise, v[VR_noise_amplitude], (int)v[VR_noise_seed])) return;
+    m->noise_sample = hosm_noise_draw(&m->noise); /* the noise on the sample at t = 0 */
     publish(e, m, v);
 }
 
@@ -93,6 +98,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
     hosm_chain_step(e, m->y, m->n, u, tau);
     m->t = t + tau;
     if (e->failed) return;
+    m->noise_sample = hosm_noise_draw(&m->noise);
     publish(e, m, v);
 }
 

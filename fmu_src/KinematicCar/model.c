@@ -2,7 +2,7 @@
 
    hosm_core/plants.py operation for operation: car_rhs, car_step (explicit Euler or RK4,
    with substeps), path, car_sigma (sigma and its first three derivatives), and
-   KinematicCar / components.CarCore (parameter checks with the same messages, the
+   KinematicCar / components.CarCore (the seeded noise on sigma_measured, parameter checks with the same messages, the
    non-finite state check). Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
 
@@ -11,6 +11,8 @@ typedef struct ModelData {
     double v, l, amplitude, wavenumber, offset;
     double x[4];  /* x, y, phi, theta */
     double u;     /* the steering rate of the last step */
+    hosm_noise noise;
+    double n;     /* the noise on the published sigma_measured */
 } ModelData;
 
 static void car_rhs(hosm_err *e, const double *s, double u, double v, double l, double *k)
@@ -83,6 +85,7 @@ static void publish(hosm_err *e, const ModelData *m, double *v)
     v[VR_phi] = m->x[2];
     v[VR_theta] = m->x[3];
     v[VR_sigma] = s[0];
+    v[VR_sigma_measured] = s[0] + m->n;
     v[VR_sigma_d1] = s[1];
     v[VR_sigma_d2] = s[2];
     v[VR_sigma_d3] = s[3];
@@ -90,6 +93,7 @@ static void publish(hosm_err *e, const ModelData *m, double *v)
 
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
+    if (!hosm_noise_setup(e, &m->noise, v[VR_noise_amplitude], (int)v[VR_noise_seed])) return;
     if (!hosm_check_real(e, "v", v[VR_v])) return;
     if (!hosm_check_positive(e, "l", v[VR_l])) return;
     if (!hosm_check_real(e, "path_amplitude", v[VR_path_amplitude])) return;
@@ -113,6 +117,8 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     m->x[2] = v[VR_phi0];
     m->x[3] = v[VR_theta0];
     m->u = 0.0;
+    hosm_noise_reset(&m->noise);
+    m->n = hosm_noise_draw(&m->noise); /* the noise on the sample published at t = 0 */
     publish(e, m, v);
 }
 
@@ -133,6 +139,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
                       py_repr(m->x[3], b[3]), py_repr(u, bu));
             return;
         }
+    m->n = hosm_noise_draw(&m->noise);
     publish(e, m, v);
 }
 

@@ -258,3 +258,39 @@ HOSM_HELPER static double hosm_chain_mean(hosm_err *e, const double *y, int n, d
         mean += y[m] * py_pow(e, tau, (double)m) / hosm_factorial(m + 1);
     return mean;
 }
+
+/* --- hosm_core.noise: SplitMix64 and the uniform sample on [-eps, eps) -------------------- */
+
+typedef struct {
+    uint64_t state, seed;
+    double amplitude;
+} hosm_noise;
+
+HOSM_HELPER static void hosm_noise_reset(hosm_noise *g)
+{
+    g->state = g->seed;
+}
+
+/* UniformNoise.draw: 0.0 when the amplitude is 0 (and nothing drawn) */
+HOSM_HELPER static double hosm_noise_draw(hosm_noise *g)
+{
+    uint64_t z;
+    if (g->amplitude == 0.0) return 0.0;
+    g->state += 0x9E3779B97F4A7C15ULL;
+    z = g->state;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z = z ^ (z >> 31);
+    return g->amplitude * (2.0 * ((double)(z >> 11) * 0x1.0p-53) - 1.0);
+}
+
+/* UniformNoise(amplitude, seed): the checks of hosm_core.noise */
+HOSM_HELPER static int hosm_noise_setup(hosm_err *e, hosm_noise *g, double amplitude, int seed)
+{
+    if (!hosm_check_nonnegative(e, "noise_amplitude", amplitude)) return 0;
+    if (!hosm_check_int(e, "noise_seed", seed, 0, 2147483647)) return 0;
+    g->amplitude = amplitude;
+    g->seed = (uint64_t)seed;
+    hosm_noise_reset(g);
+    return 1;
+}

@@ -161,7 +161,8 @@ def max_rel_diff(a, b):
 def random_config(seed):
     """One seeded random closed loop: (controller params, plant model, plant params,
     connections, tau, steps). Covers r = 1..8, both laws, eq. (4), both differentiators and
-    discretizations, control integrators, measured and estimated derivatives, both plants."""
+    discretizations (and the implicit one), control integrators, measured and estimated
+    derivatives, both plants, with and without the plants' seeded measurement noise."""
     rng = random.Random(seed)
     plant = "KinematicCar" if rng.random() < 0.3 else "IntegratorChain"
     if plant == "KinematicCar":
@@ -178,10 +179,12 @@ def random_config(seed):
         measured = False  # the car's sigma derivatives are those of the plant, not of the loop
     ctrl = {"r": r, "law": law, "discrete_delta": discrete, "control_integrators": k,
             "derivative_source": 1 if measured else 0,
-            "differentiator": rng.randint(0, 1), "discretization": rng.randint(0, 1),
+            "differentiator": rng.randint(0, 1), "discretization": rng.randint(0, 2),
             "alpha": rng.choice([1.0, 2.0, 5.0, 20.0, 50.0]) * rng.choice([1, 1, 1, -1]),
             "differentiator_gain": rng.choice([1.0, 5.0, 20.0, 100.0]),
             "t_enable": rng.choice([0.0, 0.0, 0.05, 0.5])}
+    if ctrl["differentiator"] == 0 and ctrl["discretization"] == 2:
+        ctrl["discretization"] = rng.randint(0, 1)  # the implicit scheme is for the other one
     if rng.random() < 0.3:
         ctrl["lambda_time"] = rng.choice([0.5, 2.0, 3.0])
     if rng.random() < 0.3:
@@ -195,7 +198,9 @@ def random_config(seed):
         for j in range(1, 8):
             ctrl[f"cascade_lambda_{j}"] = rng.choice([0.0, 7.0, 15.0])
             ctrl[f"cascade_mu_{j}"] = rng.choice([0.0, 15.0, 50.0])
-    connections = [("plant", "sigma", "controller", "sigma"), ("controller", "u", "plant", "u")]
+    noisy = rng.random() < 0.3
+    source = "sigma_measured" if noisy else "sigma"
+    connections = [("plant", source, "controller", "sigma"), ("controller", "u", "plant", "u")]
     if measured:
         connections += [("plant", f"sigma_d{j}", "controller", f"sigma_d{j}")
                         for j in range(1, used)]
@@ -211,6 +216,9 @@ def random_config(seed):
               "disturbance_frequency": rng.choice([0.0, 1.0, 2.0])}
         for j in range(n):
             pp[f"x0_{j}"] = rng.uniform(-1.0, 1.0)
+    if noisy:
+        pp["noise_amplitude"] = rng.choice([1e-6, 1e-3, 0.0])
+        pp["noise_seed"] = rng.randint(0, 2**31 - 1)
     tau = rng.choice([1e-3, 2e-3, 5e-3, 1e-2])
     steps = rng.choice([200, 400, 600])
     return ctrl, plant, pp, connections, tau, steps

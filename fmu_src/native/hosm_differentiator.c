@@ -1,0 +1,186 @@
+/* The arbitrary-order robust exact differentiator of hosm_core/differentiators.py
+   (RobustExactDifferentiator), shared by the HosmController and RobustDifferentiator models:
+   non-recursive form (Levant 2003) discretized by explicit Euler, the Livne-Levant Taylor
+   scheme, or implicit Euler with bias-free outputs (implicit_step, implicit_root,
+   implicit_outputs), operation for operation as the Python code. */
+#include "hosm_model.h"
+
+#define HOSM_RED_MAX 7
+enum { HOSM_EULER = 0, HOSM_TAYLOR = 1, HOSM_IMPLICIT = 2 };
+#define HOSM_IMPLICIT_MAX_ITER 50
+
+/* differentiators.DEFAULT_GAINS: lt_0..lt_n per order n */
+static const double HOSM_RED_GAINS[HOSM_RED_MAX + 1][HOSM_RED_MAX + 1] = {
+    {0}, {1.1, 1.5}, {1.1, 2.12, 2.0}, {1.1, 3.06, 4.16, 3.0}, {1.1, 4.57, 9.30, 10.03, 5.0},
+    {1.1, 6.75, 20.26, 32.24, 23.72, 7.0}, {1.1, 9.91, 43.65, 101.96, 110.08, 47.69, 10.0},
+    {1.1, 14.13, 88.78, 295.74, 455.40, 281.37, 84.14, 12.0}};
+
+typedef struct {
+    int32_t n, disc, taylor, initialised, has_cache, spare;
+    double lipschitz;
+    double k[HOSM_RED_MAX + 1];         /* k_i = lt_{n-i} L^((i+1)/(n+1)), k_n = lt_0 L */
+    double z[HOSM_RED_MAX + 1];
+    double h;                            /* IMPLICIT: the step given with the last sample */
+    double cache_tau;                    /* the step of c (Taylor) or w (implicit) */
+    double c[HOSM_RED_MAX + 1];          /* tau^j / j! */
+    double w[HOSM_RED_MAX + 1][HOSM_RED_MAX + 1];  /* A_ij h^(j-i) */
+} hosm_red;
+
+HOSM_HELPER static void hosm_red_setup(hosm_err *e, hosm_red *d, int n, double lip, int disc)
+{
+    int i;
+    memset(d, 0, sizeof *d);
+    d->n = n;
+    d->disc = disc;
+    d->lipschitz = lip;
+    for (i = 0; i < n; i++)
+        d->k[i] = HOSM_RED_GAINS[n][n - i] * py_pow(e, lip, (double)(i + 1) / (double)(n + 1));
+    d->k[n] = HOSM_RED_GAINS[n][0] * lip;
+    d->taylor = disc == HOSM_TAYLOR && n >= 2;
+}
+
+HOSM_HELPER static int hosm_red_valid(const hosm_red *d)
+{
+    return d->n >= 1 && d->n <= HOSM_RED_MAX && d->disc >= 0 && d->disc <= 2 &&
+           (d->taylor == 0 || d->taylor == 1) && (d->initialised == 0 || d->initialised == 1) &&
+           (d->has_cache == 0 || d->has_cache == 1);
+}
+
+/* implicit_root: the root rho > 0 of G(rho) = q, monotone Newton from an upper bound */
+static double hosm_implicit_root(hosm_err *e, double q, const double *lt, int n)
+{
+    double c = q - lt[0], rho = py_pow(e, c, 1.0 / (double)(n + 1)), bound, g, dd, nxt;
+    int m, it;
+    for (m = 1; m <= n; m++) {
+        bound = py_pow(e, c / lt[m], 1.0 / (double)m);
+        if (bound < rho) rho = bound;
+    }
+    for (it = 0; it < HOSM_IMPLICIT_MAX_ITER; it++) {
+        g = 1.0;
+        dd = 0.0;
+        for (m = n; m >= 0; m--) {
+            dd = dd * rho + g;
+            g = g * rho + lt[m];
+        }
+        g -= q;
+        if (g <= 0.0) break;
+        nxt = rho - g / dd;
+        if (!(nxt < rho)) break;
+        rho = nxt;
+    }
+    return rho;
+}
+
+/* implicit_step: z(k-1) -> z(k) with the sample f(t_k) and the step h (in place) */
+static void hosm_implicit_step(hosm_err *e, double *z, int n, double f, double h,
+                               const double *lt, double lip)
+{
+    double p = z[n], scale, q, s, rho, w, hr, nz[HOSM_RED_MAX + 1];
+    int j, m;
+    for (j = n - 1; j >= 0; j--) p = p * h + z[j];
+    p -= f;
+    scale = lip * py_pow(e, h, (double)(n + 1));
+    q = fabs(p) / scale;
+    if (q <= lt[0]) {
+        s = p / (lt[0] * scale);
+        rho = 0.0;
+    } else {
+        s = p > 0.0 ? 1.0 : -1.0;
+        rho = hosm_implicit_root(e, q, lt, n);
+    }
+    w = s * lip * h;
+    nz[n] = z[n] - lt[0] * w;
+    hr = h * rho;
+    for (m = 1; m <= n; m++) {
+        int i = n - m;
+        w *= hr;
+        nz[i] = z[i] + h * nz[i + 1] - lt[m] * w;
+    }
+    for (j = 0; j <= n; j++) z[j] = nz[j];
+}
+
+/* implicit_output_weights(n)[i][j] as a double: i! c(j, i) / j! (c: unsigned Stirling numbers
+   of the first kind), correctly rounded like float(Fraction) */
+static double hosm_implicit_a(int i, int j)
+{
+    double st[HOSM_RED_MAX + 1][HOSM_RED_MAX + 2];
+    int a, b;
+    memset(st, 0, sizeof st);
+    st[0][0] = 1.0;
+    for (a = 1; a <= j; a++)
+        for (b = 0; b <= a; b++)
+            st[a][b] = (b ? st[a - 1][b - 1] : 0.0) + (double)(a - 1) * st[a - 1][b];
+    return hosm_factorial(i) * st[j][i] / hosm_factorial(j);
+}
+
+/* RobustExactDifferentiator.update: the estimates at t_k in out[0..n]; advances the state */
+HOSM_HELPER static void hosm_red_update(hosm_err *e, hosm_red *d, double f, double tau,
+                                        double *out)
+{
+    int n = d->n, i, j;
+    double *z = d->z, nz[HOSM_RED_MAX + 1], err, s, r, w;
+    if (d->disc == HOSM_IMPLICIT) {
+        char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+        double h;
+        if (tau != d->h) { /* _check_implicit_step */
+            hosm_err ignore;
+            double scale;
+            ignore.failed = 0;
+            scale = d->lipschitz * py_pow(&ignore, tau, (double)(n + 1));
+            if (!(1e-300 < scale && scale < 1e300)) {
+                hosm_fail(e, "tau = %s: expected a step with 1e-300 < L tau^(n+1) < 1e300 for "
+                          "the implicit scheme (L = %s, n = %d)", py_repr(tau, b1),
+                          py_repr(d->lipschitz, b2), n);
+                return;
+            }
+        }
+        if (d->initialised) {
+            h = d->h;
+            hosm_implicit_step(e, z, n, f, h, HOSM_RED_GAINS[n], d->lipschitz);
+        } else {
+            h = tau;
+            z[0] = f;
+            for (i = 1; i <= n; i++) z[i] = 0.0;
+            d->initialised = 1;
+        }
+        d->h = tau;
+        if (!(d->has_cache && h == d->cache_tau)) { /* _weights(h) */
+            for (i = 0; i <= n; i++)
+                for (j = 0; j <= n; j++)
+                    d->w[i][j] = j >= i ? hosm_implicit_a(i, j) * py_pow(e, h, (double)(j - i))
+                                        : 0.0;
+            d->cache_tau = h;
+            d->has_cache = 1;
+        }
+        for (i = 0; i <= n; i++) { /* implicit_outputs */
+            double acc = z[n] * d->w[i][n];
+            for (j = n - 1; j >= i; j--) acc += d->w[i][j] * z[j];
+            out[i] = acc;
+        }
+        return;
+    }
+    if (!d->initialised) {
+        z[0] = f;
+        for (i = 1; i <= n; i++) z[i] = 0.0;
+        d->initialised = 1;
+    }
+    for (i = 0; i <= n; i++) out[i] = z[i];
+    if (d->taylor && !(d->has_cache && tau == d->cache_tau)) {
+        for (j = 0; j <= n; j++) d->c[j] = py_pow(e, tau, (double)j) / hosm_factorial(j);
+        d->cache_tau = tau;
+        d->has_cache = 1;
+    }
+    err = z[0] - f;
+    s = err > 0.0 ? 1.0 : (err < 0.0 ? -1.0 : 0.0);
+    r = py_pow(e, fabs(err), 1.0 / (double)(n + 1));
+    nz[n] = z[n] - tau * d->k[n] * s;
+    w = r * s;
+    for (i = n - 1; i >= 0; i--) {
+        double zi = z[i] + tau * (z[i + 1] - d->k[i] * w);
+        if (d->taylor)
+            for (j = 2; j < n - i + 1; j++) zi += d->c[j] * z[i + j];
+        nz[i] = zi;
+        w *= r;
+    }
+    for (i = 0; i <= n; i++) z[i] = nz[i];
+}
