@@ -42,9 +42,19 @@ def _scenario(args):
     return s.with_overrides(tau=args.tau, stop=args.stop, sets=args.set or ())
 
 
-def _ensure_fmus(build_dir, quiet):
+def _ensure_fmus(build_dir, quiet, backend="python"):
+    if backend == "native":
+        from .native import build_native
+        return build_native(Path(build_dir) / "native", quiet=quiet)
     from .build import ensure_fmus
     return ensure_fmus(build_dir, quiet=quiet)
+
+
+def _fmu_dir(args):
+    """Where the chosen backend's FMUs are: the build folder, or its native/ subfolder."""
+    if getattr(args, "backend", "python") == "native":
+        return Path(args.build_dir) / "native"
+    return args.build_dir
 
 
 def _simulate(s, args, desc=None):
@@ -56,10 +66,10 @@ def _simulate(s, args, desc=None):
         result = sc.run_in_process(s)
     else:
         if not args.no_build:
-            _ensure_fmus(args.build_dir, args.quiet)
+            _ensure_fmus(args.build_dir, args.quiet, getattr(args, "backend", "python"))
         update, close = _progress(step_count(s.tau, s.stop), args.quiet, desc or s.name)
         try:
-            result = sc.run_fmus(s, args.build_dir, progress=update)
+            result = sc.run_fmus(s, _fmu_dir(args), progress=update)
         finally:
             close()
     return result, time.perf_counter() - t0
@@ -216,6 +226,9 @@ def parser():
                             "ordering=jacobi, window=10:12); repeatable")
         q.add_argument("--in-process", action="store_true",
                        help="run the same loop with hosm_core only, without FMUs")
+        q.add_argument("--backend", choices=("python", "native"), default="python",
+                       help="which FMUs: python (pythonfmu, the default) or native (C, "
+                            "<build-dir>/native)")
         q.add_argument("--no-build", action="store_true",
                        help="use the FMUs in the build directory as they are (default: build "
                             "them first when missing or out of date)")
