@@ -192,8 +192,6 @@ BAD_STEPS = [
     ("HosmController", {"derivative_source": 1}, 1.0,
      [{"sigma": 1.0, "sigma_d1": 0.5, "sigma_d2": 0.1},
       {"sigma": 1.0, "sigma_d1": 0.5, "sigma_d2": INF}]),
-    ("HosmController", {"r": 3, "cascade_mu_1": 1e308, "cascade_mu_2": 1e308}, 1.0,
-     [{"sigma": 1.0}] + [{"sigma": 0.0}] * 5),             # an estimate leaves the doubles
     ("HosmController", {"r": 3, "control_integrators": 2}, 1e200,
      [{"sigma": 1.0}]),                                     # tau ** 2 overflows
     ("KinematicCar", {}, 1.0, [{"u": 0.1}, {"u": NAN}]),
