@@ -37,7 +37,7 @@ from xml.sax.saxutils import quoteattr
 
 from hosm_core import interface
 
-from .build import BuildError, fmu_guid
+from .build import BuildError, fmu_guid, resolve_dest
 
 REPO = Path(__file__).resolve().parent.parent
 FMU_SRC = REPO / "fmu_src"
@@ -290,9 +290,7 @@ def build_native(dest="build/native", names=None, force=False, quiet=False):
     dict
         model name -> Path of the .fmu file.
     """
-    dest = Path(dest)
-    if not dest.is_absolute():
-        dest = REPO / dest
+    dest = resolve_dest(dest)  # relative: to the checkout, or to the current folder installed
     names = list(MODELS) if names is None else list(names)
     unknown = [n for n in names if n not in MODELS]
     if unknown:
@@ -317,7 +315,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m hosm.native",
                                      description=__doc__.split("\n")[0])
     parser.add_argument("names", nargs="*", help=f"FMUs to build (default: {list(MODELS)})")
-    parser.add_argument("--dest", default=str(REPO / "build" / "native"))
+    parser.add_argument("--dest", default="build/native",
+                        help="output folder (default: %(default)s of the checkout)")
     parser.add_argument("--force", action="store_true", help="rebuild even when up to date")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
