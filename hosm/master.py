@@ -154,6 +154,9 @@ class _Failed(Exception):
         self.name, self.error, self.t = name, error, t
 
 
+_PROXY_TARGET = None  # the callbacks fmpy's logger proxy points at (see _Log)
+
+
 class _Log:
     """The FMUs' logger callback; keeps the messages."""
 
@@ -166,6 +169,11 @@ class _Log:
         from fmpy.logging import addLoggerProxy
         addLoggerProxy(byref(callbacks))
         self.callbacks = callbacks
+        # fmpy's formatting proxy forwards every FMU's messages, process-wide, to the logger of
+        # its last addLoggerProxy call: that logger must outlive this run, or an FMU that logs
+        # later (another master's, a user's) calls freed memory
+        global _PROXY_TARGET
+        _PROXY_TARGET = callbacks
 
     def _log(self, env, instance, status, category, message):
         self.lines.append(f"[{STATUS[status] if 0 <= status < 6 else status}] "

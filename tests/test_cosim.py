@@ -81,3 +81,35 @@ def test_fmu_failing_mid_run_keeps_the_partial_result_and_shows_the_reason(fmu_d
     assert "sigma = inf" in str(e) and "expected a finite measurement" in str(e)
     assert e.result is not None and 100 < len(e.result) < 500
     assert np.all(np.isfinite(e.result["plant.sigma"][:-1]))
+
+
+LATER_LOGGER = """
+import gc, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from hosm import scenario as sc
+s = sc.load("chain4").with_overrides(stop=0.1, tau=1e-2, sets=["window=0:0.1"])
+sc.run_fmus(s, sys.argv[1])
+gc.collect()
+path = sys.argv[1] + "/HosmController.fmu"
+md = read_model_description(path)
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), instanceName="later",
+                modelIdentifier=md.coSimulation.modelIdentifier)
+fmu.instantiate(loggingOn=True)
+try:
+    fmu.setReal([99999], [1.0])  # logs one line through fmpy's process-wide logger proxy
+except Exception:
+    pass
+print("survived")
+"""
+
+
+def test_an_fmu_that_logs_after_a_run_does_not_crash_the_process(fmu_dir):
+    """fmpy's logger proxy forwards to the logger of its last registration, the master's: the
+    master keeps it alive after the run (it was freed once, and this script then segfaulted)."""
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-c", LATER_LOGGER, str(fmu_dir)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-500:])
+    assert proc.stdout.strip().endswith("survived")
