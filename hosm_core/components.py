@@ -82,7 +82,12 @@ class ControllerCore:
         self.used = self.controller.needed_derivatives  # sigma .. sigma^(used-1)
         self.differentiator = None
         kind = as_choice("differentiator", q["differentiator"], (CASCADE, ARBITRARY))
-        disc = as_choice("discretization", q["discretization"], (diff.EULER, diff.TAYLOR))
+        disc = as_choice("discretization", q["discretization"],
+                         (diff.EULER, diff.TAYLOR, diff.IMPLICIT))
+        if disc == diff.IMPLICIT and kind == CASCADE:
+            raise ParameterError(f"discretization = {disc}: expected 0 or 1 with differentiator "
+                                 "= 0 (the cascade); the implicit scheme (2) is for "
+                                 "differentiator = 1")
         gain = as_positive("differentiator_gain", q["differentiator_gain"])
         order = as_int("differentiator_order", q["differentiator_order"], 0, MAX_DERIVATIVES)
         if self.derivative_source == INTERNAL and self.used > 1:
@@ -196,5 +201,28 @@ class ChainCore:
         return self.outputs()
 
 
+class FloorCore:
+    """y = u: the benchmark floor's equation (the pythonfmu ``TrivialFloor`` is bare pythonfmu
+    and does not use it; the native build and the docs take its interface from here)."""
+
+    PARAMETERS = Interface("TrivialFloor", "parameter")
+    INPUTS = Interface("TrivialFloor", "input")
+    OUTPUTS = Interface("TrivialFloor", "output")
+
+    def __init__(self, **params):
+        _with_defaults("floor", self.PARAMETERS, params)
+        self.reset()
+
+    def reset(self):
+        self._out = {"y": 0.0}
+
+    def outputs(self):
+        return dict(self._out)
+
+    def do_step(self, t, tau, inputs):
+        self._out["y"] = inputs["u"]
+        return self._out
+
+
 COMPONENTS = {"HosmController": ControllerCore, "KinematicCar": CarCore,
-              "IntegratorChain": ChainCore}
+              "IntegratorChain": ChainCore, "TrivialFloor": FloorCore}
