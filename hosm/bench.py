@@ -1,17 +1,30 @@
 """``hosm bench``: microseconds per communication step, measured in one run.
 
-1. car3 co-simulated through the FMUs by :mod:`hosm.master`;
-2. the same loop in process (:mod:`hosm_core.closed_loop`);
-3. two trivial pythonfmu FMUs (y = u) coupled by the same master: the floor that the FMI
-   boundary and the master cost;
-4. the controller-plus-differentiator update alone (hosm_core), for r = 2..5.
+Rows (the table :data:`ROWS`, row name -> function; add a row by adding an entry):
 
-A benchmark, not a test: machines are noisy, so compare the ratios of one run.
+- ``car3-lean``: the car3 equations written for speed (plain floats, no validation, no
+  dispatch): the baseline of the in-process loop;
+- ``car3-in-process``: the same loop through :mod:`hosm_core.closed_loop`;
+- ``car3-fmu-python``: car3 through the pythonfmu FMUs, coupled by :mod:`hosm.master`;
+- ``floor-python``: two trivial pythonfmu FMUs (y = u) coupled by the same master: the floor
+  that the FMI boundary and the master cost.
+
+Then the controller-plus-differentiator update alone (hosm_core), for r = 2..5.
+
+Each row: ``steps`` communication steps of tau = 1e-3 s (car3 from the scenario's initial
+state, Gauss-Seidel, controller first, nothing recorded but the last row), best of
+``repeats``. A benchmark, not a test: machines are noisy, so compare the ratios of one run.
+``--json FILE`` writes ``{"rows": [{"name", "us_per_step"}, ...], ...}``.
 """
+import json
+import math
 import time
+from pathlib import Path
 
 from hosm_core.closed_loop import simulate
 from hosm_core.components import ControllerCore
+
+TAU = 1e-3
 
 
 def _best(fn, repeats):
@@ -23,10 +36,134 @@ def _best(fn, repeats):
     return best
 
 
+def car3_lean(steps, tau=TAU):
+    """car3 (scenario ``car3``) in plain floats: the nested 3-sliding law (alpha = 20,
+    beta = (1, 2), p = 6, u = 0 for t < 0.5 s) fed by two cascaded first-order
+    differentiators (7, 15) and (15, 50), the kinematic car by explicit Euler (v = 10,
+    l = 5, g(x) = 10 sin(0.05 x) + 5). The same floating-point operations as the components
+    (``tests/test_bench.py`` checks equality with the in-process loop); returns the last
+    (sigma, sigma', sigma'', sigma''', u)."""
+    sin, cos, tan, sqrt = math.sin, math.cos, math.tan, math.sqrt
+    v, l, amp, wn, off = 10.0, 5.0, 10.0, 0.05, 5.0
+    alpha, b1, b2, p = 20.0, 1.0, 2.0, 6.0
+    lam1, mu1, lam2, mu2 = 7.0, 15.0, 15.0, 50.0
+    t_enable = 0.5
+    x = y = ph = th = u = 0.0
+    za = za1 = zb = zb1 = 0.0
+    first = True
+    vl = v / l
+    s0 = s1 = s2 = s3 = 0.0
+
+    def outputs(x, y, ph, th, u):
+        sw, cw = sin(wn * x), cos(wn * x)
+        g, g1, g2, g3 = (amp * sw + off, amp * wn * cw, -amp * wn ** 2 * sw,
+                         -amp * wn ** 3 * cw)
+        c, s = cos(ph), sin(ph)
+        w = vl * tan(th)
+        dw = vl * u / cos(th) ** 2
+        a = v * c + g1 * v * s
+        da = -v * s * w + g2 * v * v * c * s + g1 * v * c * w
+        return (y - g, v * s - g1 * v * c, a * w - g2 * v * v * c * c,
+                da * w + a * dw - g3 * v ** 3 * c ** 3 + 2.0 * g2 * v * v * c * s * w)
+
+    s0, s1, s2, s3 = outputs(x, y, ph, th, u)
+    for i in range(steps):
+        t = i * tau
+        f = s0
+        # two first-order stages, eq. (5), explicit Euler
+        if first:
+            v1, za, za1 = 0.0, f, 0.0
+            v2, zb, zb1 = 0.0, v1, 0.0
+            first = False
+        else:
+            e = za - f
+            if e > 0.0:
+                v1 = za1 - lam1 * sqrt(e)
+                za, za1 = za + tau * v1, za1 - tau * mu1
+            elif e < 0.0:
+                v1 = za1 + lam1 * sqrt(-e)
+                za, za1 = za + tau * v1, za1 + tau * mu1
+            else:
+                v1, za = za1, za + tau * za1
+            e = zb - v1
+            if e > 0.0:
+                v2 = zb1 - lam2 * sqrt(e)
+                zb, zb1 = zb + tau * v2, zb1 - tau * mu2
+            elif e < 0.0:
+                v2 = zb1 + lam2 * sqrt(-e)
+                zb, zb1 = zb + tau * v2, zb1 + tau * mu2
+            else:
+                v2, zb = zb1, zb + tau * zb1
+        # the nested law, eq. (3), r = 3, with the overflow-safe sums M^p S
+        m = abs(f) ** (1.0 / 3)
+        sm = 1.0 if m > 0.0 else 0.0
+        n = m ** 2 * sm ** (2 / p) if m > 0.0 else 0.0
+        phi = v1 + b1 * n * (1.0 if f > 0.0 else (-1.0 if f < 0.0 else 0.0))
+        bb = abs(v1) ** 0.5
+        if bb > m:
+            sm = (sm * (m / bb) ** p if m > 0.0 else 0.0) + 1.0
+            m = bb
+        elif m > 0.0:
+            sm += (bb / m) ** p
+        n = m * sm ** (1 / p) if m > 0.0 else 0.0
+        phi = v2 + b2 * n * (1.0 if phi > 0.0 else (-1.0 if phi < 0.0 else 0.0))
+        if t + 1e-9 * tau >= t_enable:
+            u = -alpha * (1.0 if phi > 0.0 else (-1.0 if phi < 0.0 else 0.0))
+        else:
+            u = 0.0
+        # the car, explicit Euler
+        x, y, ph, th = (x + tau * (v * cos(ph)), y + tau * (v * sin(ph)),
+                        ph + tau * (vl * tan(th)), th + tau * u)
+        s0, s1, s2, s3 = outputs(x, y, ph, th, u)
+    return s0, s1, s2, s3, u
+
+
+def _car3(steps):
+    from . import scenario as sc
+    return sc.load("car3").with_overrides(stop=steps * TAU, sets=[f"window=0:{steps * TAU}"])
+
+
+def row_car3_lean(steps, build_dir):
+    return lambda: car3_lean(steps)
+
+
+def row_car3_in_process(steps, build_dir):
+    s = _car3(steps)
+    return lambda: simulate(s.components(), s.connections, s.tau, s.stop, order=s.order,
+                            record=s.record, record_every=steps)
+
+
+def row_car3_fmu_python(steps, build_dir):
+    from . import scenario as sc
+    s = _car3(steps)
+    return lambda: sc.run_fmus(s, build_dir, record_every=steps)
+
+
+def row_floor_python(steps, build_dir):
+    from .build import ensure_fmus
+    from .master import cosimulate
+    fmus = ensure_fmus(build_dir, quiet=True)
+    floor = {"a": fmus["TrivialFloor"], "b": fmus["TrivialFloor"]}
+    conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
+    return lambda: cosimulate(floor, conns, TAU, steps * TAU, record=[("a", "y")],
+                              record_every=steps)
+
+
+#: row name -> (description, factory(steps, build_dir) -> a callable that runs ``steps``)
+ROWS = {
+    "car3-lean": ("car3 in plain floats (the lean baseline)", row_car3_lean),
+    "car3-in-process": ("car3 in process (hosm_core.closed_loop)", row_car3_in_process),
+    "car3-fmu-python": ("car3 through the pythonfmu FMUs (hosm.master)", row_car3_fmu_python),
+    "floor-python": ("two trivial pythonfmu FMUs y = u (the floor)", row_floor_python),
+}
+
+#: the ratios the bench reports: (row, against)
+RATIOS = (("car3-in-process", "car3-lean"), ("car3-fmu-python", "floor-python"))
+
+
 def core_update_us(r, n=20_000, repeats=3):
     """us per ControllerCore.do_step with the internal differentiator (arbitrary order,
     Taylor) for relative degree r, and with the paper's cascade."""
-    import math
     res = {}
     for label, kw in (("arbitrary-order", dict(differentiator=1, discretization=1,
                                                differentiator_gain=2.0)),
@@ -41,32 +178,40 @@ def core_update_us(r, n=20_000, repeats=3):
     return res
 
 
-def main(steps=20_000, build_dir=None, quiet=False, repeats=3):
-    from . import scenario as sc
+def measure(steps=20_000, build_dir=None, repeats=3, rows=None):
+    """{row name: us per step} for the rows named (default: all of :data:`ROWS`)."""
     from .build import ensure_fmus
-    from .master import cosimulate
-    fmus = ensure_fmus(build_dir, quiet=quiet)
-    s = sc.load("car3").with_overrides(stop=steps * 1e-3, sets=[f"window=0:{steps * 1e-3}"])
-    n = steps
-    t_fmu = _best(lambda: sc.run_fmus(s, build_dir, record_every=n), repeats)
-    t_core = _best(lambda: simulate(s.components(), s.connections, s.tau, s.stop,
-                                    order=s.order, record=s.record, record_every=n), repeats)
-    floor_fmus = {"a": fmus["TrivialFloor"], "b": fmus["TrivialFloor"]}
-    conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
-    t_floor = _best(lambda: cosimulate(floor_fmus, conns, 1e-3, steps * 1e-3,
-                                       record=[("a", "y")], record_every=n), repeats)
-    print(f"hosm bench: {steps} communication steps of tau = 1e-3 s, best of {repeats}")
-    print(f"{'loop':<46} {'us/step':>9} {'x floor':>8}")
-    rows = [("car3 through the FMUs (hosm.master, GS)", t_fmu),
-            ("car3 in process (hosm_core.closed_loop)", t_core),
-            ("two trivial FMUs y = u (the FMI floor)", t_floor)]
-    for label, t in rows:
-        print(f"{label:<46} {t / n * 1e6:>9.2f} {t / t_floor:>8.2f}")
-    print()
-    print(f"{'controller + differentiator update (core)':<46} {'arb-order':>9} {'cascade':>8}")
-    for r in range(2, 6):
-        us = core_update_us(r)
-        print(f"{'r = ' + str(r):<46} {us['arbitrary-order']:>9.2f} {us['cascade']:>8.2f}")
+    ensure_fmus(build_dir, quiet=True)
+    out = {}
+    for name in rows or ROWS:
+        fn = ROWS[name][1](steps, build_dir)
+        out[name] = _best(fn, repeats) / steps * 1e6
+    return out
+
+
+def main(steps=20_000, build_dir=None, quiet=False, repeats=3, json_path=None, core=True):
+    us = measure(steps, build_dir, repeats)
+    print(f"hosm bench: {steps} communication steps of tau = {TAU:g} s, best of {repeats}")
+    print(f"{'row':<18} {'description':<48} {'us/step':>9}")
+    for name, value in us.items():
+        print(f"{name:<18} {ROWS[name][0]:<48} {value:>9.2f}")
+    ratios = {f"{a}/{b}": us[a] / us[b] for a, b in RATIOS if a in us and b in us}
+    for key, value in ratios.items():
+        print(f"ratio {key:<36} {value:>6.2f}")
+    if core:
+        print()
+        print(f"{'controller + differentiator update (core)':<46} {'arb-order':>9} "
+              f"{'cascade':>8}")
+        for r in range(2, 6):
+            u = core_update_us(r)
+            print(f"{'r = ' + str(r):<46} {u['arbitrary-order']:>9.2f} {u['cascade']:>8.2f}")
+    if json_path:
+        doc = {"steps": steps, "tau": TAU, "repeats": repeats,
+               "rows": [{"name": k, "us_per_step": v} for k, v in us.items()],
+               "ratios": ratios}
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(doc, indent=2) + "\n")
+        print(f"wrote {json_path}")
     return 0
 
 

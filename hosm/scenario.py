@@ -60,8 +60,10 @@ class Scenario:
                 return values
         return None
 
-    def fmus(self, build_dir=None):
-        build_dir = Path(build_dir or DEFAULT_BUILD_DIR)
+    def fmus(self, build_dir=None, backend="python"):
+        """instance -> path of its FMU; ``backend`` python or native (:mod:`hosm.backends`)."""
+        from .backends import fmu_dir
+        build_dir = fmu_dir(build_dir or DEFAULT_BUILD_DIR, backend)
         return {inst: str(build_dir / f"{model}.fmu") for inst, model in self.models.items()}
 
     def components(self):
@@ -234,10 +236,11 @@ def load(name):
 
 # --- running ------------------------------------------------------------------------------
 
-def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True):
-    """Co-simulate the scenario through its FMUs (``hosm.master``)."""
+def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,
+             backend="python"):
+    """Co-simulate the scenario through its FMUs (``hosm.master``), those of ``backend``."""
     from .master import cosimulate
-    return cosimulate(scenario.fmus(build_dir), scenario.connections, scenario.tau,
+    return cosimulate(scenario.fmus(build_dir, backend), scenario.connections, scenario.tau,
                       scenario.stop, start_values=scenario.parameters,
                       ordering=scenario.ordering, order=scenario.order,
                       record=scenario.record, record_every=record_every,

@@ -1,0 +1,62 @@
+"""The two FMU backends, one setting threaded through ``hosm run``, ``reproduce``, ``bench``
+and ``sweep`` (``--backend``):
+
+- ``python`` (the default, the design's reference): the pythonfmu FMUs in ``<build-dir>/``,
+  built by :mod:`hosm.build`;
+- ``native``: the C source-code FMUs in ``<build-dir>/native/``, built by :mod:`hosm.native`.
+
+Both have the same model names, variables and value references, so a scenario runs on either
+by taking its FMUs from the other folder (:meth:`hosm.scenario.Scenario.fmus`).
+"""
+from pathlib import Path
+
+from hosm_core.errors import HosmError
+
+BACKENDS = ("python", "native")
+DEFAULT = "python"
+#: the native FMUs' folder inside the build directory
+NATIVE_SUBDIR = "native"
+
+
+class BackendError(HosmError, ValueError):
+    """An unknown backend name."""
+
+
+def check(backend):
+    """``backend`` if it is one of :data:`BACKENDS`, else :class:`BackendError`."""
+    if backend not in BACKENDS:
+        raise BackendError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")
+    return backend
+
+
+def fmu_dir(build_dir=None, backend=DEFAULT):
+    """The folder of ``backend``'s FMUs: ``build_dir`` (python) or ``build_dir/native``.
+
+    ``build_dir`` None means the project's ``build/``.
+    """
+    from .build import DEFAULT_DEST
+    base = Path(build_dir or DEFAULT_DEST)
+    return base / NATIVE_SUBDIR if check(backend) == "native" else base
+
+
+def ensure(build_dir=None, backend=DEFAULT, names=None, quiet=True):
+    """The FMUs of ``backend``, building those that are missing or stale.
+
+    Returns
+    -------
+    dict
+        model name -> Path of the .fmu file (in :func:`fmu_dir`).
+    """
+    if check(backend) == "native":
+        from .native import build_native
+        return build_native(fmu_dir(build_dir, backend), names=names, quiet=quiet)
+    from .build import ensure_fmus
+    return ensure_fmus(build_dir, names=names, quiet=quiet)
+
+
+def add_argument(parser):
+    """Add ``--backend python|native`` to an argparse parser (default python)."""
+    parser.add_argument("--backend", choices=BACKENDS, default=DEFAULT,
+                        help="which FMUs run: python (pythonfmu, in the build directory) or "
+                             "native (C, in <build-dir>/native); default %(default)s")
+    return parser

@@ -1,0 +1,32 @@
+"""The bench's lean baseline computes what the in-process loop computes (so the ratio
+car3-in-process / car3-lean compares the same work), and --json writes the rows."""
+import json
+
+import numpy as np
+
+from hosm import bench
+from hosm_core.closed_loop import simulate
+
+
+def test_car3_lean_equals_the_in_process_loop_bit_for_bit():
+    """2000 steps of tau = 1e-3 from the scenario's initial state, past t_enable = 0.5 s:
+    sigma, its three derivatives and u are the same doubles."""
+    steps = 2000
+    s = bench._car3(steps)
+    out = simulate(s.components(), s.connections, s.tau, s.stop, order=s.order,
+                   record_every=steps)
+    ref = [out[f][-1] for f in ("plant.sigma", "plant.sigma_d1", "plant.sigma_d2",
+                                "plant.sigma_d3", "controller.u")]
+    assert list(bench.car3_lean(steps)) == ref
+    assert ref[-1] != 0.0  # the controller is on
+
+
+def test_json_rows(tmp_path, monkeypatch):
+    monkeypatch.setattr(bench, "measure", lambda *a, **k: {"car3-lean": 2.0,
+                                                           "car3-in-process": 3.0})
+    path = tmp_path / "b.json"
+    bench.main(steps=10, json_path=path, core=False)
+    doc = json.loads(path.read_text())
+    assert doc["rows"] == [{"name": "car3-lean", "us_per_step": 2.0},
+                           {"name": "car3-in-process", "us_per_step": 3.0}]
+    assert np.isclose(doc["ratios"]["car3-in-process/car3-lean"], 1.5)
