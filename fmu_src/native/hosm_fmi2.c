@@ -410,8 +410,9 @@ fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], s
     char b[HOSM_REPR_SIZE];
     HOSM_ENTER("fmi2SetReal", SET_STATES);
     if (!hosm_check_refs(c, "fmi2SetReal", vr, nvr, value, HOSM_REAL)) return fmi2Error;
-    for (i = 0; i < nvr; i++)
-        if (!hosm_check_writable(c, "fmi2SetReal", vr[i], value[i], py_repr(value[i], b)))
+    for (i = 0; i < nvr; i++) /* an input is always writable: no py_repr on the hot path */
+        if (HOSM_VARS[vr[i]].causality != HOSM_INPUT
+            && !hosm_check_writable(c, "fmi2SetReal", vr[i], value[i], py_repr(value[i], b)))
             return fmi2Error;
     for (i = 0; i < nvr; i++) c->s.values[vr[i]] = value[i];
     return fmi2OK;
@@ -476,27 +477,30 @@ static double hosm_time_tolerance(double t, double expected, double h)
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    char call[96], b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char call[96], b0[HOSM_REPR_SIZE], b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
     double t = currentCommunicationPoint, h = communicationStepSize;
     hosm_err e;
     HOSM_ENTER("fmi2DoStep", ST_STEP);
     (void)noSetFMUStatePriorToCurrentPoint;
-    snprintf(call, sizeof call, "fmi2DoStep at t = %s", py_repr(t, b1));
+    /* the call's name is formatted on the failure paths only: py_repr costs microseconds */
+#define HOSM_STEP_CALL \
+    (snprintf(call, sizeof call, "fmi2DoStep at t = %s", py_repr(t, b0)), call)
     if (!(h > 0.0 && h < HUGE_VAL)) {
         if (h != h || isinf(h))
-            return hosm_error(c, call, "communicationStepSize = %s: expected a finite real "
-                              "number", py_repr(h, b2));
-        return hosm_error(c, call, "communicationStepSize = %s: expected a finite number > 0",
-                          py_repr(h, b2));
+            return hosm_error(c, HOSM_STEP_CALL, "communicationStepSize = %s: expected a "
+                              "finite real number", py_repr(h, b2));
+        return hosm_error(c, HOSM_STEP_CALL, "communicationStepSize = %s: expected a finite "
+                          "number > 0", py_repr(h, b2));
     }
     if (!hosm_isfinite(t) || fabs(t - c->s.next_time) > hosm_time_tolerance(t, c->s.next_time, h))
-        return hosm_error(c, call, "currentCommunicationPoint = %s: expected %s, the previous "
-                          "communication point plus its step", py_repr(t, b1),
+        return hosm_error(c, HOSM_STEP_CALL, "currentCommunicationPoint = %s: expected %s, "
+                          "the previous communication point plus its step", py_repr(t, b1),
                           py_repr(c->s.next_time, b2));
     e.failed = 0;
     e.message[0] = '\0';
     model_step(&c->s.model, c->s.values, t, h, &e);
-    if (e.failed) return hosm_error(c, call, "%s", e.message);
+    if (e.failed) return hosm_error(c, HOSM_STEP_CALL, "%s", e.message);
+#undef HOSM_STEP_CALL
     c->s.next_time = t + h;
     c->s.last_time = t + h;
     return fmi2OK;
