@@ -54,9 +54,9 @@ def ensure(build_dir=None, backend=DEFAULT, names=None, quiet=True):
     return ensure_fmus(build_dir, names=names, quiet=quiet)
 
 
-def add_argument(parser):
+def add_argument(parser, native_help=None):
     """Add ``--backend python|native`` to an argparse parser (default python)."""
     parser.add_argument("--backend", choices=BACKENDS, default=DEFAULT,
-                        help="which FMUs run: python (pythonfmu, in the build directory) or "
-                             "native (C, in <build-dir>/native); default %(default)s")
+                        help=native_help or "which FMUs run: python (pythonfmu, in the build "
+                        "directory) or native (C, in <build-dir>/native); default %(default)s")
     return parser

@@ -7,7 +7,10 @@ Rows (the table :data:`ROWS`, row name -> function; add a row by adding an entry
 - ``car3-in-process``: the same loop through :mod:`hosm_core.closed_loop`;
 - ``car3-fmu-python``: car3 through the pythonfmu FMUs, coupled by :mod:`hosm.master`;
 - ``floor-python``: two trivial pythonfmu FMUs (y = u) coupled by the same master: the floor
-  that the FMI boundary and the master cost.
+  that the FMI boundary and the master cost;
+- with ``--backend native`` also ``car3-fmu-native`` and ``floor-native``: the same two
+  loops through the native (C) FMUs of ``<build-dir>/native``, in the same run, with the
+  goals of :data:`NATIVE_GOALS`.
 
 Then the controller-plus-differentiator update alone (hosm_core), for r = 2..5.
 
@@ -161,6 +164,55 @@ ROWS = {
 RATIOS = (("car3-in-process", "car3-lean"), ("car3-fmu-python", "floor-python"))
 
 
+# --- the native rows (``--backend native``: the C FMUs of <build-dir>/native, hosm.backends) ---
+
+def _native_fmus(build_dir):
+    from .backends import ensure
+    return ensure(build_dir, "native", quiet=True)
+
+
+def row_car3_fmu_native(steps, build_dir):
+    from . import scenario as sc
+    _native_fmus(build_dir)
+    s = _car3(steps)
+    return lambda: sc.run_fmus(s, build_dir, record_every=steps, backend="native")
+
+
+def row_floor_native(steps, build_dir):
+    from .master import cosimulate
+    fmus = _native_fmus(build_dir)
+    floor = {"a": fmus["TrivialFloor"], "b": fmus["TrivialFloor"]}
+    conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
+    return lambda: cosimulate(floor, conns, TAU, steps * TAU, record=[("a", "y")],
+                              record_every=steps)
+
+
+NATIVE_ROWS = {
+    "car3-fmu-native": ("car3 through the native FMUs (hosm.master)", row_car3_fmu_native),
+    "floor-native": ("two trivial native FMUs y = u (the floor)", row_floor_native),
+}
+ROWS.update(NATIVE_ROWS)
+RATIOS += (("car3-fmu-native", "floor-native"), ("car3-fmu-native", "car3-fmu-python"))
+#: the issue's goals for the native FMUs: ratio -> at most
+NATIVE_GOALS = {"car3-fmu-native/floor-native": 1.3, "car3-fmu-native/car3-fmu-python": 0.5}
+
+
+def rows_for(backend="python"):
+    """The rows of ``hosm bench --backend``: python, the rows without the native FMUs;
+    native, every row (the native ones beside the pythonfmu ones, in one run)."""
+    from .backends import check
+    if check(backend) == "native":
+        return list(ROWS)
+    return [name for name in ROWS if name not in NATIVE_ROWS]
+
+
+def goal_lines(ratios):
+    """One line per goal of :data:`NATIVE_GOALS` among ``ratios``: met or not."""
+    return [f"goal {key:<37} {ratios[key]:>6.2f} <= {limit:g}: "
+            f"{'met' if ratios[key] <= limit else 'NOT met'}"
+            for key, limit in NATIVE_GOALS.items() if key in ratios]
+
+
 def core_update_us(r, n=20_000, repeats=3):
     """us per ControllerCore.do_step with the internal differentiator (arbitrary order,
     Taylor) for relative degree r, and with the paper's cascade."""
@@ -189,8 +241,9 @@ def measure(steps=20_000, build_dir=None, repeats=3, rows=None):
     return out
 
 
-def main(steps=20_000, build_dir=None, quiet=False, repeats=3, json_path=None, core=True):
-    us = measure(steps, build_dir, repeats)
+def main(steps=20_000, build_dir=None, quiet=False, repeats=3, json_path=None, core=True,
+         backend="python"):
+    us = measure(steps, build_dir, repeats, rows=rows_for(backend))
     print(f"hosm bench: {steps} communication steps of tau = {TAU:g} s, best of {repeats}")
     print(f"{'row':<18} {'description':<48} {'us/step':>9}")
     for name, value in us.items():
@@ -198,6 +251,8 @@ def main(steps=20_000, build_dir=None, quiet=False, repeats=3, json_path=None, c
     ratios = {f"{a}/{b}": us[a] / us[b] for a, b in RATIOS if a in us and b in us}
     for key, value in ratios.items():
         print(f"ratio {key:<36} {value:>6.2f}")
+    for line in goal_lines(ratios):
+        print(line)
     if core:
         print()
         print(f"{'controller + differentiator update (core)':<46} {'arb-order':>9} "

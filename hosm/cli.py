@@ -41,24 +41,28 @@ def _scenario(args):
     return s.with_overrides(tau=args.tau, stop=args.stop, sets=args.set or ())
 
 
-def _ensure_fmus(build_dir, quiet):
-    from .build import ensure_fmus
-    return ensure_fmus(build_dir, quiet=quiet)
+def _ensure_fmus(build_dir, quiet, backend="python"):
+    from .backends import ensure
+    return ensure(build_dir, backend, quiet=quiet)
 
 
 def _simulate(s, args, desc=None):
     """Run through the FMUs (or in process with --in-process); return (result, seconds)."""
     from . import scenario as sc
     from hosm_core.closed_loop import step_count
+    backend = getattr(args, "backend", "python")
+    if getattr(args, "in_process", False) and backend != "python":
+        raise HosmError(f"--backend {backend} with --in-process: expected one of them (in "
+                        "process runs hosm_core, no FMUs)")
     t0 = time.perf_counter()
     if getattr(args, "in_process", False):
         result = sc.run_in_process(s)
     else:
         if not args.no_build:
-            _ensure_fmus(args.build_dir, args.quiet)
+            _ensure_fmus(args.build_dir, args.quiet, backend)
         update, close = _progress(step_count(s.tau, s.stop), args.quiet, desc or s.name)
         try:
-            result = sc.run_fmus(s, args.build_dir, progress=update)
+            result = sc.run_fmus(s, args.build_dir, progress=update, backend=backend)
         finally:
             close()
     return result, time.perf_counter() - t0
@@ -102,7 +106,8 @@ def cmd_run(args):
     rec = case_record(s, sc.accuracy(result, s), seconds, sc.sigma_convergence_time(result, s))
     print(f"{s.name}: tau = {s.tau:g} s, horizon [0, {s.stop:g}] s, window "
           f"[{s.window[0]:g}, {s.window[1]:g}] s, {s.ordering}"
-          + (", in process" if args.in_process else ", through the FMUs")
+          + (", in process" if args.in_process else
+             f", through the {'native ' if args.backend == 'native' else ''}FMUs")
           + f", {seconds:.1f} s wall")
     print(format_table([rec]))
     step = _write_csv(result, out / "result.csv", args.csv_rows)
@@ -158,7 +163,8 @@ def cmd_plot(args):
 
 def cmd_bench(args):
     from .bench import main as bench_main
-    return bench_main(steps=args.steps, build_dir=args.build_dir, quiet=args.quiet)
+    return bench_main(steps=args.steps, build_dir=args.build_dir, quiet=args.quiet,
+                      json_path=args.json, backend=args.backend)
 
 
 def cmd_sweep(args):
@@ -167,6 +173,7 @@ def cmd_sweep(args):
 
 
 def parser():
+    from .backends import add_argument as backend_argument
     from .scenario import DEFAULT_BUILD_DIR
     p = argparse.ArgumentParser(
         prog="hosm", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -192,6 +199,7 @@ def parser():
         q.add_argument("--no-build", action="store_true",
                        help="use the FMUs in the build directory as they are (default: build "
                             "them first when missing or out of date)")
+        backend_argument(q)
 
     r = sub.add_parser("run", help="co-simulate one scenario; print the accuracy table, write "
                                    "the CSV and the figures")
@@ -220,7 +228,10 @@ def parser():
     be = sub.add_parser("bench", help="microseconds per communication step: car3 through "
                                       "the FMUs, in process, and two trivial FMUs (the floor)")
     be.add_argument("--steps", type=int, default=20_000, help="steps per measurement")
+    be.add_argument("--json", metavar="FILE",
+                    help='write {"rows": [{"name", "us_per_step"}, ...]} to FILE')
     be.set_defaults(func=cmd_bench)
+    backend_argument(be, "native: the native FMUs' rows too, beside the pythonfmu rows")
 
     from .toolchains.compare import add_subcommands as toolchain_subcommands
     toolchain_subcommands(sub)  # crosscheck, ssp
@@ -229,6 +240,7 @@ def parser():
     sw = sub.add_parser("sweep", help="a family of co-simulations on Dask (tau, gains, initial "
                                       "conditions, Monte Carlo over plant uncertainty)")
     sweep_arguments(sw)
+    backend_argument(sw)
     sw.add_argument("--build-dir", default=argparse.SUPPRESS, help="where the FMUs are")
     sw.set_defaults(func=cmd_sweep)
 

@@ -621,7 +621,7 @@ class SweepReport:
 
 def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_timeout=10.0,
               build_dir=None, resume=False, timeout=None, retries=2, quiet=False,
-              on_result=None):
+              on_result=None, backend="python"):
     """Run every point of ``plan_`` not yet finished, on Dask, writing OUT/results.jsonl.
 
     Parameters
@@ -636,6 +636,8 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     build_dir : str or Path, optional
         Where the FMUs are; built here (on the client) when missing or stale, before any point
         is submitted, so that workers never race to build.
+    backend : {"python", "native"}
+        Which FMUs the points run (:mod:`hosm.backends`; native: ``build_dir/native``).
     resume : bool
         Skip the points with an ok row in OUT/results.jsonl. Without it, a results file that
         already holds rows is an error.
@@ -650,7 +652,7 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     -------
     SweepReport
     """
-    from .build import ensure_fmus
+    from . import backends
     from .scenario import DEFAULT_BUILD_DIR
     out = Path(out)
     results = ResultsFile(out / RESULTS)
@@ -667,16 +669,17 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     # absolute here, so that the build (which reads a relative path from the repository) and
     # the workers (which read it from their working directory) agree
     build_dir = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
+    fmu_dir = backends.fmu_dir(build_dir, backend)  # the points read their FMUs from here
     with contextlib.ExitStack() as stack:
         if client is None:
             client = stack.enter_context(connect(scheduler, workers, connect_timeout, quiet))
         report.cluster = describe(client)
-        ensure_fmus(build_dir, quiet=True)
+        backends.ensure(build_dir, backend, quiet=True)
         results.open()
         stack.callback(results.close)
         t0 = time.perf_counter()
         try:
-            _execute(client, plan_, todo, build_dir, results, report, timeout, retries, quiet,
+            _execute(client, plan_, todo, fmu_dir, results, report, timeout, retries, quiet,
                      on_result)
         except KeyboardInterrupt:
             print(f"hosm: sweep interrupted after {len(report.executed)} of {len(todo)} runs; "
@@ -977,7 +980,8 @@ def main_from_args(args):
     out = Path(args.out or Path("out") / f"sweep-{p.scenario.name}")
     report = run_sweep(p, out, scheduler=args.scheduler, workers=args.workers,
                        connect_timeout=args.connect_timeout, build_dir=args.build_dir,
-                       resume=args.resume, timeout=args.timeout, quiet=quiet)
+                       resume=args.resume, timeout=args.timeout, quiet=quiet,
+                       backend=getattr(args, "backend", "python"))
     rows = report.rows
     ok = sum(r["status"] == "ok" for r in rows.values())
     where = f" on {report.cluster}" if report.cluster else ""
