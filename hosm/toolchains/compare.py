@@ -252,7 +252,8 @@ def _as_dict(array):
     return {name: np.asarray(array[name]) for name in array.dtype.names}
 
 
-def run_system(tool, scenario, build_dir, *, record=None, out_dir=None, ssp_path=None):
+def run_system(tool, scenario, build_dir, *, record=None, out_dir=None, ssp_path=None,
+               cli_env=None):
     """Run ``scenario``'s FMUs under ``tool`` in Jacobi order.
 
     Parameters
@@ -278,6 +279,9 @@ def run_system(tool, scenario, build_dir, *, record=None, out_dir=None, ssp_path
         scenario (into ``out_dir`` or, for ``fmpy-ssp`` without ``out_dir``, a temporary
         folder). ``ecos-cli`` applies the file's own parameters, ``fmpy-ssp`` the
         scenario's (it ignores the file's): pass a file written from the same scenario.
+    cli_env : dict, optional
+        The whole environment of ``ecos-cli`` (by default the embedded-Python one that
+        pythonfmu FMUs need; the native FMUs run with ``{"PATH": "/usr/bin:/bin"}``).
 
     Returns
     -------
@@ -309,7 +313,8 @@ def run_system(tool, scenario, build_dir, *, record=None, out_dir=None, ssp_path
         if ssp_path is None:
             ssp_path = write_scenario_ssp(scenario, build_dir,
                                           out_dir / f"{ssp_name(scenario.name)}.ssp")
-        return em.run_ecos_cli_ssp(ssp_path, scenario.tau, scenario.stop, out_dir, record)
+        return em.run_ecos_cli_ssp(ssp_path, scenario.tau, scenario.stop, out_dir, record,
+                                   env=cli_env)
     return _run_fmpy_ssp(scenario, build_dir, record, out_dir, ssp_path)
 
 
@@ -372,7 +377,7 @@ def _max_abs(a, b):
 
 
 def compare_masters(scenario, build_dir, tools=("libcosim", "ecos", "ecos-cli"), *,
-                    out_dir=None, reference=None, ssp_path=None):
+                    out_dir=None, reference=None, ssp_path=None, cli_env=None):
     """Run ``scenario`` under each tool and under our master, both in Jacobi order.
 
     Parameters
@@ -389,6 +394,8 @@ def compare_masters(scenario, build_dir, tools=("libcosim", "ecos", "ecos-cli"),
         Our master's result, if already computed (``run_system("hosm", ...)``).
     ssp_path : path-like, optional
         The SSP file that ``ecos-cli`` runs (by default one written from the scenario).
+    cli_env : dict, optional
+        The environment of ``ecos-cli`` (see :func:`run_system`).
 
     Returns
     -------
@@ -408,7 +415,8 @@ def compare_masters(scenario, build_dir, tools=("libcosim", "ecos", "ecos-cli"),
             raise ToolchainError(f"tool = {tool!r}: expected libcosim, ecos or ecos-cli "
                                  f"(fmpy-ssp: compare_fmpy_ssp)")
         theirs = run_system(tool, scenario, build_dir, record=outputs, ssp_path=ssp_path,
-                            out_dir=None if out_dir is None else Path(out_dir) / tool)
+                            out_dir=None if out_dir is None else Path(out_dir) / tool,
+                            cli_env=cli_env)
         convention = TOOLS[tool]
         if convention not in reproductions:
             reproductions[convention] = _as_dict(jacobi_in_process(scenario, times=convention,
@@ -519,12 +527,16 @@ def fmpy_parameter_set(scenario):
                                     for var, value in values.items()])
 
 
-def build_extras(build_dir, quiet=True):
-    """What the build writes after the FMUs: ``<build_dir>/Car3.ssp``. Returns the paths."""
-    path = write_car3_ssp(build_dir)
+def build_extras(build_dir, quiet=True, backends=("python", "native")):
+    """What the build writes after the FMUs: ``Car3.ssp`` beside each backend's FMUs,
+    ``<build_dir>/Car3.ssp`` (pythonfmu) and ``<build_dir>/native/Car3.ssp`` (native), by
+    the same writer. Returns the paths."""
+    from ..backends import fmu_dir
+    paths = [write_car3_ssp(fmu_dir(build_dir, b)) for b in backends]
     if not quiet:
-        print(f"Car3.ssp: written {path}")
-    return [path]
+        for path in paths:
+            print(f"Car3.ssp: written {path}")
+    return paths
 
 
 # --------------------------------------------------------------------------------------
@@ -620,7 +632,22 @@ def cross_check_reference(model):
     return ref, {"time": t, **signals}, {"start": 0.0, "stop": case["stop"], "step": case["step"]}
 
 
-def _cross_check_readme(model, tool, version, opts):
+#: what a host needs to run each backend's FMU (the cross-check ReadMe's last section)
+_RUNNING = {
+    "python": "pythonfmu FMUs run Python inside the importer: the host needs CPython 3.11 "
+              "(libpython3.11 preloaded in a non-Python importer, PYTHONHOME and PYTHONPATH "
+              "set) and numpy >= 1.26 importable; pythonfmu's runtime is bundled in "
+              "resources/. See the README of the hosm project, section Independent masters "
+              "and tool chains.\n",
+    "native": "A C source-code FMU: the host needs nothing but the FMU (the linux64 binary "
+              "links libc and libm only). sources/ holds all.c and what it includes, listed "
+              "under <SourceFiles> in the modelDescription, so `fmpy compile` (or any tool "
+              "that builds source FMUs) makes the binary for another platform. Its numbers "
+              "equal those of the pythonfmu FMU of the same name bit for bit.\n",
+}
+
+
+def _cross_check_readme(model, tool, version, opts, backend="python"):
     case = CROSS_CHECK_CASES[model]
     inputs = ", ".join(sorted(case["inputs"](np.zeros(1))))
     return (f"# {model}\n\n"
@@ -636,45 +663,54 @@ def _cross_check_readme(model, tool, version, opts):
             f"(the row at t holds the outputs after the step that ended at t; t = 0: after "
             f"initialization), computed by the FMU's own numerical core in process and equal "
             f"to `fmpy.simulate_fmu` (output_interval = StepSize) bit for bit.\n\n"
-            f"## Running it\n\n"
-            f"pythonfmu FMUs run Python inside the importer: the host needs CPython 3.11 "
-            f"(libpython3.11 preloaded in a non-Python importer, PYTHONHOME and PYTHONPATH "
-            f"set) and numpy >= 1.26 importable; pythonfmu's runtime is bundled in "
-            f"resources/. See the README of the hosm project, section Independent masters and tool chains.\n")
+            f"## Running it\n\n" + _RUNNING[backend])
 
 
-def write_cross_check(out_root, build_dir):
-    """Write the FMI cross-check tree of every project FMU.
+def write_cross_check(out_root, build_dir, backend="python"):
+    """Write the FMI cross-check tree of every project FMU of ``backend``.
 
     For each model of :data:`CROSS_CHECK_CASES` this writes
     ``<out_root>/fmus/2.0/cs/linux64/<tool>/<version>/<Model>/`` (tool and version from
     the FMU's generationTool, e.g. ``PythonFMU/0.7.0``) with ``<Model>.fmu``,
     ``<Model>_ref.csv`` (:func:`cross_check_reference`), ``<Model>_ref.opt``,
-    ``<Model>_in.csv`` and ``ReadMe.md``.
+    ``<Model>_in.csv`` and ``ReadMe.md``. The native FMUs (``backend="native"``, tool
+    ``hosm.native``, version the project's) go beside the pythonfmu ones in the same tree,
+    with the same references.
 
     Parameters
     ----------
     out_root : path-like
         Root of the vendor tree (it gets ``fmus/``).
     build_dir : path-like
-        Folder of the FMUs (``<Model>.fmu``).
+        The build folder: the FMUs are ``<build_dir>/<Model>.fmu`` (python) or
+        ``<build_dir>/native/<Model>.fmu`` (native; :func:`hosm.backends.fmu_dir`).
+    backend : {"python", "native"}
 
     Returns
     -------
     dict of str to pathlib.Path
         Model name -> its folder.
     """
-    build_dir = Path(build_dir)
+    from ..backends import fmu_dir
+    build_dir = fmu_dir(build_dir, backend)
+    models = list(CROSS_CHECK_CASES)
+    if backend == "native":
+        from ..native import MODELS as NATIVE_MODELS
+        models = [m for m in models if m in NATIVE_MODELS]
     written = {}
-    for model in CROSS_CHECK_CASES:
+    for model in models:
         fmu = build_dir / f"{model}.fmu"
         if not fmu.is_file():
             raise ToolchainError(f"{fmu}: no such FMU (build it with `hosm build`)")
         tool, version = _tool_of(fmu)
+        if version == "unknown" and tool == "hosm.native":  # its generationTool has no version
+            import importlib.metadata
+            version = importlib.metadata.version("hosm")
         ref, inputs, opts = cross_check_reference(model)
         written[model] = em.write_cross_check_tree(
             out_root, tool, version, model, fmu, ref, opts["start"], opts["stop"],
-            opts["step"], inputs, readme=_cross_check_readme(model, tool, version, opts))
+            opts["step"], inputs, readme=_cross_check_readme(model, tool, version, opts,
+                                                             backend))
     return written
 
 
@@ -688,32 +724,37 @@ def _fmt(x):
 
 def cmd_crosscheck(args):
     """``hosm crosscheck``: write the cross-check tree, validate it with fmpy; optionally
-    compare the masters."""
-    from ..build import ensure_fmus
-    paths = ensure_fmus(args.build_dir, quiet=args.quiet)
-    build_dir = Path(next(iter(paths.values()))).parent
+    compare the masters. ``--backend native``: the native FMUs, and the Ecos CLI in a clean
+    environment (PATH only)."""
+    from .. import backends
+    backend = getattr(args, "backend", "python")
+    paths = backends.ensure(args.build_dir, backend, quiet=args.quiet)
+    build_dir = Path(next(iter(paths.values()))).parent  # the backend's FMUs
+    base_dir = build_dir.parent if backend == "native" else build_dir
+    cli_env = {"PATH": "/usr/bin:/bin"} if backend == "native" else None
     out = Path(args.out)
-    written = write_cross_check(out, build_dir)
+    written = write_cross_check(out, base_dir, backend)
     ok = True
     if args.no_validate:
         for model, folder in written.items():
             print(f"{model:<16} {folder}")
     else:
-        report = em.run_cross_check(out)
+        report = {Path(e["path"]).resolve(): e for e in em.run_cross_check(out).values()}
         for model, folder in written.items():
-            entry = report[model]
+            entry = report[Path(folder).resolve()]
             ok &= entry["passed"]
             print(f"{model:<16} {'passed' if entry['passed'] else 'FAILED'}  {folder}")
             for message in entry["messages"]:
                 print(f"    {message}")
     if args.masters:
-        print("max over the run of |output(tool) - output(hosm.master)|, both Jacobi; "
-              "reproduced: against the in-process loop with the tool's own time arithmetic")
+        print(f"{backend} FMUs: max over the run of |output(tool) - output(hosm.master)|, "
+              "both Jacobi; reproduced: against the in-process loop with the tool's own time "
+              "arithmetic" + ("; the Ecos CLI with PATH only" if cli_env else ""))
         for name in CROSS_MASTER_CASES:
             s = cross_master_scenario(name)
             ours = run_system("hosm", s, build_dir)
-            rows = list(compare_masters(s, build_dir, out_dir=out / "masters" / name,
-                                        reference=ours).values())
+            rows = list(compare_masters(s, build_dir, out_dir=out / "masters" / backend / name,
+                                        reference=ours, cli_env=cli_env).values())
             rows.append(compare_fmpy_ssp(s, build_dir, reference=ours))
             for c in rows:
                 if c.tool == "ecos-cli":
@@ -730,14 +771,14 @@ def cmd_crosscheck(args):
 
 
 def cmd_ssp(args):
-    """``hosm ssp``: write a scenario's SSP 1.0 file."""
-    from ..build import ensure_fmus
+    """``hosm ssp``: write a scenario's SSP 1.0 file (of the ``--backend``'s FMUs)."""
+    from ..backends import ensure
     s = sc.load(args.scenario)
     sets = list(args.set or ())
     if args.stop is not None and s.window[1] > args.stop:  # the SSP has no window
         sets.append(f"window=0:{args.stop!r}")
     s = s.with_overrides(tau=args.tau, stop=args.stop, sets=sets)
-    paths = ensure_fmus(args.build_dir, quiet=args.quiet)
+    paths = ensure(args.build_dir, getattr(args, "backend", "python"), quiet=args.quiet)
     build_dir = Path(next(iter(paths.values()))).parent
     path = Path(args.out) if args.out else Path("out") / f"{ssp_name(s.name)}.ssp"
     print(write_scenario_ssp(s, build_dir, path))
@@ -759,6 +800,10 @@ def add_subcommands(subparsers):
     c.add_argument("--masters", action="store_true",
                    help="also run car3 and chain4 under libcosim, Ecos (API and CLI) and "
                         "fmpy's simulate_ssp and print their differences from hosm.master")
+    from ..backends import add_argument as backend_argument
+    backend_argument(c, "python (default) or native: which FMUs go into the tree (native: "
+                        "under hosm.native/<version>, beside the pythonfmu ones) and run "
+                        "under the masters")
     c.set_defaults(func=cmd_crosscheck)
 
     s = subparsers.add_parser("ssp", help="write a scenario's system as an SSP 1.0 file "
@@ -770,6 +815,7 @@ def add_subcommands(subparsers):
     s.add_argument("--stop", type=float, help="horizon [s] (DefaultExperiment)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a parameter (controller.alpha=30); repeatable")
+    backend_argument(s, "python (default) or native: whose FMUs the SSP holds")
     s.set_defaults(func=cmd_ssp)
     return c, s
 

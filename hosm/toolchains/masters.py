@@ -741,7 +741,7 @@ def _ssp_parameter_set_names(ssp_path):
 
 
 def run_ecos_cli_ssp(ssp_path, tau, stop, out_dir, record, *, parameter_set=None,
-                     parallel=False, timeout=600.0):
+                     parallel=False, timeout=600.0, env=None):
     """Run an SSP file with the Ecos command-line tool and read its CSV output.
 
     The tool is ``ecospy/binaries/ecos simulate``, run in ``out_dir`` with the environment
@@ -768,6 +768,10 @@ def run_ecos_cli_ssp(ssp_path, tau, stop, out_dir, record, *, parameter_set=None
         (``--noParallel``): pythonfmu FMUs take the GIL anyway.
     timeout : float, optional
         Seconds before the tool is killed, by default 600.
+    env : dict, optional
+        The tool's whole environment. By default :func:`embedded_python_env` (what pythonfmu
+        FMUs need); the native FMUs need nothing, e.g. ``{"PATH": "/usr/bin:/bin"}`` (as
+        ``env -i PATH=/usr/bin:/bin``).
 
     Returns
     -------
@@ -820,7 +824,8 @@ def run_ecos_cli_ssp(ssp_path, tau, stop, out_dir, record, *, parameter_set=None
     if not parallel:
         cmd.append("--noParallel")
     try:
-        proc = subprocess.run(cmd, cwd=out_dir, env=embedded_python_env(),
+        proc = subprocess.run(cmd, cwd=out_dir,
+                              env=embedded_python_env() if env is None else dict(env),
                               stdin=subprocess.DEVNULL, capture_output=True, text=True,
                               timeout=timeout)
     except subprocess.TimeoutExpired as exc:
