@@ -224,8 +224,9 @@ def build_fmus(dest="build", names=None, force=False, quiet=False, native=True):
             print(f"{name}: built {target}")
         paths[name] = target
     if native:
-        from .native import build_native
-        build_native(dest / "native", names=names, force=force, quiet=quiet)
+        from .native import MODELS as NATIVE_MODELS, build_native
+        build_native(dest / "native", names=[n for n in names if n in NATIVE_MODELS],
+                     force=force, quiet=quiet)
     return paths
 
 
