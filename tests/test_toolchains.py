@@ -9,6 +9,11 @@
 3. The FMI cross-check tree of every FMU passes fmpy's cross-check validation.
 4. The Ecos command-line tool, a C++ host, runs car3 with libpython preloaded, PYTHONHOME and
    PYTHONPATH set; without the preload it crashes, and numpy comes from PYTHONPATH.
+5. The native (C) FMUs (build/native, hosm.backends): 1 to 3 again for them (the tests
+   parametrized over the backend), with the Ecos command-line tool run from a clean
+   environment (PATH only, `env -i PATH=/usr/bin:/bin`) on build/native/Car3.ssp and a chain4
+   SSP; `fmpy validate` reports nothing for each; and both backends' cross-check folders
+   pass together in one tree.
 
 Recording offsets, each accounted for where it applies: libcosim's recorded *inputs* lag one
 sample (only outputs are compared here, which it records at the same k as ours); the Ecos
@@ -32,7 +37,7 @@ if str(ROOT) not in sys.path:  # so that `pytest` works without installing the p
     sys.path.insert(0, str(ROOT))
 
 from hosm.toolchains import masters as em  # noqa: E402
-from hosm import scenario as sc  # noqa: E402
+from hosm import backends, native, scenario as sc  # noqa: E402
 from hosm.toolchains import compare as tc  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -41,16 +46,37 @@ TOL = 1e-9            # the issue's bound on max |sigma difference| between mast
 PRINTED = 5e-7        # half a unit of the Ecos CLI's sixth decimal
 SYSTEMS = list(tc.CROSS_MASTER_CASES)
 MODELS = ["HosmController", "KinematicCar", "IntegratorChain", "RobustDifferentiator"]
+NATIVE_MODELS = [m for m in MODELS if m in native.MODELS]
+#: the whole environment of a host that has no Python: `env -i PATH=/usr/bin:/bin`
+CLEAN_ENV = {"PATH": "/usr/bin:/bin"}
+#: backend -> (the cross-check tree's tool/version folder, the models in it)
+CROSS_CHECK_FOLDERS = {
+    "python": ("PythonFMU/0.7.0", MODELS),
+    "native": (f"hosm.native/{importlib.metadata.version('hosm')}", NATIVE_MODELS),
+}
 
 
 @pytest.fixture(scope="module")
 def build_dir(tmp_path_factory):
-    """The project FMUs and build/Car3.ssp, made as `hosm build` makes them."""
+    """The project FMUs (pythonfmu and native) and both Car3.ssp, made as `hosm build`
+    makes them."""
     from hosm.build import ensure_fmus
     dest = tmp_path_factory.mktemp("toolchain_build")
     ensure_fmus(dest, names=MODELS)
+    native.build_native(backends.fmu_dir(dest, "native"), names=NATIVE_MODELS, quiet=True)
     tc.build_extras(dest)
     return dest
+
+
+@pytest.fixture(scope="module", params=backends.BACKENDS)
+def backend(request):
+    return request.param
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(build_dir, backend):
+    """The folder of the backend's FMUs: build_dir or build_dir/native."""
+    return backends.fmu_dir(build_dir, backend)
 
 
 @pytest.fixture(scope="module")
@@ -59,15 +85,15 @@ def systems():
 
 
 @pytest.fixture(scope="module")
-def ours(build_dir, systems):
+def ours(fmu_dir, systems):
     """hosm.master.cosimulate in Jacobi order, per system."""
-    return {name: tc.run_system("hosm", s, build_dir) for name, s in systems.items()}
+    return {name: tc.run_system("hosm", s, fmu_dir) for name, s in systems.items()}
 
 
 @pytest.fixture(scope="module")
-def comparisons(build_dir, systems, ours):
+def comparisons(fmu_dir, systems, ours):
     """libcosim and Ecos (Python API) against our master, per system."""
-    return {name: tc.compare_masters(s, build_dir, tools=("libcosim", "ecos"),
+    return {name: tc.compare_masters(s, fmu_dir, tools=("libcosim", "ecos"),
                                      reference=ours[name])
             for name, s in systems.items()}
 
@@ -192,17 +218,21 @@ def test_time_conventions_are_what_the_tools_pass_to_do_step(probe, tmp_path, ta
 
 # --- 2. the SSP file ------------------------------------------------------------------------
 
-def test_the_build_writes_car3_ssp_with_fmus_connections_and_parameters(build_dir):
+def test_the_build_writes_car3_ssp_with_fmus_connections_and_parameters(build_dir, fmu_dir):
     import zipfile
     from fmpy.ssp.ssd import read_ssd
 
-    path = build_dir / "Car3.ssp"
-    assert tc.build_extras(build_dir) == [path] and path.is_file()
+    path = fmu_dir / "Car3.ssp"  # build/Car3.ssp and build/native/Car3.ssp
+    assert tc.build_extras(build_dir) == [build_dir / "Car3.ssp",
+                                          build_dir / "native" / "Car3.ssp"]
+    assert path.is_file()
     s = sc.load("car3")
     with zipfile.ZipFile(path) as z:
         names = set(z.namelist())
-    assert {"SystemStructure.ssd", "resources/HosmController.fmu",
-            "resources/KinematicCar.fmu"} <= names
+        assert {"SystemStructure.ssd", "resources/HosmController.fmu",
+                "resources/KinematicCar.fmu"} <= names
+        for model in ("HosmController", "KinematicCar"):  # the backend's own FMUs
+            assert z.read(f"resources/{model}.fmu") == (fmu_dir / f"{model}.fmu").read_bytes()
     ssd = read_ssd(str(path))  # validates against fmpy's SSP 1.0 schema
     assert ssd.version == "1.0" and ssd.name == "Car3"
     comps = {c.name: c for c in ssd.system.elements}
@@ -224,9 +254,9 @@ def test_the_build_writes_car3_ssp_with_fmus_connections_and_parameters(build_di
     assert f'<ssd:DefaultExperiment startTime="0.0" stopTime="{s.stop!r}"/>' in ssd_text
 
 
-def test_car3_ssp_in_fmpy_simulate_ssp(build_dir, systems, ours):
+def test_car3_ssp_in_fmpy_simulate_ssp(fmu_dir, systems, ours):
     s = systems["car3"]
-    c = tc.compare_fmpy_ssp(s, build_dir, ssp_path=build_dir / "Car3.ssp",
+    c = tc.compare_fmpy_ssp(s, fmu_dir, ssp_path=fmu_dir / "Car3.ssp",
                             reference=ours["car3"])
     assert c.samples == tc.fmpy_ssp_steps(s.tau, s.stop) == round(s.stop / s.tau) + 1
     # accounted: parameters passed as parameter_set, connectors at 0 (no initial
@@ -236,10 +266,10 @@ def test_car3_ssp_in_fmpy_simulate_ssp(build_dir, systems, ours):
     assert c.sigma_diff > 1.0
 
 
-def test_fmpy_simulate_ssp_ignores_the_parameter_bindings(build_dir):
+def test_fmpy_simulate_ssp_ignores_the_parameter_bindings(fmu_dir):
     from fmpy.ssp.simulation import simulate_ssp
 
-    ssp = str(build_dir / "Car3.ssp")
+    ssp = str(fmu_dir / "Car3.ssp")
     s = sc.load("car3")
     bound = simulate_ssp(ssp, stop_time=0.05, step_size=s.tau,
                          parameter_set=tc.fmpy_parameter_set(s))
@@ -248,32 +278,40 @@ def test_fmpy_simulate_ssp_ignores_the_parameter_bindings(build_dir):
     assert np.any(plain["controller.u"] != 0.0)  # the FMU's default t_enable = 0 ran
 
 
-def test_car3_ssp_in_the_ecos_cli(build_dir, systems, ours, tmp_path):
-    c = tc.compare_masters(systems["car3"], build_dir, tools=("ecos-cli",), out_dir=tmp_path,
-                           reference=ours["car3"], ssp_path=build_dir / "Car3.ssp")["ecos-cli"]
-    assert c.samples == 10_001
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_ssp_in_the_ecos_cli(fmu_dir, backend, systems, ours, tmp_path, name):
+    """car3 on build[/native]/Car3.ssp, chain4 on an SSP written from its scenario; the
+    pythonfmu FMUs with the embedded-Python environment, the native ones with PATH only."""
+    s = systems[name]
+    c = tc.compare_masters(s, fmu_dir, tools=("ecos-cli",), out_dir=tmp_path,
+                           reference=ours[name],
+                           ssp_path=fmu_dir / "Car3.ssp" if name == "car3" else None,
+                           cli_env=CLEAN_ENV if backend == "native" else None)["ecos-cli"]
+    assert c.samples == round(s.stop / s.tau) + 1  # 10 001 and 1 201
     assert all(v == 0.0 for v in c.printed_diff.values()), c.printed_diff  # every digit
     assert c.sigma_diff <= PRINTED + 1e-12 and max(c.max_diff.values()) <= PRINTED + 1e-12
+    assert all(v == 0.0 for v in c.reproduced_diff.values()), c.reproduced_diff
 
 
 # --- 3. FMI cross-check ----------------------------------------------------------------------
 
-def test_cross_check_tree_passes_fmpy_cross_check(build_dir, tmp_path):
+def test_cross_check_tree_passes_fmpy_cross_check(build_dir, backend, tmp_path):
     from fmpy import simulate_fmu
     from fmpy.cross_check.validate_vendor_repo import read_csv, validate_repo
 
-    written = tc.write_cross_check(tmp_path, build_dir)
-    assert set(written) == set(MODELS)
+    tool, models = CROSS_CHECK_FOLDERS[backend]
+    written = tc.write_cross_check(tmp_path, build_dir, backend)
+    assert set(written) == set(models)
     for model, folder in written.items():
-        assert folder == tmp_path / "fmus/2.0/cs/linux64/PythonFMU/0.7.0" / model
+        assert folder == tmp_path / "fmus/2.0/cs/linux64" / tool / model
         assert sorted(p.name for p in folder.iterdir()) == sorted(
             ["ReadMe.md", f"{model}.fmu", f"{model}_in.csv", f"{model}_ref.csv",
              f"{model}_ref.opt"])
     report = em.run_cross_check(tmp_path)
-    assert set(report) == set(MODELS)
+    assert set(report) == set(models)
     for model, entry in report.items():
         assert entry["passed"], (model, entry["messages"])
-    assert validate_repo(str(tmp_path)) == (len(MODELS), 0, [])
+    assert validate_repo(str(tmp_path)) == (len(models), 0, [])
     # the in-process reference is what the FMU gives under fmpy.simulate_fmu, bit for bit
     for model, folder in written.items():
         ref = read_csv(str(folder / f"{model}_ref.csv"))
@@ -285,15 +323,32 @@ def test_cross_check_tree_passes_fmpy_cross_check(build_dir, tmp_path):
             np.testing.assert_array_equal(res[name], ref[name], err_msg=f"{model}.{name}")
 
 
-def test_cross_check_and_ssp_commands(build_dir, tmp_path, capsys):
+def test_both_backends_in_one_cross_check_tree(build_dir, tmp_path):
+    for backend in backends.BACKENDS:
+        tc.write_cross_check(tmp_path, build_dir, backend)
+    report = em.run_cross_check(tmp_path)
+    expected = {f"{tool}/{m}" if m in NATIVE_MODELS else m
+                for tool, models in CROSS_CHECK_FOLDERS.values() for m in models}
+    assert set(report) == expected
+    assert all(e["passed"] for e in report.values()), report
+    from fmpy.cross_check.validate_vendor_repo import validate_repo
+    assert validate_repo(str(tmp_path)) == (len(MODELS) + len(NATIVE_MODELS), 0, [])
+
+
+def test_cross_check_and_ssp_commands(build_dir, backend, tmp_path, capsys):
+    import zipfile
     out = tmp_path / "cc"
-    assert tc.main(["--build-dir", str(build_dir), "-q", "crosscheck", "--out", str(out)]) == 0
+    assert tc.main(["--build-dir", str(build_dir), "-q", "crosscheck", "--out", str(out),
+                    "--backend", backend]) == 0
     printed = capsys.readouterr().out
-    assert all(f"{m}" in printed for m in MODELS) and printed.count("passed") == len(MODELS)
+    models = CROSS_CHECK_FOLDERS[backend][1]
+    assert all(f"{m}" in printed for m in models) and printed.count("passed") == len(models)
     ssp = tmp_path / "Chain4.ssp"
     assert tc.main(["--build-dir", str(build_dir), "-q", "ssp", "chain4", "--out", str(ssp),
-                    "--stop", "2"]) == 0
-    assert ssp.is_file()
+                    "--stop", "2", "--backend", backend]) == 0
+    with zipfile.ZipFile(ssp) as z:
+        assert z.read("resources/IntegratorChain.fmu") == (
+            backends.fmu_dir(build_dir, backend) / "IntegratorChain.fmu").read_bytes()
     assert tc.main(["--build-dir", str(build_dir), "ssp", "nope"]) == 2
     assert "unknown scenario 'nope'" in capsys.readouterr().err
 
@@ -333,3 +388,41 @@ def test_c_host_environment_for_pythonfmu_fmus(build_dir, tmp_path):
     (stub / "__init__.py").write_text("raise ImportError('not numpy')\n")
     broken = dict(env, PYTHONPATH=os.pathsep.join([str(stub.parent), env["PYTHONPATH"]]))
     assert _cli(ssp, tmp_path / "broken", broken).returncode != 0
+
+
+# --- 5. the native FMUs in a host without Python -------------------------------------------
+
+@pytest.mark.parametrize("model", NATIVE_MODELS + ["TrivialFloor"])
+def test_fmpy_validate_reports_nothing_for_each_native_fmu(build_dir, model):
+    if model == "TrivialFloor":
+        native.build_native(backends.fmu_dir(build_dir, "native"), names=[model], quiet=True)
+    fmpy_cli = Path(sys.executable).parent / "fmpy"
+    proc = subprocess.run([str(fmpy_cli), "validate",
+                           str(backends.fmu_dir(build_dir, "native") / f"{model}.fmu")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert proc.stdout.strip() == "No problems found."
+
+
+def test_native_car3_ssp_in_the_ecos_cli_from_env_i(build_dir, tmp_path):
+    """The README's command: `env -i PATH=/usr/bin:/bin <ecos> simulate` on
+    build/native/Car3.ssp; 20 steps, every printed digit as our master's."""
+    ssp = backends.fmu_dir(build_dir, "native") / "Car3.ssp"
+    s = sc.load("car3").with_overrides(stop=0.02, sets=["window=0:0.02", "ordering=jacobi"])
+    ours = tc.run_system("hosm", s, backends.fmu_dir(build_dir, "native"))
+    out = tmp_path / "env-i"
+    out.mkdir()
+    cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(em._ecos_executable()), "simulate",
+           "--path", str(ssp), "--stepSize", "0.001", "--startTime", "0", "--stopTime",
+           "0.0205", "--parameterSet", "initialValues", "--noParallel"]
+    proc = subprocess.run(cmd, cwd=out, stdin=subprocess.DEVNULL, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    theirs = em._read_ecos_csv(out / "Car3.csv", 20, 1e-3, s.record)
+    for name in ("plant.sigma", "plant.sigma_d1", "controller.u"):
+        np.testing.assert_array_equal(theirs[name], tc.printed(ours[name]), err_msg=name)
+    # the same command on the pythonfmu FMUs' build/Car3.ssp: the clean host cannot run them
+    cmd[cmd.index(str(ssp))] = str(build_dir / "Car3.ssp")
+    bare = subprocess.run(cmd, cwd=out, stdin=subprocess.DEVNULL, capture_output=True,
+                          text=True, timeout=120)
+    assert bare.returncode == -11  # SIGSEGV, as the issue reports
