@@ -34,6 +34,8 @@ def one_line_error(rc, err, pattern):
     (["run", "chain4", "--tau", "20"], r"tau = 20\.0: expected a step no larger than the horizon"),
     (["run", "chain4", "--set", "controller.alpha=0", "--in-process"], r"alpha = 0\.0"),
     (["plot", "nope.csv"], r"result file 'nope\.csv' does not exist"),
+    (["run", "chain4", "--backend", "native", "--in-process"],
+     r"--backend native with --in-process: expected one of them"),
 ])
 def test_bad_input_is_one_line(tmp_path, args, pattern):
     rc, out, err = hosm(*args, "--out", str(tmp_path)) if args[0] == "run" else hosm(*args)
@@ -90,3 +92,42 @@ def test_reproduce_json_report(tmp_path, fmu_dir):
     assert [(c["case"], c["tau"]) for c in cases] == [("chain4", 1e-2), ("chain4", 1e-4)]
     for c in cases:
         assert c["window"] == [10.0, 12.0] and c["ok"] is True and len(c["ours"]) == 4
+
+
+def test_run_and_reproduce_through_the_native_fmus_equal_the_pythonfmu_ones(tmp_path, fmu_dir):
+    """--backend native takes the FMUs from <build-dir>/native; the figures are the same
+    doubles as through the pythonfmu FMUs (chain4, tau = 1e-2, 12 s, window [10, 12])."""
+    results = {}
+    for backend in ("python", "native"):
+        out = tmp_path / backend
+        rc, stdout, err = hosm("--build-dir", str(fmu_dir), "run", "chain4", "-q", "--no-build",
+                               "--backend", backend, "--out", str(out))
+        assert rc == 0, err
+        assert ("through the native FMUs" in stdout) == (backend == "native")
+        results[backend] = (json.loads((out / "summary.json").read_text()),
+                            read_csv(str(out / "result.csv")))
+    (py_sum, py_res), (nat_sum, nat_res) = results["python"], results["native"]
+    assert nat_sum["ours"] == py_sum["ours"]
+    for name in py_res.dtype.names:
+        assert (nat_res[name] == py_res[name]).all(), name
+    reports = {}
+    for backend in ("python", "native"):
+        path = tmp_path / f"{backend}.json"
+        rc, _, err = hosm("--build-dir", str(fmu_dir), "-q", "reproduce", "--only", "chain4",
+                          "--paper-only", "--no-build", "--set", "stop=12", "--backend",
+                          backend, "--json", str(path))
+        assert rc == 0, err
+        reports[backend] = [c["ours"] for c in json.loads(path.read_text())["cases"]]
+    assert len(reports["native"]) == 2 and reports["native"] == reports["python"]
+
+
+def test_native_backend_without_native_fmus_says_how_to_build(tmp_path, fmu_dir):
+    """The python FMUs alone are there: --backend native --no-build names the missing file."""
+    d = tmp_path / "build"
+    d.mkdir()
+    for f in fmu_dir.glob("*.fmu"):
+        shutil.copy(f, d)
+    rc, _, err = hosm("--build-dir", str(d), "run", "chain4", "--no-build", "--backend",
+                      "native", "--out", str(tmp_path / "o"))
+    one_line_error(rc, err, r"native/HosmController\.fmu.* does not exist: build it with "
+                            r"`hosm build`")

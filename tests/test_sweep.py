@@ -222,3 +222,12 @@ def test_cli_resume_of_a_finished_sweep_runs_nothing(reference, build_dir, tmp_p
     assert proc.returncode == 0, proc.stderr
     assert "5 points, 0 run now" in proc.stdout and "slope" in proc.stdout
     assert len(lines(out / sweep.RESULTS)) == 5
+
+
+def test_native_backend_sweep_equals_the_python_one(client, build_dir, reference, tmp_path):
+    """The same tau sweep of chain4 through the native FMUs (build_dir/native, built by the
+    sweep): every row's figures equal the pythonfmu sweep's (the FMUs agree bit for bit)."""
+    report = sweep.run_sweep(reference.plan, tmp_path, client=client, build_dir=build_dir,
+                             quiet=True, backend="native")
+    assert (build_dir / "native" / "IntegratorChain.fmu").is_file()
+    assert [same(r) for r in report.ordered()] == [same(r) for r in reference.ordered()]
