@@ -421,6 +421,13 @@ def test_native_car3_ssp_in_the_ecos_cli_from_env_i(build_dir, tmp_path):
     theirs = em._read_ecos_csv(out / "Car3.csv", 20, 1e-3, s.record)
     for name in ("plant.sigma", "plant.sigma_d1", "controller.u"):
         np.testing.assert_array_equal(theirs[name], tc.printed(ours[name]), err_msg=name)
+    # no GIL: the tool's default, stepping the two FMUs on threads, gives the same file
+    (out / "Car3.csv").rename(out / "serial.csv")
+    threaded = subprocess.run([c for c in cmd if c != "--noParallel"], cwd=out,
+                              stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                              timeout=120)
+    assert threaded.returncode == 0, threaded.stdout + threaded.stderr
+    assert (out / "Car3.csv").read_bytes() == (out / "serial.csv").read_bytes()
     # the same command on the pythonfmu FMUs' build/Car3.ssp: the clean host cannot run them
     cmd[cmd.index(str(ssp))] = str(build_dir / "Car3.ssp")
     bare = subprocess.run(cmd, cwd=out, stdin=subprocess.DEVNULL, capture_output=True,
