@@ -56,6 +56,34 @@ class PyComponent:
                           f"{_python_reason(exc)}") from None
 
 
+#: (status, message) of every line any native FMU logged in this process.
+LOG = []
+
+
+def _logger(env, instance, status, category, message):
+    LOG.append((status, message.decode(errors="replace")))
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_logger)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
+
+
+def _callbacks():
+    """Callbacks whose logger is fmpy's formatting proxy, pointed at :data:`LOG`.
+
+    The proxy forwards to ONE Python logger per process, the one of the last
+    ``addLoggerProxy`` call; ``hosm.master.cosimulate`` points it at its own logger, which is
+    freed when it returns. So this is called again before every FMI call: it points the
+    proxy back at :func:`_logger` (which lives as long as the module)."""
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER
+    cb.allocateMemory = _ALLOCATE
+    cb.freeMemory = _FREE
+    addLoggerProxy(byref(cb))
+    return cb
+
+
 class NativeComponent:
     """One native FMU instance (fmpy's FMU2Slave) as a closed-loop component."""
 
@@ -66,19 +94,10 @@ class NativeComponent:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.OUTPUTS = tuple(v.name for v in self.md.modelVariables if v.causality == "output")
         self._out_vrs = [self.vars[n].valueReference for n in self.OUTPUTS]
-        self.log = []
-
-        def logger(env, instance, status, category, message):
-            self.log.append((status, message.decode(errors="replace")))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self._callbacks))
+        self.fmu_log = LOG
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.model, instanceName=name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
         self.live = True
         self.fmu.setupExperiment(startTime=start)
         self.set(params)
@@ -96,10 +115,12 @@ class NativeComponent:
                 self._call(self.fmu.setBoolean, [v.valueReference], [bool(value)])
 
     def _call(self, fn, *args):
+        _callbacks()
+        mark = len(LOG)
         try:
             return fn(*args)
         except FMICallException:
-            errors = [m for s, m in self.log if s == 3]
+            errors = [m for s, m in LOG[mark:] if s == 3]
             raise Failure(errors[-1] if errors else "no message logged") from None
 
     def outputs(self):
@@ -140,7 +161,8 @@ def max_rel_diff(a, b):
 def random_config(seed):
     """One seeded random closed loop: (controller params, plant model, plant params,
     connections, tau, steps). Covers r = 1..8, both laws, eq. (4), both differentiators and
-    discretizations, control integrators, measured and estimated derivatives, both plants."""
+    discretizations (and the implicit one), control integrators, measured and estimated
+    derivatives, both plants, with and without the plants' seeded measurement noise."""
     rng = random.Random(seed)
     plant = "KinematicCar" if rng.random() < 0.3 else "IntegratorChain"
     if plant == "KinematicCar":
@@ -157,10 +179,12 @@ def random_config(seed):
         measured = False  # the car's sigma derivatives are those of the plant, not of the loop
     ctrl = {"r": r, "law": law, "discrete_delta": discrete, "control_integrators": k,
             "derivative_source": 1 if measured else 0,
-            "differentiator": rng.randint(0, 1), "discretization": rng.randint(0, 1),
+            "differentiator": rng.randint(0, 1), "discretization": rng.randint(0, 2),
             "alpha": rng.choice([1.0, 2.0, 5.0, 20.0, 50.0]) * rng.choice([1, 1, 1, -1]),
             "differentiator_gain": rng.choice([1.0, 5.0, 20.0, 100.0]),
             "t_enable": rng.choice([0.0, 0.0, 0.05, 0.5])}
+    if ctrl["differentiator"] == 0 and ctrl["discretization"] == 2:
+        ctrl["discretization"] = rng.randint(0, 1)  # the implicit scheme is for the other one
     if rng.random() < 0.3:
         ctrl["lambda_time"] = rng.choice([0.5, 2.0, 3.0])
     if rng.random() < 0.3:
@@ -174,7 +198,9 @@ def random_config(seed):
         for j in range(1, 8):
             ctrl[f"cascade_lambda_{j}"] = rng.choice([0.0, 7.0, 15.0])
             ctrl[f"cascade_mu_{j}"] = rng.choice([0.0, 15.0, 50.0])
-    connections = [("plant", "sigma", "controller", "sigma"), ("controller", "u", "plant", "u")]
+    noisy = rng.random() < 0.3
+    source = "sigma_measured" if noisy else "sigma"
+    connections = [("plant", source, "controller", "sigma"), ("controller", "u", "plant", "u")]
     if measured:
         connections += [("plant", f"sigma_d{j}", "controller", f"sigma_d{j}")
                         for j in range(1, used)]
@@ -190,6 +216,9 @@ def random_config(seed):
               "disturbance_frequency": rng.choice([0.0, 1.0, 2.0])}
         for j in range(n):
             pp[f"x0_{j}"] = rng.uniform(-1.0, 1.0)
+    if noisy:
+        pp["noise_amplitude"] = rng.choice([1e-6, 1e-3, 0.0])
+        pp["noise_seed"] = rng.randint(0, 2**31 - 1)
     tau = rng.choice([1e-3, 2e-3, 5e-3, 1e-2])
     steps = rng.choice([200, 400, 600])
     return ctrl, plant, pp, connections, tau, steps
