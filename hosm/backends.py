@@ -8,8 +8,6 @@ and ``sweep`` (``--backend``):
 Both have the same model names, variables and value references, so a scenario runs on either
 by taking its FMUs from the other folder (:meth:`hosm.scenario.Scenario.fmus`).
 """
-from pathlib import Path
-
 from hosm_core.errors import HosmError
 
 BACKENDS = ("python", "native")
@@ -32,10 +30,11 @@ def check(backend):
 def fmu_dir(build_dir=None, backend=DEFAULT):
     """The folder of ``backend``'s FMUs: ``build_dir`` (python) or ``build_dir/native``.
 
-    ``build_dir`` None means the project's ``build/``.
+    ``build_dir`` as :func:`hosm.build.resolve_dest` reads it (None: the default build
+    folder; relative: to the checkout, or to the current directory when installed).
     """
-    from .build import DEFAULT_DEST
-    base = Path(build_dir or DEFAULT_DEST)
+    from .build import resolve_dest
+    base = resolve_dest(build_dir)
     return base / NATIVE_SUBDIR if check(backend) == "native" else base
 
 

@@ -59,7 +59,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hosm_core.closed_loop import result_dtype, step_count
+from hosm_core.closed_loop import simulate, step_count
 from hosm_core.errors import HosmError
 
 from . import masters as em
@@ -73,7 +73,6 @@ __all__ = [
     "cross_check_reference", "write_cross_check", "add_subcommands", "main",
 ]
 
-REPO = Path(__file__).resolve().parent.parent
 
 
 class ToolchainError(HosmError, ValueError):
@@ -171,7 +170,8 @@ def printed(values):
 
 def jacobi_in_process(scenario, *, times="hosm", initial_transfer=True, steps=None,
                       record=None):
-    """The Jacobi loop of :func:`hosm.master.cosimulate` on the ``hosm_core`` components.
+    """The Jacobi loop of :func:`hosm.master.cosimulate` on the ``hosm_core`` components:
+    :func:`hosm_core.closed_loop.simulate` (the one coupling schedule) with a tool's times.
 
     With ``times="hosm"`` and ``initial_transfer=True`` it equals our master in Jacobi
     order bit for bit (the FMUs run the same ``hosm_core``; the tests check it). Other
@@ -208,29 +208,10 @@ def jacobi_in_process(scenario, *, times="hosm", initial_transfer=True, steps=No
             raise ToolchainError(f"times: expected two arrays of {n} steps, got shapes "
                                  f"{t.shape} and {h.shape}")
     comps = scenario.components()
-    record = list(scenario.record if record is None else record)
-    incoming = {name: [(s, sv, dv) for s, sv, d, dv in scenario.connections if d == name]
-                for name in comps}
-    outputs = {name: c.outputs() for name, c in comps.items()}
-    inputs = {name: {dv: 0.0 for _, _, dv in incoming[name]} for name in comps}
-    out = np.zeros(n + 1, dtype=result_dtype(record))
-    out["time"] = np.arange(n + 1) * float(scenario.tau)
-    cols = [(f"{i}.{v}", i, v) for i, v in record]
-
-    def keep(k):
-        for name, i, v in cols:
-            out[name][k] = outputs[i][v]
-
-    keep(0)
-    for k in range(n):
-        if k > 0 or initial_transfer:
-            for name in comps:
-                for s, sv, dv in incoming[name]:
-                    inputs[name][dv] = outputs[s][sv]
-        tk, hk = float(t[k]), float(h[k])
-        outputs = {name: dict(c.do_step(tk, hk, inputs[name])) for name, c in comps.items()}
-        keep(k + 1)
-    return out
+    return simulate(comps, scenario.connections, scenario.tau, None, ordering="jacobi",
+                    order=list(comps), record=list(scenario.record if record is None
+                                                    else record),
+                    times=(t, h), initial_transfer=initial_transfer)
 
 
 # --------------------------------------------------------------------------------------
@@ -509,11 +490,10 @@ def write_scenario_ssp(scenario, build_dir, path=None):
 def write_car3_ssp(build_dir, scenario_name="car3"):
     """Write ``<build_dir>/Car3.ssp`` from the car3 scenario (see :func:`write_scenario_ssp`).
 
-    ``build_dir`` relative to the repository root when not absolute (as ``hosm build``).
+    ``build_dir`` resolved as ``hosm build`` does (:func:`hosm.build.resolve_dest`).
     """
-    build_dir = Path(build_dir)
-    if not build_dir.is_absolute():
-        build_dir = REPO / build_dir
+    from ..build import resolve_dest
+    build_dir = resolve_dest(build_dir)
     s = sc.load(scenario_name)
     return write_scenario_ssp(s, build_dir, build_dir / f"{ssp_name(s.name)}.ssp")
 
