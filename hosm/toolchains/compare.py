@@ -69,7 +69,7 @@ __all__ = [
     "ToolchainError", "TIME_CONVENTIONS", "TOOLS", "CROSS_MASTER_CASES", "CROSS_CHECK_CASES",
     "step_times", "fmpy_ssp_steps", "printed", "jacobi_in_process", "cross_master_scenario",
     "run_system", "Comparison", "compare_masters", "compare_fmpy_ssp", "ssp_name",
-    "write_scenario_ssp", "write_car3_ssp", "fmpy_parameter_set", "build_extras",
+    "write_scenario_ssp", "write_car3_ssp", "fmpy_parameter_set", "native_host_env", "build_extras",
     "cross_check_reference", "write_cross_check", "add_subcommands", "main",
 ]
 
@@ -507,6 +507,20 @@ def fmpy_parameter_set(scenario):
                                     for var, value in values.items()])
 
 
+def native_host_env():
+    """The whole environment in which the Ecos command-line tool runs the native FMUs:
+    ``PATH=/usr/bin:/bin`` and nothing of Python (``env -i PATH=/usr/bin:/bin``).
+
+    The one addition is the tool's own: the ``ecos`` binary links ``libtbb.so.12``, so where
+    that comes from PyPI's ``tbb`` (:func:`hosm.toolchains.masters.tbb_library_dir`) its
+    folder goes on ``LD_LIBRARY_PATH``. The FMUs need nothing."""
+    env = {"PATH": "/usr/bin:/bin"}
+    tbb = em.tbb_library_dir()
+    if tbb is not None:
+        env["LD_LIBRARY_PATH"] = str(tbb)
+    return env
+
+
 def build_extras(build_dir, quiet=True, backends=("python", "native")):
     """What the build writes after the FMUs: ``Car3.ssp`` beside each backend's FMUs,
     ``<build_dir>/Car3.ssp`` (pythonfmu) and ``<build_dir>/native/Car3.ssp`` (native), by
@@ -720,7 +734,7 @@ def cmd_crosscheck(args):
     paths = backends.ensure(args.build_dir, backend, quiet=args.quiet)
     build_dir = Path(next(iter(paths.values()))).parent  # the backend's FMUs
     base_dir = build_dir.parent if backend == "native" else build_dir
-    cli_env = {"PATH": "/usr/bin:/bin"} if backend == "native" else None
+    cli_env = native_host_env() if backend == "native" else None
     out = Path(args.out)
     written = write_cross_check(out, base_dir, backend)
     ok = True
@@ -738,7 +752,8 @@ def cmd_crosscheck(args):
     if args.masters:
         print(f"{backend} FMUs: max over the run of |output(tool) - output(hosm.master)|, "
               "both Jacobi; reproduced: against the in-process loop with the tool's own time "
-              "arithmetic" + ("; the Ecos CLI with PATH only" if cli_env else ""))
+              "arithmetic" + (f"; the Ecos CLI with only {', '.join(sorted(cli_env))} set"
+                              if cli_env else ""))
         for name in CROSS_MASTER_CASES:
             s = cross_master_scenario(name)
             ours = run_system("hosm", s, build_dir)
