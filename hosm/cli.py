@@ -43,18 +43,8 @@ def _scenario(args):
 
 
 def _ensure_fmus(build_dir, quiet, backend="python"):
-    if backend == "native":
-        from .native import build_native
-        return build_native(Path(build_dir) / "native", quiet=quiet)
-    from .build import ensure_fmus
-    return ensure_fmus(build_dir, quiet=quiet)
-
-
-def _fmu_dir(args):
-    """Where the chosen backend's FMUs are: the build folder, or its native/ subfolder."""
-    if getattr(args, "backend", "python") == "native":
-        return Path(args.build_dir) / "native"
-    return args.build_dir
+    from .backends import ensure
+    return ensure(build_dir, backend, quiet=quiet)
 
 
 def _simulate(s, args, desc=None):
@@ -63,6 +53,10 @@ def _simulate(s, args, desc=None):
     most --csv-rows rows (every k-th step), so memory does not grow with the horizon."""
     from . import scenario as sc
     from hosm_core.closed_loop import every_for, step_count
+    backend = getattr(args, "backend", "python")
+    if getattr(args, "in_process", False) and backend != "python":
+        raise HosmError(f"--backend {backend} with --in-process: expected one of them (in "
+                        "process runs hosm_core, no FMUs)")
     t0 = time.perf_counter()
     n = step_count(s.tau, s.stop)
     every = every_for(n, getattr(args, "csv_rows", None) or 50_000)
@@ -71,11 +65,11 @@ def _simulate(s, args, desc=None):
         result = sc.run_in_process(s, record_every=every, monitor=mon)
     else:
         if not args.no_build:
-            _ensure_fmus(args.build_dir, args.quiet, getattr(args, "backend", "python"))
+            _ensure_fmus(args.build_dir, args.quiet, backend)
         update, close = _progress(n, args.quiet, desc or s.name)
         try:
-            result = sc.run_fmus(s, _fmu_dir(args), progress=update, record_every=every,
-                                 monitor=mon)
+            result = sc.run_fmus(s, args.build_dir, progress=update, record_every=every,
+                                 monitor=mon, backend=backend)
         finally:
             close()
     return result, time.perf_counter() - t0, mon
@@ -119,7 +113,8 @@ def cmd_run(args):
     rec = case_record(s, sc.accuracy(mon, s), seconds, sc.sigma_convergence_time(mon, s))
     print(f"{s.name}: tau = {s.tau:g} s, horizon [0, {s.stop:g}] s, window "
           f"[{s.window[0]:g}, {s.window[1]:g}] s, {s.ordering}"
-          + (", in process" if args.in_process else ", through the FMUs")
+          + (", in process" if args.in_process else
+             f", through the {'native ' if args.backend == 'native' else ''}FMUs")
           + f", {seconds:.1f} s wall")
     print(format_table([rec]))
     csv_step = _write_csv(result, out / "result.csv", args.csv_rows)
@@ -205,7 +200,7 @@ def cmd_plot(args):
 def cmd_bench(args):
     from .bench import main as bench_main
     return bench_main(steps=args.steps, build_dir=args.build_dir, quiet=args.quiet,
-                      json_path=args.json)
+                      json_path=args.json, backend=args.backend)
 
 
 def cmd_sweep(args):
@@ -214,6 +209,7 @@ def cmd_sweep(args):
 
 
 def parser():
+    from .backends import add_argument as backend_argument
     from .scenario import DEFAULT_BUILD_DIR
     p = argparse.ArgumentParser(
         prog="hosm", formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -236,12 +232,10 @@ def parser():
                             "ordering=jacobi, window=10:12); repeatable")
         q.add_argument("--in-process", action="store_true",
                        help="run the same loop with hosm_core only, without FMUs")
-        q.add_argument("--backend", choices=("python", "native"), default="python",
-                       help="which FMUs: python (pythonfmu, the default) or native (C, "
-                            "<build-dir>/native)")
         q.add_argument("--no-build", action="store_true",
                        help="use the FMUs in the build directory as they are (default: build "
                             "them first when missing or out of date)")
+        backend_argument(q)
 
     r = sub.add_parser("run", help="co-simulate one scenario; print the accuracy table, write "
                                    "the CSV and the figures")
@@ -283,6 +277,7 @@ def parser():
     be.add_argument("--json", metavar="FILE",
                     help='write {"rows": [{"name", "us_per_step"}, ...]} to FILE')
     be.set_defaults(func=cmd_bench)
+    backend_argument(be, "native: the native FMUs' rows too, beside the pythonfmu rows")
 
     from .toolchains.compare import add_subcommands as toolchain_subcommands
     toolchain_subcommands(sub)  # crosscheck, ssp
@@ -291,6 +286,7 @@ def parser():
     sw = sub.add_parser("sweep", help="a family of co-simulations on Dask (tau, gains, initial "
                                       "conditions, Monte Carlo over plant uncertainty)")
     sweep_arguments(sw)
+    backend_argument(sw)
     sw.add_argument("--build-dir", default=argparse.SUPPRESS, help="where the FMUs are")
     sw.set_defaults(func=cmd_sweep)
 
