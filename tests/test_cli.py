@@ -8,6 +8,8 @@ import sys
 import pytest
 from fmpy.util import read_csv
 
+pytestmark = pytest.mark.integration  # every test runs the hosm command in a subprocess
+
 
 def hosm(*args, cwd=None):
     p = subprocess.run([sys.executable, "-m", "hosm.cli", *args], capture_output=True,

@@ -210,6 +210,7 @@ NOISE_EPS = (1e-2, 1e-3, 1e-4)
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
+@pytest.mark.slow_loop
 def test_noise_law_sinusoidal_noise(order):
     """With |noise| <= eps, sup |z_i - f^(i)| ~ eps^((n+1-i)/(n+1)) (Levant 1998, 2003).
 
@@ -229,6 +230,7 @@ def test_noise_law_sinusoidal_noise(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.slow_loop
 def test_noise_law_uniform_noise(order):
     """As above with i.i.d. uniform noise on [-eps, eps] (numpy default_rng(1)).
 

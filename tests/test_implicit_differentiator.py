@@ -228,6 +228,7 @@ def test_sampling_accuracy_law(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
+@pytest.mark.slow_loop
 def test_noise_law_sinusoidal_noise(order):
     """With noise eps sin(2000 t), eps = 1e-2, 1e-3, 1e-4, tau = 2e-4, L = 1, window [10, 20]:
     slopes within 0.1 of (n+1-i)/(n+1) (as for Taylor). Measured deviations <= 0.045."""
@@ -237,6 +238,7 @@ def test_noise_law_sinusoidal_noise(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.slow_loop
 def test_noise_law_uniform_noise(order):
     """i.i.d. uniform noise on [-eps, eps] (default_rng(1)), else as above: slopes between
     the law - 0.2 and the law + 0.05 (as for Taylor; the law is a worst-case bound)."""
