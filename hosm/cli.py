@@ -208,6 +208,87 @@ def cmd_sweep(args):
     return main_from_args(args)
 
 
+def _sweep_options(q):
+    """The options of ``hosm sweep`` (handled by :func:`hosm.sweep.main_from_args`)."""
+    from .sweep import DEFAULT_CONVERGED_BELOW, RESULTS
+    q.formatter_class = argparse.RawDescriptionHelpFormatter
+    q.description = ("Run a family of co-simulations through the FMUs on Dask: the product of "
+                     "the --grid values times --samples Monte Carlo draws, one co-simulation "
+                     "per point, on a LocalCluster (one worker process per core) or on "
+                     "--scheduler.")
+    q.epilog = f"""examples:
+  hosm sweep chain4 --grid tau=1e-2,5e-3,4e-3,3e-3,2e-3       slopes against Levant's r - j
+  hosm sweep chain4 --grid controller.alpha=20,40,80 --grid tau=1e-2,5e-3
+  hosm sweep chain4 --samples 100 --perturb plant.x0_0=-3:3 --perturb plant.x0_1=-3:3
+  hosm sweep car3 --grid controller.alpha=15,20,25 --scheduler tcp://10.0.0.5:8786
+
+OUT/{RESULTS} gets one JSON line per finished run as it completes; an interrupted sweep
+continues with the same command and --resume. Exit status: 0 when every point ran ok, 1 when
+some failed (see the table), 2 on bad input (one line on stderr)."""
+    q.add_argument("scenario", help="chain4, car3, car4, or a path to a scenario .toml")
+    q.add_argument("--grid", action="append", metavar="NAME=V1,V2,...",
+                   help="values of one name (tau, stop, window, ordering or "
+                        "INSTANCE.PARAMETER); the sweep is the product of the grids; repeatable")
+    q.add_argument("--samples", type=int, default=0, metavar="N",
+                   help="Monte Carlo samples per grid point (needs --perturb)")
+    q.add_argument("--perturb", action="append", metavar="NAME=LOW:HIGH",
+                   help="draw INSTANCE.PARAMETER uniformly in [LOW, HIGH]; repeatable")
+    q.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    q.add_argument("--converged-below", type=float, default=DEFAULT_CONVERGED_BELOW,
+                   metavar="EPS", help="converged: |sigma| < EPS from a t_c <= the window's "
+                                       "start to the end (default %(default)g)")
+    q.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler (tcp://HOST:PORT); default: a LocalCluster")
+    q.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
+                   help="give up reaching --scheduler after this long (default %(default)g)")
+    q.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: one per core)")
+    q.add_argument("--timeout", type=float, metavar="SECONDS",
+                   help="stop a point after this long and report it failed")
+    q.add_argument("--out", help="output folder (default: out/sweep-SCENARIO)")
+    q.add_argument("--resume", action="store_true",
+                   help="continue the sweep in --out: skip the points already finished ok")
+    q.add_argument("--table-rows", type=int, default=40, metavar="N",
+                   help="print at most N rows of the table (default %(default)s)")
+    q.add_argument("--quiet", "-q", action="store_true", default=argparse.SUPPRESS,
+                   help="no progress bar")
+    return q
+
+
+def _toolchain_commands(subparsers):
+    """``hosm crosscheck`` and ``hosm ssp`` (handled in :mod:`hosm.toolchains.compare`; they
+    read ``args.build_dir`` and ``args.quiet``, the global options)."""
+    from .toolchains.compare import cmd_crosscheck, cmd_ssp
+    c = subparsers.add_parser(
+        "crosscheck", help="write the FMI cross-check tree of every FMU and validate it "
+                           "with fmpy.cross_check")
+    c.add_argument("--out", default=str(Path("out") / "crosscheck"),
+                   help="root of the vendor tree (default: %(default)s)")
+    c.add_argument("--no-validate", action="store_true",
+                   help="only write the tree, do not simulate and validate it")
+    c.add_argument("--masters", action="store_true",
+                   help="also run car3 and chain4 under libcosim, Ecos (API and CLI) and "
+                        "fmpy's simulate_ssp and print their differences from hosm.master")
+    from .backends import add_argument as backend_argument
+    backend_argument(c, "python (default) or native: which FMUs go into the tree (native: "
+                        "under hosm.native/<version>, beside the pythonfmu ones) and run "
+                        "under the masters")
+    c.set_defaults(func=cmd_crosscheck)
+
+    s = subparsers.add_parser("ssp", help="write a scenario's system as an SSP 1.0 file "
+                                          "(`hosm build` writes build/Car3.ssp)")
+    s.add_argument("scenario", nargs="?", default="car3",
+                   help="chain4, car3, car4, or a scenario .toml (default: %(default)s)")
+    s.add_argument("--out", help="the .ssp file (default: out/<Scenario>.ssp)")
+    s.add_argument("--tau", type=float, help="communication step [s] (DefaultExperiment)")
+    s.add_argument("--stop", type=float, help="horizon [s] (DefaultExperiment)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a parameter (controller.alpha=30); repeatable")
+    backend_argument(s, "python (default) or native: whose FMUs the SSP holds")
+    s.set_defaults(func=cmd_ssp)
+    return c, s
+
+
 def parser():
     from .backends import add_argument as backend_argument
     from .scenario import DEFAULT_BUILD_DIR
@@ -279,13 +360,11 @@ def parser():
     be.set_defaults(func=cmd_bench)
     backend_argument(be, "native: the native FMUs' rows too, beside the pythonfmu rows")
 
-    from .toolchains.compare import add_subcommands as toolchain_subcommands
-    toolchain_subcommands(sub)  # crosscheck, ssp
+    _toolchain_commands(sub)  # crosscheck, ssp
 
-    from .sweep import add_arguments as sweep_arguments
     sw = sub.add_parser("sweep", help="a family of co-simulations on Dask (tau, gains, initial "
                                       "conditions, Monte Carlo over plant uncertainty)")
-    sweep_arguments(sw)
+    _sweep_options(sw)
     backend_argument(sw)
     sw.add_argument("--build-dir", default=argparse.SUPPRESS, help="where the FMUs are")
     sw.set_defaults(func=cmd_sweep)

@@ -87,60 +87,13 @@ from .results import ResultsFile
 
 __all__ = ["CONTROLLER_MODEL", "DEFAULT_CONVERGED_BELOW", "MARKER", "RESULTS", "Plan",
            "Point", "ResultsFile", "SchedulerError", "SweepError", "SweepReport",
-           "add_arguments", "connect", "describe", "format_monte_carlo", "format_rows",
+           "connect", "describe", "format_monte_carlo", "format_rows",
            "format_slopes", "main_from_args", "monte_carlo", "parse_grid", "parse_perturb",
            "plan", "point_id", "run_point", "run_point_process", "run_sweep", "tau_slopes",
            "write_outputs"]
 
 
 # --- the command -------------------------------------------------------------------------
-
-def add_arguments(q):
-    """The options of ``hosm sweep`` (see :func:`main_from_args`)."""
-    import argparse
-    q.formatter_class = argparse.RawDescriptionHelpFormatter
-    q.description = ("Run a family of co-simulations through the FMUs on Dask: the product of "
-                     "the --grid values times --samples Monte Carlo draws, one co-simulation "
-                     "per point, on a LocalCluster (one worker process per core) or on "
-                     "--scheduler.")
-    q.epilog = f"""examples:
-  hosm sweep chain4 --grid tau=1e-2,5e-3,4e-3,3e-3,2e-3       slopes against Levant's r - j
-  hosm sweep chain4 --grid controller.alpha=20,40,80 --grid tau=1e-2,5e-3
-  hosm sweep chain4 --samples 100 --perturb plant.x0_0=-3:3 --perturb plant.x0_1=-3:3
-  hosm sweep car3 --grid controller.alpha=15,20,25 --scheduler tcp://10.0.0.5:8786
-
-OUT/{RESULTS} gets one JSON line per finished run as it completes; an interrupted sweep
-continues with the same command and --resume. Exit status: 0 when every point ran ok, 1 when
-some failed (see the table), 2 on bad input (one line on stderr)."""
-    q.add_argument("scenario", help="chain4, car3, car4, or a path to a scenario .toml")
-    q.add_argument("--grid", action="append", metavar="NAME=V1,V2,...",
-                   help="values of one name (tau, stop, window, ordering or "
-                        "INSTANCE.PARAMETER); the sweep is the product of the grids; repeatable")
-    q.add_argument("--samples", type=int, default=0, metavar="N",
-                   help="Monte Carlo samples per grid point (needs --perturb)")
-    q.add_argument("--perturb", action="append", metavar="NAME=LOW:HIGH",
-                   help="draw INSTANCE.PARAMETER uniformly in [LOW, HIGH]; repeatable")
-    q.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    q.add_argument("--converged-below", type=float, default=DEFAULT_CONVERGED_BELOW,
-                   metavar="EPS", help="converged: |sigma| < EPS from a t_c <= the window's "
-                                       "start to the end (default %(default)g)")
-    q.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing Dask scheduler (tcp://HOST:PORT); default: a LocalCluster")
-    q.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
-                   help="give up reaching --scheduler after this long (default %(default)g)")
-    q.add_argument("--workers", type=int, metavar="N",
-                   help="LocalCluster worker processes (default: one per core)")
-    q.add_argument("--timeout", type=float, metavar="SECONDS",
-                   help="stop a point after this long and report it failed")
-    q.add_argument("--out", help="output folder (default: out/sweep-SCENARIO)")
-    q.add_argument("--resume", action="store_true",
-                   help="continue the sweep in --out: skip the points already finished ok")
-    q.add_argument("--table-rows", type=int, default=40, metavar="N",
-                   help="print at most N rows of the table (default %(default)s)")
-    q.add_argument("--quiet", "-q", action="store_true", default=argparse.SUPPRESS,
-                   help="no progress bar")
-    return q
-
 
 def main_from_args(args):
     """``hosm sweep``: plan, run on Dask, print the table and the figures of merit."""

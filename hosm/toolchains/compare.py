@@ -19,7 +19,8 @@ project's systems there and says, to the last bit, why the numbers differ:
 - **The FMI cross-check package.** :func:`write_cross_check` lays out every FMU as an FMI
   cross-check test FMU with a reference result computed in process on a defined input
   signal (:data:`CROSS_CHECK_CASES`).
-- **Commands.** ``hosm crosscheck`` and ``hosm ssp`` (:func:`add_subcommands`, :func:`main`).
+- **Commands.** The handlers of ``hosm crosscheck`` and ``hosm ssp`` (:func:`cmd_crosscheck`,
+  :func:`cmd_ssp`; their options are defined in :mod:`hosm.cli`).
 
 Time conventions
 ----------------
@@ -51,9 +52,7 @@ finite-time convergence", IEEE Trans. Automat. Contr. 46(9):1447-1451, 2001 (the
 Modelica Association, "System Structure and Parameterization (SSP) 1.0", 2019.
 Modelica Association, "FMI Cross-Check Rules" (the vendor-tree layout).
 """
-import argparse
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -70,7 +69,7 @@ __all__ = [
     "step_times", "fmpy_ssp_steps", "printed", "jacobi_in_process", "cross_master_scenario",
     "run_system", "Comparison", "compare_masters", "compare_fmpy_ssp", "ssp_name",
     "write_scenario_ssp", "write_car3_ssp", "fmpy_parameter_set", "native_host_env", "build_extras",
-    "cross_check_reference", "write_cross_check", "add_subcommands", "main",
+    "cross_check_reference", "write_cross_check",
 ]
 
 
@@ -787,57 +786,3 @@ def cmd_ssp(args):
     path = Path(args.out) if args.out else Path("out") / f"{ssp_name(s.name)}.ssp"
     print(write_scenario_ssp(s, build_dir, path))
     return 0
-
-
-def add_subcommands(subparsers):
-    """Add ``crosscheck`` and ``ssp`` to the ``hosm`` command's subparsers.
-
-    The handlers read ``args.build_dir`` and ``args.quiet`` (global options of ``hosm``).
-    """
-    c = subparsers.add_parser(
-        "crosscheck", help="write the FMI cross-check tree of every FMU and validate it "
-                           "with fmpy.cross_check")
-    c.add_argument("--out", default=str(Path("out") / "crosscheck"),
-                   help="root of the vendor tree (default: %(default)s)")
-    c.add_argument("--no-validate", action="store_true",
-                   help="only write the tree, do not simulate and validate it")
-    c.add_argument("--masters", action="store_true",
-                   help="also run car3 and chain4 under libcosim, Ecos (API and CLI) and "
-                        "fmpy's simulate_ssp and print their differences from hosm.master")
-    from ..backends import add_argument as backend_argument
-    backend_argument(c, "python (default) or native: which FMUs go into the tree (native: "
-                        "under hosm.native/<version>, beside the pythonfmu ones) and run "
-                        "under the masters")
-    c.set_defaults(func=cmd_crosscheck)
-
-    s = subparsers.add_parser("ssp", help="write a scenario's system as an SSP 1.0 file "
-                                          "(`hosm build` writes build/Car3.ssp)")
-    s.add_argument("scenario", nargs="?", default="car3",
-                   help="chain4, car3, car4, or a scenario .toml (default: %(default)s)")
-    s.add_argument("--out", help="the .ssp file (default: out/<Scenario>.ssp)")
-    s.add_argument("--tau", type=float, help="communication step [s] (DefaultExperiment)")
-    s.add_argument("--stop", type=float, help="horizon [s] (DefaultExperiment)")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a parameter (controller.alpha=30); repeatable")
-    backend_argument(s, "python (default) or native: whose FMUs the SSP holds")
-    s.set_defaults(func=cmd_ssp)
-    return c, s
-
-
-def main(argv=None):
-    """``python -m hosm.toolchains.compare {crosscheck,ssp} ...`` (the same as ``hosm ...``)."""
-    p = argparse.ArgumentParser(prog="python -m hosm.toolchains.compare", description=__doc__.split("\n")[0])
-    p.add_argument("--build-dir", default=str(sc.DEFAULT_BUILD_DIR),
-                   help="where the FMUs are (default: %(default)s)")
-    p.add_argument("--quiet", "-q", action="store_true")
-    add_subcommands(p.add_subparsers(dest="command", metavar="COMMAND", required=True))
-    args = p.parse_args(argv)
-    try:
-        return args.func(args)
-    except HosmError as e:
-        print(f"hosm: error: {e}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
