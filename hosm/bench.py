@@ -269,6 +269,3 @@ def main(steps=20_000, build_dir=None, quiet=False, repeats=3, json_path=None, c
         print(f"wrote {json_path}")
     return 0
 
-
-if __name__ == "__main__":
-    main()

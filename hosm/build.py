@@ -1,4 +1,4 @@
-"""Build the project's FMUs with pythonfmu, reproducibly: ``python -m hosm.build [--force]``.
+"""Build the project's FMUs with pythonfmu, reproducibly (the ``hosm build`` command).
 
 Each FMU is ``python -m pythonfmu build -f fmu_src/<Model>/<script> -d <dest> --handle-state
 <extra files>`` run with this interpreter. The extra files land in the FMU's ``resources/``:
@@ -17,7 +17,6 @@ date when its GUID equals the hash of the current sources; anything else is rebu
 
 After building, every FMU is checked with ``fmpy.validation.validate_fmu``.
 """
-import argparse
 import datetime
 import hashlib
 import os
@@ -254,22 +253,3 @@ def build_fmus(dest="build", names=None, force=False, quiet=False, native=True):
 def ensure_fmus(dest="build", names=None, quiet=True):
     """The FMUs in ``dest``, building those that are missing or stale (see :func:`build_fmus`)."""
     return build_fmus(dest, names=names, force=False, quiet=quiet, native=False)
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m hosm.build", description=__doc__.split("\n")[0])
-    parser.add_argument("names", nargs="*", help=f"FMUs to build (default: all of {list(FMUS)})")
-    parser.add_argument("--dest", default=str(DEFAULT_DEST), help="output folder (default: %(default)s)")
-    parser.add_argument("--force", action="store_true", help="rebuild even when up to date")
-    parser.add_argument("--quiet", action="store_true")
-    args = parser.parse_args(argv)
-    try:
-        build_fmus(args.dest, names=args.names or None, force=args.force, quiet=args.quiet)
-    except BuildError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,6 @@
 """Build the native (C) FMUs: source-code FMI 2.0 co-simulation FMUs that need no Python.
 
-``python -m hosm.native [--force] [names]`` (also run by ``hosm build``) writes
+``hosm build`` (:func:`build_native`) writes
 ``build/native/<Model>.fmu`` for each model of :data:`MODELS`:
 
 - ``sources/``: ``all.c`` (one translation unit that includes the rest), the generated
@@ -23,12 +23,10 @@ Reproducible like :mod:`hosm.build`: the GUID is a hash of everything that goes 
 timestamps, and an FMU whose GUID matches the current sources is not rebuilt. gcc's output
 is deterministic for the same compiler, so two builds on one machine are byte-identical.
 """
-import argparse
 import hashlib
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import uuid
 import zipfile
@@ -309,24 +307,3 @@ def build_native(dest="build/native", names=None, force=False, quiet=False):
                 print(f"{name} (native): built {target}")
         paths[name] = target
     return paths
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m hosm.native",
-                                     description=__doc__.split("\n")[0])
-    parser.add_argument("names", nargs="*", help=f"FMUs to build (default: {list(MODELS)})")
-    parser.add_argument("--dest", default="build/native",
-                        help="output folder (default: %(default)s of the checkout)")
-    parser.add_argument("--force", action="store_true", help="rebuild even when up to date")
-    parser.add_argument("--quiet", action="store_true")
-    args = parser.parse_args(argv)
-    try:
-        build_native(args.dest, names=args.names or None, force=args.force, quiet=args.quiet)
-    except NativeBuildError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
