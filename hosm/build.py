@@ -1,7 +1,7 @@
 """Build the project's FMUs with pythonfmu, reproducibly: ``python -m hosm.build [--force]``.
 
 Each FMU is ``python -m pythonfmu build -f fmu_src/<Model>/<script> -d <dest> --handle-state
-<extra files>`` run with this interpreter. The extra files land in the FMU's ``resources/``:
+--serialize-state <extra files>`` run with this interpreter. The extra files land in the FMU's ``resources/``:
 the loader and the shared adapter (``fmu_src/hosm_fmu_loader.py``,
 ``fmu_src/hosm_fmu_adapter.py``), the modules of ``hosm_core`` (the research tools live in
 ``hosm.studies`` and are never bundled) and the model's interface
@@ -46,10 +46,11 @@ FMUS = {
 }
 
 
-#: canGetAndSetFMUstate = true. Not set: --serialize-state (no byte form of the state),
-#: --no-external-tool (the FMU needs a Python interpreter), --only-one-per-process (two
-#: instances work), --interpolate-inputs, --no-variable-step (any step > 0 works).
-BUILD_FLAGS = ("--handle-state",)
+#: canGetAndSetFMUstate = true and canSerializeFMUstate = true (the adapter's states pickle with
+#: a checked header: hosm_fmu_adapter.encode_state). Not set: --no-external-tool (the FMU needs a
+#: Python interpreter), --only-one-per-process (two instances work), --interpolate-inputs,
+#: --no-variable-step (any step > 0 works).
+BUILD_FLAGS = ("--handle-state", "--serialize-state")
 
 _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 

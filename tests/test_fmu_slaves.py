@@ -104,6 +104,8 @@ def test_variables_mirror_the_core_tables(model):
 def test_defaults_and_start_values(model):
     s = slave_class(model)(instance_name="x", resources=str(FMU_SRC))
     s.to_xml()  # applies the start values, as the builder does
+    s.setup_experiment(0.0, None, None)
+    s.enter_initialization_mode()  # FMI 2.0: values are read from initialization mode on
     cls = COMPONENTS[model]
     for name, default in cls.PARAMETERS.items():
         v = var(s, name)
@@ -215,7 +217,7 @@ BAD_PARAMETERS = [
 def assert_failed_state(s):
     """Outputs NaN, and the next doStep fails again with one more line."""
     assert all(math.isnan(v) for v in outputs(s).values())
-    with pytest.raises(RuntimeError, match="earlier failure"):
+    with pytest.raises(RuntimeError, match=r"called in state error: expected state stepComplete \(the instance failed before"):
         s.do_step(1.0, 0.1)
     assert len(error_lines(s)) == 1
     assert all(math.isnan(v) for v in outputs(s).values())
@@ -270,8 +272,7 @@ def test_non_positive_step_fails_with_one_line(model, tau):
         s.do_step(0.0, tau)
     lines = error_lines(s)
     assert len(lines) == 1
-    allowed = "a finite number > 0" if math.isfinite(tau) else "a finite real number"
-    assert f"communicationStepSize = {tau!r}: expected {allowed}" in lines[0]
+    assert f"communicationStepSize = {tau!r}: expected a finite number > 0" in lines[0]
     assert_failed_state(s)
 
 
@@ -294,7 +295,8 @@ def test_wrong_type_access_fails_with_one_line():
     with pytest.raises(RuntimeError, match="fmi2SetReal failed"):
         s.set_real([var(s, "r").value_reference], [3.0])
     lines = error_lines(s)
-    assert len(lines) == 1 and "TypeError" in lines[0] and "is not of type Real" in lines[0]
+    assert len(lines) == 1
+    assert "r (value reference 0) is of type Integer: expected fmi2SetInteger" in lines[0]
 
 
 # --- FMU state ---------------------------------------------------------------------------------
