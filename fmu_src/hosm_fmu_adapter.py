@@ -70,7 +70,10 @@ Behaviour of pythonfmu 0.7.0 that this module is built around (read from its C++
   "Invalid read of size 4 ... finalizePythonInterpreter" at exit). :func:`guard_runtime_exit`
   calls ``finalizePythonInterpreter`` itself from an ``atexit`` handler, i.e. while the
   interpreter finalizes and before any C++ static destructor, so both later resets find an empty
-  pointer.
+  pointer. That holds in a Python host (fmpy, libcosimpy, ecospy, this project's master). In a
+  C/C++ host (the Ecos CLI) the runtime itself starts the interpreter on a thread of its own
+  and finalizes it from inside that destructor, where nothing in Python can run before it: the
+  handler then does nothing, and the exit path stays as pythonfmu 0.7.0 has it.
 * Each instantiation re-executes the FMU script (with separate locals) and then drops one
   reference to the script module's globals that it never took: the loader
   (``hosm_fmu_loader.py``) gives it back.
@@ -101,6 +104,7 @@ import os
 import pickle
 import struct
 import sys
+import threading
 import types
 import weakref
 from pathlib import Path
@@ -365,7 +369,17 @@ def guard_runtime_exit(resources):
         reset.restype = None
         reset.argtypes = []
         _guarded[key] = lib
-        atexit.register(reset)
+        atexit.register(_reset_at_exit, reset)
+
+
+def _reset_at_exit(reset):
+    # Only where the host's own interpreter finalizes, on the process's main thread, before
+    # any C++ static destructor. In a C/C++ host the runtime started the interpreter on a
+    # thread of its own and finalizes it from inside the guard's destructor, i.e. during static
+    # destruction, when another FMU library's guard may already be freed: touching it then
+    # would be the very use-after-free this avoids.
+    if threading.get_native_id() == os.getpid():
+        reset()
 
 
 # --- the slave ------------------------------------------------------------------------------

@@ -247,7 +247,9 @@ def test_reset_starts_from_the_defaults(fmus):
     with slave(fmus[model], params) as fmu:
         first = run_steps(fmu, model, input_name, values)
         fmu.reset()
+        setup(fmu, {})  # values are read from initialization mode on (FMI 2.0)
         assert fmu.getReal([fmu.variables["alpha"].valueReference]) == [1.0]  # the default
+        fmu.reset()
         setup(fmu, other)
         fmu.exitInitializationMode()
         second = run_steps(fmu, model, input_name, values)
@@ -300,7 +302,8 @@ def assert_poisoned(fmu, model, log):
         fmu.doStep(1.0, H)
     assert e.value.status == FATAL
     lines = log.errors()
-    assert len(lines) == 1 and "earlier failure" in lines[0]
+    assert len(lines) == 1
+    assert "called in state error: expected state stepComplete (the instance failed" in lines[0]
 
 
 @pytest.mark.parametrize("model,params,expected", BAD_PARAMETERS,

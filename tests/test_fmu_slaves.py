@@ -217,7 +217,8 @@ BAD_PARAMETERS = [
 def assert_failed_state(s):
     """Outputs NaN, and the next doStep fails again with one more line."""
     assert all(math.isnan(v) for v in outputs(s).values())
-    with pytest.raises(RuntimeError, match=r"called in state error: expected state stepComplete \(the instance failed before"):
+    with pytest.raises(RuntimeError, match=r"called in state error: expected state "
+                                           r"stepComplete \(the instance failed before"):
         s.do_step(1.0, 0.1)
     assert len(error_lines(s)) == 1
     assert all(math.isnan(v) for v in outputs(s).values())
