@@ -1,4 +1,4 @@
-"""Every failure path of the pythonfmu FMUs, as a table shared by the strict tests and the crash runs.
+"""Every failure path of the pythonfmu FMUs: one table for the strict tests and the crash runs.
 
 Each case drives one FMU through fmpy's FMU2Slave (logging on) up to one call that FMI 2.0 or the
 model forbids, and names that call and the text its one logged line must contain. The same case
@@ -311,7 +311,8 @@ def _elf_symbols(path, wanted):
             continue
         strtab = sections[link][4]
         for k in range(size // entsize):
-            st_name, _, _, _, st_value, _ = struct.unpack_from("<IBBHQQ", data, offset + k * entsize)
+            st_name, _, _, _, st_value, _ = struct.unpack_from("<IBBHQQ", data,
+                                                               offset + k * entsize)
             end = data.index(b"\0", strtab + st_name)
             sym = data[strtab + st_name:end].decode()
             if sym in found:
@@ -420,7 +421,8 @@ def soak(build_dir, repeat, jobs=2, repro=None, cases=None, unzip_root=None):
             bad = bad or len(result) != 1
         if bad:
             row["crashes"] += 1
-            row["sample"] = row["sample"] or {"rc": rc, "stdout": out[-2000:], "stderr": err[-2000:]}
+            row["sample"] = row["sample"] or {"rc": rc, "stdout": out[-2000:],
+                                              "stderr": err[-2000:]}
         else:
             row.setdefault("line", next((ln for ln in lines if not ln.startswith("pyState")),
                                         lines[-1]))
