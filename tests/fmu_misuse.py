@@ -379,19 +379,17 @@ def _one(cmd, timeout=120):
         return "timeout", exc.stdout or "", exc.stderr or ""
 
 
-def soak(build_dir, repeat, jobs=2, repro=None, cases=None, unzip_root=None):
+def soak(build_dir, repeat, jobs=2, repro=None, cases=None, unzip_root=None, report=None):
     """Run every case ``repeat`` times, each in a fresh process that exits without freeing.
 
-    Returns a list of dicts: case, runs, crashes, and one sample of a bad run (or None).
+    ``cases`` limits the run to those names (``fmi_abuse:NAME`` for the reproducer's cases);
+    ``report`` is called with each case's row as soon as its runs are done. Returns the rows:
+    dicts with case, runs, crashes, the result line of a good run and a sample of a bad one.
     """
     import tempfile
     own = tempfile.mkdtemp(prefix="hosm_misuse_") if unzip_root is None else None
     root = extract_all(build_dir, own) if unzip_root is None else Path(unzip_root)
-    jobs_list = []
-    for name in (cases or CASES):
-        model = CASES[name][0]
-        cmd = [sys.executable, __file__, "run", str(root), name]
-        jobs_list += [(name, model, cmd, "own")] * repeat
+    plan = [(name, [sys.executable, __file__, "run", str(root), name], "own") for name in CASES]
     if repro is not None:
         fmu = str(Path(build_dir).resolve() / "HosmController.fmu")
         names = subprocess.run([sys.executable, "-c",
@@ -399,34 +397,43 @@ def soak(build_dir, repeat, jobs=2, repro=None, cases=None, unzip_root=None):
                                 f"g = runpy.run_path({str(repro)!r}, run_name='x'); "
                                 "print(' '.join(g['CASES']))"],
                                capture_output=True, text=True, check=True).stdout.split()
-        for name in names:
-            jobs_list += [(f"fmi_abuse:{name}", "HosmController",
-                           [sys.executable, str(repro), fmu, name], "repro")] * repeat
+        plan += [(f"fmi_abuse:{name}", [sys.executable, str(repro), fmu, name], "repro")
+                 for name in names]
+    if cases is not None:
+        plan = [p for p in plan if p[0] in cases]
+    rows = []
     try:
         with concurrent.futures.ThreadPoolExecutor(jobs) as pool:
-            outcomes = list(pool.map(lambda j: (j, _one(j[2])), jobs_list))
+            for name, cmd, kind in plan:
+                row = {"case": name, "runs": 0, "crashes": 0, "sample": None, "line": None}
+                for rc, out, err in pool.map(_one, [cmd] * repeat):
+                    row["runs"] += 1
+                    lines = out.strip().splitlines()
+                    bad = rc != 0 or not lines
+                    if kind == "own" and not bad:
+                        guards = [ln for ln in lines if ln.startswith("pyState ")]
+                        bad = not guards or any(not ln.endswith(": empty") for ln in guards)
+                        bad = bad or len([ln for ln in lines if ln.startswith(name + ":")]) != 1
+                    if bad:
+                        row["crashes"] += 1
+                        row["sample"] = row["sample"] or {"rc": rc, "stdout": out[-2000:],
+                                                          "stderr": err[-2000:]}
+                    elif row["line"] is None:
+                        row["line"] = next(ln for ln in lines if not ln.startswith("pyState"))
+                rows.append(row)
+                if report is not None:
+                    report(row)
     finally:
         if own is not None:
             shutil.rmtree(own, ignore_errors=True)
-    table = {}
-    for (name, model, cmd, kind), (rc, out, err) in outcomes:
-        row = table.setdefault(name, {"case": name, "runs": 0, "crashes": 0, "sample": None})
-        row["runs"] += 1
-        lines = out.strip().splitlines()
-        bad = rc != 0 or not lines
-        if kind == "own" and not bad:
-            guards = [ln for ln in lines if ln.startswith("pyState ")]
-            bad = not guards or any(not ln.endswith(": empty") for ln in guards)
-            result = [ln for ln in lines if ln.startswith(name + ":")]
-            bad = bad or len(result) != 1
-        if bad:
-            row["crashes"] += 1
-            row["sample"] = row["sample"] or {"rc": rc, "stdout": out[-2000:],
-                                              "stderr": err[-2000:]}
-        else:
-            row.setdefault("line", next((ln for ln in lines if not ln.startswith("pyState")),
-                                        lines[-1]))
-    return list(table.values())
+    return rows
+
+
+def _print_row(row):
+    print(f"{row['case']:45s} runs {row['runs']:4d}  crashes {row['crashes']:3d}  "
+          f"{(row['line'] or '')[:90]}", flush=True)
+    if row["sample"]:
+        print(f"    bad run: {row['sample']}", flush=True)
 
 
 def main(argv=None):
@@ -440,19 +447,16 @@ def main(argv=None):
     s.add_argument("-n", type=int, default=50, help="runs per case (default %(default)s)")
     s.add_argument("--jobs", type=int, default=2)
     s.add_argument("--repro", help="also every case of this fmi_abuse.py, N times each")
+    s.add_argument("--cases", nargs="+", help="only these cases (fmi_abuse:NAME for the "
+                   "reproducer's)")
     args = parser.parse_args(argv)
     if args.command == "run":
         worker(args.unzip_root, args.case)
         return 0
     t0 = time.perf_counter()
-    rows = soak(args.build_dir, args.n, args.jobs, args.repro)
+    rows = soak(args.build_dir, args.n, args.jobs, args.repro, args.cases, report=_print_row)
     total = sum(r["runs"] for r in rows)
     crashes = sum(r["crashes"] for r in rows)
-    for row in rows:
-        print(f"{row['case']:45s} runs {row['runs']:4d}  crashes {row['crashes']:3d}  "
-              f"{(row.get('line') or '')[:90]}")
-        if row["sample"]:
-            print(f"    bad run: {row['sample']}")
     print(f"{len(rows)} cases, {total} fresh processes, each exiting without fmi2FreeInstance: "
           f"{crashes} crashes ({time.perf_counter() - t0:.0f} s)")
     return 1 if crashes else 0
