@@ -213,15 +213,52 @@ class ChainCore:
         return self.outputs()
 
 
+def predict(y, tau):
+    """The estimates at ``t + tau`` from those at ``t``: ``sum_{j>=i} y_j tau^(j-i)/(j-i)!``.
+
+    The derivatives at ``t + tau`` of the Taylor polynomial of degree ``n`` with the
+    derivatives ``y_0..y_n`` at ``t`` (pure function).
+
+    Parameters
+    ----------
+    y : sequence of float
+        ``y_0..y_n``, estimates of ``f^(i)(t)``.
+    tau : float
+        The step (s).
+
+    Returns
+    -------
+    list of float
+        The estimates of ``f^(i)(t + tau)``, ``i = 0..n``.
+    """
+    n = len(y) - 1
+    c = [tau ** m / math.factorial(m) for m in range(n + 1)]
+    out = []
+    for i in range(n + 1):
+        acc = y[n] * c[n - i]
+        for j in range(n - 1, i - 1, -1):
+            acc += y[j] * c[j - i]
+        out.append(acc)
+    return out
+
+
 class DifferentiatorCore:
     """The arbitrary-order robust exact differentiator alone (the ``RobustDifferentiator`` FMU).
 
-    ``do_step(t_k, tau, {"f": f(t_k)})`` absorbs the sample and publishes ``z_i(k+1)``, the
-    estimates of ``f^(i)(t_k + tau)`` from the samples up to ``t_k`` (the differentiator's state
-    after the step; Levant 2003, non-recursive form, see
-    :class:`hosm_core.differentiators.RobustExactDifferentiator`). Before the first step every
-    output is 0; the first sample sets ``z_0 = f``, ``z_i = 0`` (i >= 1) before it is absorbed.
-    Outputs ``z_i`` with ``i > order`` stay 0.
+    ``do_step(t_k, tau, {"f": f(t_k)})`` absorbs the sample and publishes the estimates of
+    ``f^(i)(t_k + tau)`` from the samples up to ``t_k``, for every discretization (Levant 2003,
+    non-recursive form, see :class:`hosm_core.differentiators.RobustExactDifferentiator`):
+
+    * Euler, Taylor: ``z_i(k+1)``, the differentiator's state after the step;
+    * implicit: the implicit step absorbs ``f(t_k)`` and gives the estimates ``y_i(k)`` of
+      ``f^(i)(t_k)``; they are carried to ``t_k + tau`` by the Taylor polynomial of degree
+      ``n`` (:func:`predict`), the derivatives at ``t_k + tau`` of the polynomial that
+      :func:`hosm_core.differentiators.implicit_outputs` differentiates at ``t_k`` (on the
+      sliding set, the polynomial through the last ``n + 1`` samples): exact on polynomials of
+      degree ``<= n``.
+
+    Before the first step every output is 0; the first sample sets ``z_0 = f``, ``z_i = 0``
+    (i >= 1) before it is absorbed. Outputs ``z_i`` with ``i > order`` stay 0.
     """
 
     PARAMETERS = Interface("RobustDifferentiator", "parameter")
@@ -236,6 +273,7 @@ class DifferentiatorCore:
                          (diff.EULER, diff.TAYLOR, diff.IMPLICIT))
         self.differentiator = diff.RobustExactDifferentiator(order, gain, disc)
         self.order = order
+        self._implicit = disc == diff.IMPLICIT
         self.reset()
 
     def reset(self):
@@ -251,8 +289,8 @@ class DifferentiatorCore:
         f = inputs["f"]
         if not math.isfinite(f):
             raise MeasurementError(f"f = {f!r} at t = {t}: expected a finite measurement")
-        self.differentiator.update(f, tau)
-        z = self.differentiator.state
+        y = self.differentiator.update(f, tau)
+        z = predict(y, tau) if self._implicit else self.differentiator.state.tolist()
         out = self._out
         for i in range(self.order + 1):
             out[f"z_{i}"] = float(z[i])
