@@ -22,6 +22,23 @@ is the best plateau, and above about 4 the estimates' own sampling chatter (of o
 ``lt_0 L tau`` on ``z_(r-1)``) coarsens the loop. ``python -m hosm.studies.tuning --measure``
 (or ``hosm tune ... --measure car3``) prints the table.
 
+3. **The implicit scheme** (``discretization = 2``) has a dead zone: a step lands on the
+   sliding set whenever ``|f^(n+1)| <= lt_0 L`` (``lt_0 = 1.1``), so with
+   ``L >= L_rule / lt_0`` the loop, once converged, no longer depends on L: the estimates are
+   the derivatives of the polynomial through the last ``n + 1`` samples, with no switching
+   and no ``lt_0 L tau`` chatter (a large L does not coarsen). A larger L only shortens the
+   transient. Measured (``hosm tune --measure car3 --discretization 2``): car3-output at
+   tau = 1e-3 gives the same sup |sigma^(j)| on [25, 30], to 3 digits, for L / L_rule from 0.9
+   to 6; 0.8 and 0.85 converge (within 20 %), 0.75 is lost. chain4-output at tau = 1e-2
+   (eq. (4)): 0.5 lost, 0.75 at the edge (4.5e-3 on [10, 12]), 0.85 converges, and 1 to 8
+   reach the same steady regime (sup |sigma| on [12, 40] 1.4e-3 to 2.2e-3; on the paper's
+   window [10, 12] it scatters from 5.4e-4 to 4.8e-3 across L, with no trend).
+   The rule's L = 2 L_rule is inside the dead zone with margin, and is used for both schemes.
+   Which scheme is better is plant-dependent (measured, the scenario files): on the car the
+   implicit scheme reaches sup |sigma| 1.1e-3 at tau = 1e-3 against 1.2e-4 with Euler (its
+   sigma'' is smaller, 1.48 against 1.95); on the chain its sup |sigma| is 170x below
+   Taylor's at tau = 1e-2 and 200x at 1e-4.
+
 References
 ----------
 A. Levant, IEEE TAC 46(9):1447-1451, 2001 (condition (2), the car).
@@ -36,12 +53,17 @@ from hosm_core import laws
 from hosm_core.errors import ParameterError
 from hosm_core.validation import as_nonnegative, as_positive
 
+from hosm_core.differentiators import DEFAULT_GAINS
+
 from .gain_search import suggested_alpha
 
 MARGIN = 2.0
 """The suggested L / L_rule (the middle of the measured plateau, in log scale)."""
 
 MARGIN_RATIOS = (0.5, 0.65, 0.75, 0.85, 1.0, 1.5, 2.0, 3.0, 4.0, 8.0, 16.0)
+
+LT0 = DEFAULT_GAINS[1][0]
+"""``lt_0`` (1.1 at every order): the implicit scheme's dead zone is ``|f^(n+1)| <= lt_0 L``."""
 
 #: The bounds of the project's plants over their operating region, as a user would state them.
 #: car: sigma''' = h + g u from hosm_core.plants.car_sigma, sampled over one period of the path
@@ -96,7 +118,9 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN):
     -------
     dict
         ``alpha``, ``alpha_min`` (= a_r C / K_m), ``order`` (r - 1), ``L_rule``
-        (= C + K_M |alpha|), ``L`` (= margin L_rule), ``margin``.
+        (= C + K_M |alpha|), ``L`` (= margin L_rule), ``margin``, ``L_implicit_min``
+        (= L_rule / lt_0: from there on the implicit scheme's converged loop is the same for
+        every L, see the module docstring).
     """
     r = laws.check_order(r)
     C = as_nonnegative("C", C)
@@ -112,7 +136,7 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN):
     alpha = laws.check_alpha(alpha)
     L_rule = C + KM * abs(alpha)
     return dict(r=r, C=C, Km=Km, KM=KM, alpha=alpha, alpha_min=alpha_min, order=max(r - 1, 1),
-                L_rule=L_rule, L=margin * L_rule, margin=margin)
+                L_rule=L_rule, L=margin * L_rule, margin=margin, L_implicit_min=L_rule / LT0)
 
 
 def for_plant(name, margin=MARGIN):
@@ -189,6 +213,9 @@ def format_suggestion(rec):
         f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain)",
         "measured margin (L / L_rule): < 0.75 diverges, about 1 at the edge, 1.5..4 best, "
         "> 4 coarsens (car3; chain4 similar)",
+        f"implicit    (discretization = 2): every L >= L_rule / {LT0:g} = "
+        f"{rec['L_implicit_min']:.4g} gives the same converged loop (dead zone); larger L only "
+        "shortens the transient",
     ])
 
 
@@ -219,6 +246,9 @@ def add_arguments(p):
     p.add_argument("--measure", action="append", choices=sorted(PLANTS), metavar="PLANT",
                    help="also run the margin sweep of car3 or chain4 in process (repeatable)")
     p.add_argument("--tau", type=float, help="tau of the sweep (default: the scenario's)")
+    p.add_argument("--discretization", type=int, choices=(0, 1, 2),
+                   help="the differentiator's discretization in the sweep (0 Euler, 1 Taylor, "
+                        "2 implicit; default: the scenario's)")
 
 
 def run(args):
@@ -237,9 +267,10 @@ def run(args):
     if rec:
         print(format_suggestion(rec))
     for name in args.measure or ():
-        rows = margin_sweep(name, tau=args.tau)
+        rows = margin_sweep(name, tau=args.tau, discretization=args.discretization)
         print()
-        print(format_sweep(name, rows, output_scenario(name, tau=args.tau)))
+        print(format_sweep(name, rows, output_scenario(name, tau=args.tau,
+                                                       discretization=args.discretization)))
     return 0
 
 
