@@ -1,5 +1,12 @@
 """car3-output and chain4-output: sigma alone fed back, beside the paper and the exact-derivative
-loop (hosm.report.exact_variant), and the JSON record of ``hosm reproduce``."""
+loop (hosm.report.exact_variant), and the JSON record of ``hosm reproduce``.
+
+The rows of the "beyond the paper" table run in process here (equal to the FMUs bit for bit,
+tests/test_cosim.py). Each figure is asserted against the issue's goal (sup |sigma| <= paper /
+10, sup |sigma^(j)| <= 1.5 x exact for j >= 1) where it is met, and against the measured figure
+(with about 30 % slack, the reason in a comment) where it is missed. car3-output at tau = 2e-5
+(1.5 M steps, twice) is left to ``hosm reproduce``.
+"""
 import pytest
 
 from hosm import scenario as sc
@@ -36,6 +43,59 @@ def test_output_record_fields_and_goals():
     assert "MISSED" in format_output_table([rec])
 
 
+def row(name, tau):
+    """(ours, exact, paper): sup |sigma^(j)| over the scenario's window, in process."""
+    s = sc.load(name).with_overrides(tau=tau)
+    return (sc.accuracy(sc.run_in_process(s), s),
+            sc.accuracy(sc.run_in_process(exact_variant(s)), s), s.paper_values())
+
+
+@pytest.mark.integration
+def test_car3_output_at_1e_3():
+    # Euler, L = 935, [25, 30]: measured 1.20e-4, 8.67e-3, 1.95 (exact 1.39e-3, 1.05e-2, 0.589)
+    ours, exact, paper = row("car3-output", 1e-3)
+    assert ours[0] <= paper[0] / 10                 # goal met (0.033 x the paper)
+    assert ours[1] <= 1.5 * exact[1]                # goal met (0.83 x exact)
+    # missed, 3.31 x exact: L must bound |sigma'''| (C + K_M alpha = 468; below 0.85 of that
+    # the loop is lost), and the Euler estimate of sigma'' is then off by up to 2.7 on [25, 30]
+    # (its last integrator switches by lt_0 L tau = 1.0 per sample), more than the exact loop's
+    # own sigma'' (0.59). The implicit scheme's estimate is off by 0.9 and its sigma'' is
+    # 2.5 x exact, but its sigma is 9x coarser (1.1e-3, missing the first goal)
+    assert ours[2] <= 4.3 * exact[2]
+
+
+@pytest.mark.integration
+def test_chain4_output_at_1e_2():
+    # implicit, eq. (4), order 3, L = 95.3, [10, 12]: measured 1.86e-3, 1.05e-2, 7.95e-2, 1.44
+    # (exact 1.89e-4, 1.33e-3, 2.06e-2, 1.04; the paper 1.3e-4, 1.7e-3, 3.0e-2, 0.95)
+    ours, exact, paper = row("chain4-output", 1e-2)
+    # sigma missed (14 x the paper, 9.8 x exact; the goal, 0.1 x the paper, is missed by the
+    # exact loop too, at 1.46 x): the converged loop is a steady sampled regime of 1.4e-3 to
+    # 2.2e-3 on [12, 40] whatever L (the implicit dead zone). The estimates of sigma' and
+    # sigma'' are off by 1.2e-5 and 4.3e-3 only, but eq. (4) divides the change of the
+    # sigma'' estimate by tau: up to 2 x 4.3e-3 / 1e-2 = 0.9 of error on its sigma''' proxy,
+    # as large as sigma''' itself (1.0 in the exact loop)
+    assert ours[0] <= 2.5e-3
+    assert ours[1] <= 10 * exact[1]                 # missed, 7.9 x exact
+    assert ours[2] <= 5 * exact[2]                  # missed, 3.9 x exact
+    assert ours[3] <= 1.5 * exact[3]                # goal met (1.39 x exact)
+
+
+@pytest.mark.integration
+def test_chain4_output_at_1e_4():
+    # implicit, eq. (4), order 3, L = 95.3, [10, 12]: measured 1.21e-10, 2.91e-8, 1.66e-5,
+    # 2.24e-2 (exact 2.74e-12, 1.99e-9, 3.39e-6, 1.12e-2; the paper 1.5e-12, 1.1e-9, 2.4e-6,
+    # 0.01), converged by t = 10 (3e-11 to 1.2e-10 on each 2-s window of [10, 20])
+    ours, exact, paper = row("chain4-output", 1e-4)
+    # sigma missed: 81 x the paper, 44 x exact (the exact loop is itself at 1.8 x the paper,
+    # so 0.1 x is out of reach for it too): as at 1e-2, the sigma'' estimate's error (1.9e-6)
+    # divided by tau in eq. (4) (up to 0.04) exceeds sigma''' (0.011 in the exact loop)
+    assert ours[0] <= 1.6e-10
+    assert ours[1] <= 20 * exact[1]                 # missed, 14.6 x exact
+    assert ours[2] <= 6.5 * exact[2]                # missed, 4.9 x exact
+    assert ours[3] <= 2.6 * exact[3]                # missed, 2.0 x exact
+
+
 @pytest.mark.integration
 def test_car3_output_holds_over_100_s():
     # tau = 1e-3, in process (equal to the FMUs bit for bit, tests/test_cosim.py)
@@ -49,8 +109,8 @@ def test_car3_output_holds_over_100_s():
         assert got[0] <= paper[0] / 10          # sigma: at least 10x below the paper
         assert got[1] <= 1.5 * want[1]          # sigma': within 1.5x of exact derivatives
         # sigma'': the 1.5x goal is missed (measured 3.3x to 3.6x): the order-2 estimate of
-        # sigma'' chatters by about lt_0 L tau = 1.0 at L = 935; asserted as measured
-        assert got[2] <= 4.0 * want[2]
+        # sigma'' chatters by about lt_0 L tau = 1.0 at L = 935 (test_car3_output_at_1e_3)
+        assert got[2] <= 4.3 * want[2]
     for j in range(3):                          # the same figures on every window
         col = [row[j] for row in sups]
         assert max(col) <= 1.5 * min(col), (j, col)

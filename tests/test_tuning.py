@@ -16,6 +16,7 @@ def test_rule_formula_and_bad_input():
     rec = tuning.suggest(3, C=0.5, Km=1.0, KM=3.0, alpha=6.0)
     assert rec["L_rule"] == 0.5 + 3.0 * 6.0 and rec["L"] == 2 * rec["L_rule"]
     assert rec["order"] == 2 and rec["alpha"] == 6.0 and rec["alpha_min"] == 5.0
+    assert rec["L_implicit_min"] == rec["L_rule"] / 1.1
     assert tuning.suggest(3, C=0.5, Km=1.0, KM=3.0)["alpha"] == 10.0  # a_3 max(C, 1) / K_m
     with pytest.raises(ValueError, match="KM = 0.5: expected KM >= Km = 1.0"):
         tuning.suggest(3, C=1.0, Km=1.0, KM=0.5)
@@ -38,10 +39,23 @@ def test_rule_on_the_car():
 
 
 @pytest.mark.integration
+def test_implicit_scheme_in_its_dead_zone_does_not_depend_on_L():
+    # car3-output at tau = 1e-3 with discretization = 2: from L = L_rule / lt_0 on, every step
+    # of the converged loop lands on the sliding set and the estimates are the derivatives of
+    # the parabola through the last 3 samples, whatever L (measured: the same sups for
+    # L / L_rule = 0.9 to 6, bit for bit at 1 and 4); at 0.75 the loop is lost (as with Euler)
+    rows = dict((q, s) for q, _, s in tuning.margin_sweep("car3", ratios=(0.75, 1.0, 4.0),
+                                                         discretization=2))
+    assert rows[1.0] == pytest.approx(rows[4.0], rel=1e-9)
+    assert rows[1.0][0] < 2e-3                              # converged (1.1e-3)
+    assert rows[0.75] is None or rows[0.75][0] > 1.0        # lost
+
+
+@pytest.mark.integration
 def test_rule_on_the_chain():
     rows = dict((q, s) for q, _, s in tuning.margin_sweep("chain4", ratios=(0.5, 2.0), tau=1e-3,
                                                           stop=20.0, window=(15.0, 20.0)))
-    assert rows[2.0][0] < 1e-3                              # converged (1.2e-4 measured)
+    assert rows[2.0][0] < 1e-3          # converged (1.9e-7 measured, implicit scheme)
     assert rows[0.5] is None or rows[0.5][0] > 1000 * rows[2.0][0]  # lost
 
 
