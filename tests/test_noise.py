@@ -54,3 +54,30 @@ def test_plant_adds_the_sequence_to_sigma_measured_only(cls, params):
         assert a["sigma_measured"] == a["sigma"]
     noisy.reset()
     assert noisy.outputs()["sigma_measured"] == clean.__class__(**params).outputs()["sigma"] + seq[0]
+
+
+@pytest.mark.integration
+def test_noise_sweep_through_hosm_sweep_equals_the_study(fmu_dir, tmp_path):
+    # the command of hosm/studies/noise.py's docstring, at tau = 5e-3 to keep it short: every
+    # point through the FMUs equals the in-process study bit for bit, and the accuracy
+    # coarsens with eps (measured: sup |sigma| 0.016, 0.20, 2.9 for eps = 1e-5, 1e-3, 1e-2)
+    import json
+    import subprocess
+    import sys
+
+    from hosm.studies.noise import noise_table
+    eps = (1e-2, 1e-3, 1e-5)
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "hosm.cli", "sweep", "car3-output",
+           "--grid", "plant.noise_amplitude=" + ",".join(repr(e) for e in eps),
+           "--grid", "tau=5e-3", "--workers", "1", "--quiet", "--out", str(out),
+           "--build-dir", str(fmu_dir)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    rows = {r["overrides"]["plant.noise_amplitude"]: r
+            for r in map(json.loads, (out / "results.jsonl").read_text().splitlines())}
+    assert sorted(rows) == sorted(eps) and all(r["status"] == "ok" for r in rows.values())
+    study, _ = noise_table(eps=eps, tau=5e-3)
+    for e, sups in study:
+        assert rows[e]["sup"] == sups, e
+    assert rows[1e-5]["sup"][0] < rows[1e-3]["sup"][0] < rows[1e-2]["sup"][0]

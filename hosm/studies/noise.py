@@ -5,7 +5,18 @@
 the measured sigma (``plant.noise_amplitude``, seeded SplitMix64, ``plant.noise_seed``), and
 prints sup |sigma^(j)| over the window against eps with the fitted log-log slopes beside
 Levant's (2003) law ``eps^((r-j)/r)`` (r = 3). The same runs go through the FMUs with
-``hosm sweep car3-output --grid plant.noise_amplitude=1e-2,1e-3,1e-4,1e-5``.
+``hosm sweep car3-output --grid plant.noise_amplitude=1e-2,1e-3,1e-4,1e-5`` (add
+``--grid tau=1e-4`` for this study's tau). At the scenario's tau = 1e-3 (horizon 30 s, window
+[25, 30], Euler, L = 935, seed 1; 83 s on one worker) it prints::
+
+       #  plant.noise_amplitude  status  sigma^(0)  sigma^(1)  sigma^(2)  t_conv conv
+       0                   0.01  ok      8.447e-01  2.574e+00  5.932e+01       - no
+       1                  0.001  ok      1.344e-01  5.006e-01  1.548e+01       - no
+       2                 0.0001  ok      2.790e-02  1.190e-01  7.541e+00  28.293 no
+       3                  1e-05  ok      2.757e-03  4.423e-02  4.172e+00   7.767 yes
+
+equal, bit for bit, to :func:`noise_table` at that tau (tests/test_noise.py checks it at
+tau = 5e-3). ``conv`` is the sweep's test ``|sigma| < 1e-2`` from before the window on.
 """
 import argparse
 import sys
