@@ -43,7 +43,7 @@ def test_implicit_scheme_in_its_dead_zone_does_not_depend_on_L():
     # car3-output at tau = 1e-3 with discretization = 2: from L = L_rule / lt_0 on, every step
     # of the converged loop lands on the sliding set and the estimates are the derivatives of
     # the parabola through the last 3 samples, whatever L (measured: the same sups for
-    # L / L_rule = 0.9 to 6, bit for bit at 1 and 4); at 0.75 the loop is lost (as with Euler)
+    # L / L_rule = 0.9 to 16, bit for bit at 1 and 4); at 0.75 the loop is lost (as with Euler)
     rows = dict((q, s) for q, _, s in tuning.margin_sweep("car3", ratios=(0.75, 1.0, 4.0),
                                                          discretization=2))
     assert rows[1.0] == pytest.approx(rows[4.0], rel=1e-9)

@@ -29,7 +29,7 @@ is the best plateau, and above about 4 the estimates' own sampling chatter (of o
    and no ``lt_0 L tau`` chatter (a large L does not coarsen). A larger L only shortens the
    transient. Measured (``hosm tune --measure car3 --discretization 2``): car3-output at
    tau = 1e-3 gives the same sup |sigma^(j)| on [25, 30], to 3 digits, for L / L_rule from 0.9
-   to 6; 0.8 and 0.85 converge (within 20 %), 0.75 is lost. chain4-output at tau = 1e-2
+   to 16; 0.8 and 0.85 converge (within 20 %), 0.75 is lost. chain4-output at tau = 1e-2
    (eq. (4)): 0.5 lost, 0.75 at the edge (4.5e-3 on [10, 12]), 0.85 converges, and 1 to 8
    reach the same steady regime (sup |sigma| on [12, 40] 1.4e-3 to 2.2e-3; on the paper's
    window [10, 12] it scatters from 5.4e-4 to 4.8e-3 across L, with no trend).
@@ -50,10 +50,9 @@ import sys
 from dataclasses import replace
 
 from hosm_core import laws
+from hosm_core.differentiators import DEFAULT_GAINS
 from hosm_core.errors import ParameterError
 from hosm_core.validation import as_nonnegative, as_positive
-
-from hosm_core.differentiators import DEFAULT_GAINS
 
 from .gain_search import suggested_alpha
 
