@@ -36,8 +36,8 @@ is the best plateau, and above about 4 the estimates' own sampling chatter (of o
    The rule's L = 2 L_rule is inside the dead zone with margin, and is used for both schemes.
    Which scheme is better is plant-dependent (measured, the scenario files): on the car the
    implicit scheme reaches sup |sigma| 1.1e-3 at tau = 1e-3 against 1.2e-4 with Euler (its
-   sigma'' is smaller, 1.48 against 1.95); on the chain its sup |sigma| is 170x below
-   Taylor's at tau = 1e-2 and 200x at 1e-4.
+   sigma'' is smaller, 1.48 against 1.95); on the chain it gives 1.9e-3 at tau = 1e-2 and
+   9.4e-11 at 1e-4 where Taylor gives 0.32 and 2.9e-6 (not converged by the window).
 
 References
 ----------
