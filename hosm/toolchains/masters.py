@@ -10,7 +10,8 @@ It also writes SSP 1.0 files and FMI cross-check trees, and validates those tree
 ``libcosimpy`` and ``ecospy`` are optional: they are imported lazily inside the functions
 that need them, and :class:`ExternalMasterUnavailable` names the missing package and
 ``tools/install_external_masters.sh`` (which pins ``libcosimpy==0.0.6`` and
-``ecospy==0.7.2`` and installs Debian's ``libtbb12``) when one is absent.
+``ecospy==0.7.2`` and PyPI's ``tbb``, whose ``libtbb.so.12`` ecospy links; no root
+needed) when one is absent.
 
 Time alignment
 --------------
@@ -151,9 +152,27 @@ _NP_DTYPES = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
 # shared helpers
 # --------------------------------------------------------------------------------------
 
+def tbb_library_dir():
+    """The folder of ``libtbb.so.12`` from PyPI's ``tbb`` package (``sys.prefix/lib``, where
+    its wheel puts it), or None. ecospy's ``libecosc.so`` and ``ecos`` binary link it."""
+    d = Path(sys.prefix) / "lib"
+    return d if (d / "libtbb.so.12").is_file() else None
+
+
+def _preload_tbb():
+    """Load PyPI's libtbb.so.12 globally, so that the dynamic loader resolves ecospy's
+    ``libtbb.so.12`` dependency by its soname without LD_LIBRARY_PATH or a system package."""
+    d = tbb_library_dir()
+    if d is not None:
+        import ctypes
+        ctypes.CDLL(str(d / "libtbb.so.12"), mode=ctypes.RTLD_GLOBAL)
+
+
 def _import_optional(module, package, extra=""):
     """Import ``module`` or raise :class:`ExternalMasterUnavailable`."""
     try:
+        if package == "ecospy":
+            _preload_tbb()
         importlib.import_module(package)
         return importlib.import_module(module)
     except (ImportError, OSError) as exc:
@@ -171,19 +190,14 @@ def _sys_path():
 
 
 def _steps(tau, stop):
-    """Return the number of steps ``n`` with ``n * tau == stop`` (to 1e-9 relative)."""
-    tau = float(tau)
-    stop = float(stop)
-    if not (math.isfinite(tau) and tau > 0.0):
-        raise ExternalMasterError(f"tau = {tau!r}: expected a finite number > 0")
-    if not (math.isfinite(stop) and stop > 0.0):
-        raise ExternalMasterError(f"stop = {stop!r}: expected a finite number > 0")
-    n = round(stop / tau)
-    if n < 1 or abs(n * tau - stop) > 1e-9 * max(1.0, abs(stop)):
-        raise ExternalMasterError(
-            f"stop = {stop!r}: expected a whole multiple of tau = {tau!r} (stop / tau = "
-            f"{stop / tau!r})")
-    return n
+    """The number of steps ``n`` with ``n * tau == stop``: :func:`hosm_core.closed_loop.step_count`
+    (the one step counter), its ParameterError raised as ExternalMasterError."""
+    from hosm_core.closed_loop import step_count
+    from hosm_core.errors import ParameterError
+    try:
+        return step_count(tau, stop)
+    except ParameterError as e:
+        raise ExternalMasterError(str(e)) from None
 
 
 def _describe(fmus):
@@ -207,83 +221,16 @@ def _describe(fmus):
     return out
 
 
-def _variable(desc, inst, var, what):
-    try:
-        return desc[inst][var]
-    except KeyError:
-        known = sorted(desc) if inst not in desc else sorted(desc[inst])
-        raise ExternalMasterError(
-            f"{what} {inst}.{var}: no such {'instance' if inst not in desc else 'variable'}"
-            f" (known: {', '.join(known)})") from None
-
-
-def _coerce(type_name, value, label):
-    """Convert ``value`` to the Python type of an FMI ``type_name`` (Real, Integer, ...)."""
-    if type_name == "Real":
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise ExternalMasterError(f"{label} = {value!r}: expected a real number")
-        return float(value)
-    if type_name in ("Integer", "Enumeration"):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-                or float(value) != int(value):
-            raise ExternalMasterError(f"{label} = {value!r}: expected an integer")
-        return int(value)
-    if type_name == "Boolean":
-        if isinstance(value, (bool, np.bool_)) or value in (0, 1):
-            return bool(value)
-        raise ExternalMasterError(f"{label} = {value!r}: expected a boolean")
-    if type_name == "String":
-        return str(value)
-    raise ExternalMasterError(f"{label}: variables of type {type_name} are not supported")
-
-
 def _check_system(desc, connections, start_values, record, require_record=True):
-    """Validate the system against the model descriptions.
+    """Validate the system with :func:`hosm.system.check_system` (the one validator).
 
     Returns ``(connections, start_values, record)`` with start values converted to the
     declared types.
     """
-    conns = []
-    seen_inputs = set()
-    for c in connections:
-        if len(c) != 4:
-            raise ExternalMasterError(
-                f"connection {c!r}: expected (src_instance, src_var, dst_instance, dst_var)")
-        si, sv, di, dv = c
-        src = _variable(desc, si, sv, "connection source")
-        dst = _variable(desc, di, dv, "connection target")
-        if src.causality != "output":
-            raise ExternalMasterError(f"connection source {si}.{sv}: causality is "
-                                      f"{src.causality}, expected output")
-        if dst.causality != "input":
-            raise ExternalMasterError(f"connection target {di}.{dv}: causality is "
-                                      f"{dst.causality}, expected input")
-        if src.type != dst.type:
-            raise ExternalMasterError(f"connection {si}.{sv} -> {di}.{dv}: types differ "
-                                      f"({src.type} -> {dst.type})")
-        if (di, dv) in seen_inputs:
-            raise ExternalMasterError(f"connection target {di}.{dv}: connected twice")
-        seen_inputs.add((di, dv))
-        conns.append((si, sv, di, dv))
-    starts = {}
-    for inst, values in (start_values or {}).items():
-        for var, value in values.items():
-            v = _variable(desc, inst, var, "start value")
-            if v.causality not in ("parameter", "input") and v.initial not in (None, "exact",
-                                                                               "approx"):
-                raise ExternalMasterError(
-                    f"start value {inst}.{var}: causality {v.causality}, initial {v.initial} "
-                    f"cannot be set before initialization")
-            starts.setdefault(inst, {})[var] = _coerce(v.type, value, f"start value {inst}.{var}")
-    rec = []
-    for r in record:
-        if len(r) != 2:
-            raise ExternalMasterError(f"record entry {r!r}: expected (instance, var)")
-        _variable(desc, r[0], r[1], "record entry")
-        rec.append((r[0], r[1]))
-    if require_record and not rec:
-        raise ExternalMasterError("record = []: expected at least one (instance, var)")
-    return conns, starts, rec
+    from hosm.system import check_system
+    system = check_system(desc, connections, start_values, record, error=ExternalMasterError,
+                          require_record=require_record)
+    return list(system.connections), system.start_values, list(system.record)
 
 
 def _result(n, tau, columns, desc):
@@ -483,7 +430,8 @@ def run_libcosim(fmus, connections, start_values, tau, stop, record, *, log_leve
 # Ecos (Python API)
 # --------------------------------------------------------------------------------------
 
-_ECOS_EXTRA = "ecospy's native library needs Debian's libtbb12 (libtbb.so.12). "
+_ECOS_EXTRA = ("ecospy's native library needs libtbb.so.12 (libtbb12), from PyPI's tbb "
+               "package in this environment's lib/. ")
 
 
 _CHILD_CODE = """
@@ -690,6 +638,11 @@ def embedded_python_env(base=None):
     env["LD_PRELOAD"] = ":".join(dict.fromkeys(preload))
     env["PYTHONHOME"] = sys.base_prefix
     env["PYTHONPATH"] = _sys_path()
+    tbb = tbb_library_dir()  # the ecos binary links libtbb.so.12
+    if tbb is not None:
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(
+            dict.fromkeys([str(tbb)] + [p for p in env.get("LD_LIBRARY_PATH", "").split(
+                os.pathsep) if p]))
     env.pop("PYTHONSTARTUP", None)
     return env
 
