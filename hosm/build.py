@@ -1,7 +1,7 @@
-"""Build the project's FMUs with pythonfmu, reproducibly: ``python -m hosm.build [--force]``.
+"""Build the project's FMUs with pythonfmu, reproducibly (the ``hosm build`` command).
 
 Each FMU is ``python -m pythonfmu build -f fmu_src/<Model>/<script> -d <dest> --handle-state
-<extra files>`` run with this interpreter. The extra files land in the FMU's ``resources/``:
+--serialize-state <extra files>`` run with this interpreter. The extra files land in the FMU's ``resources/``:
 the loader and the shared adapter (``fmu_src/hosm_fmu_loader.py``,
 ``fmu_src/hosm_fmu_adapter.py``), the modules of ``hosm_core`` (the research tools live in
 ``hosm.studies`` and are never bundled) and the model's interface
@@ -17,7 +17,6 @@ date when its GUID equals the hash of the current sources; anything else is rebu
 
 After building, every FMU is checked with ``fmpy.validation.validate_fmu``.
 """
-import argparse
 import datetime
 import hashlib
 import os
@@ -63,10 +62,11 @@ FMUS = {
 }
 
 
-#: canGetAndSetFMUstate = true. Not set: --serialize-state (no byte form of the state),
-#: --no-external-tool (the FMU needs a Python interpreter), --only-one-per-process (two
-#: instances work), --interpolate-inputs, --no-variable-step (any step > 0 works).
-BUILD_FLAGS = ("--handle-state",)
+#: canGetAndSetFMUstate = true and canSerializeFMUstate = true (the adapter's states pickle with
+#: a checked header: hosm_fmu_adapter.encode_state). Not set: --no-external-tool (the FMU needs a
+#: Python interpreter), --only-one-per-process (two instances work), --interpolate-inputs,
+#: --no-variable-step (any step > 0 works).
+BUILD_FLAGS = ("--handle-state", "--serialize-state")
 
 _FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
@@ -193,7 +193,7 @@ def resolve_dest(dest):
 _dest = resolve_dest
 
 
-def build_fmus(dest="build", names=None, force=False, quiet=False):
+def build_fmus(dest="build", names=None, force=False, quiet=False, native=True):
     """Build the FMUs that are missing or stale (all of them with ``force``).
 
     Parameters
@@ -207,6 +207,9 @@ def build_fmus(dest="build", names=None, force=False, quiet=False):
         Rebuild even when up to date.
     quiet : bool
         Print nothing.
+    native : bool
+        Also build the native (C) FMUs of these models into ``<dest>/native``
+        (:func:`hosm.native.build_native`; needs gcc).
 
     Returns
     -------
@@ -241,28 +244,13 @@ def build_fmus(dest="build", names=None, force=False, quiet=False):
         if not quiet:
             print(f"{name}: built {target}")
         paths[name] = target
+    if native:
+        from .native import MODELS, build_native
+        build_native(dest / "native", names=[n for n in names if n in MODELS], force=force,
+                     quiet=quiet)
     return paths
 
 
 def ensure_fmus(dest="build", names=None, quiet=True):
     """The FMUs in ``dest``, building those that are missing or stale (see :func:`build_fmus`)."""
-    return build_fmus(dest, names=names, force=False, quiet=quiet)
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m hosm.build", description=__doc__.split("\n")[0])
-    parser.add_argument("names", nargs="*", help=f"FMUs to build (default: all of {list(FMUS)})")
-    parser.add_argument("--dest", default=str(DEFAULT_DEST), help="output folder (default: %(default)s)")
-    parser.add_argument("--force", action="store_true", help="rebuild even when up to date")
-    parser.add_argument("--quiet", action="store_true")
-    args = parser.parse_args(argv)
-    try:
-        build_fmus(args.dest, names=args.names or None, force=args.force, quiet=args.quiet)
-    except BuildError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return build_fmus(dest, names=names, force=False, quiet=quiet, native=False)

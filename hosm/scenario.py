@@ -61,9 +61,10 @@ class Scenario:
                 return values
         return None
 
-    def fmus(self, build_dir=None):
-        from .build import resolve_dest
-        build_dir = resolve_dest(build_dir)
+    def fmus(self, build_dir=None, backend="python"):
+        """instance -> path of its FMU; ``backend`` python or native (:mod:`hosm.backends`)."""
+        from .backends import fmu_dir
+        build_dir = fmu_dir(build_dir, backend)
         return {inst: str(build_dir / f"{model}.fmu") for inst, model in self.models.items()}
 
     def components(self):
@@ -247,10 +248,10 @@ def monitor(scenario):
 
 
 def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,
-             monitor=None):
-    """Co-simulate the scenario through its FMUs (``hosm.master``)."""
+             monitor=None, backend="python"):
+    """Co-simulate the scenario through its FMUs (``hosm.master``), those of ``backend``."""
     from .master import cosimulate
-    return cosimulate(scenario.fmus(build_dir), scenario.connections, scenario.tau,
+    return cosimulate(scenario.fmus(build_dir, backend), scenario.connections, scenario.tau,
                       scenario.stop, start_values=scenario.parameters,
                       ordering=scenario.ordering, order=scenario.order,
                       record=scenario.record, record_every=record_every,
