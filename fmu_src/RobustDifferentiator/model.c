@@ -1,7 +1,9 @@
 /* RobustDifferentiator, native: the arbitrary-order robust exact differentiator alone.
 
-   components.DifferentiatorCore: absorb f(t_k), publish the state z_i after the step (the
-   estimates of f^(i) at t_k + tau); outputs above the order stay 0. The differentiator
+   components.DifferentiatorCore: absorb f(t_k), publish the estimates of f^(i) at t_k + tau:
+   the state z_i after the step (Euler, Taylor), or the implicit scheme's estimates at t_k
+   carried to t_k + tau by their Taylor polynomial (components.predict); outputs above the
+   order stay 0. The differentiator
    (Euler, Taylor, implicit) is fmu_src/native/hosm_differentiator.c, shared with
    HosmController. Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
@@ -36,7 +38,19 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
     }
     hosm_red_update(e, &m->red, f, tau, out);
     if (e->failed) return;
-    for (i = 0; i <= m->red.n; i++) v[VR_z_0 + i] = m->red.z[i];
+    if (m->red.disc == HOSM_IMPLICIT) { /* components.predict(y, tau) */
+        double c[HOSM_RED_MAX + 1];
+        int n = m->red.n, j;
+        for (j = 0; j <= n; j++) c[j] = py_pow(e, tau, (double)j) / hosm_factorial(j);
+        if (e->failed) return;
+        for (i = 0; i <= n; i++) {
+            double acc = out[n] * c[n - i];
+            for (j = n - 1; j >= i; j--) acc += out[j] * c[j - i];
+            v[VR_z_0 + i] = acc;
+        }
+    } else {
+        for (i = 0; i <= m->red.n; i++) v[VR_z_0 + i] = m->red.z[i];
+    }
 }
 
 static int model_check(const ModelData *m)
