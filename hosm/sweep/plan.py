@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from hosm_core.errors import HosmError
+from hosm_core.interface import parse_value
 
 RESULTS = "results.jsonl"
 MARKER = "HOSM-SWEEP-ROW "
@@ -104,9 +105,9 @@ def _canonical(name, text, default, flag):
     from hosm_core.closed_loop import check_ordering
     where = f"{flag} {name}={text}"
 
-    def number():
+    def number(value):
         try:
-            v = float(text)
+            v = float(value)
         except ValueError:
             raise SweepError(f"{where}: expected a number") from None
         if not math.isfinite(v):
@@ -114,31 +115,24 @@ def _canonical(name, text, default, flag):
         return v
 
     if name in TOP_LEVEL_FLOAT:
-        return number()
+        return number(text)
     if name == "window":
         parts = text.split(":")
         if len(parts) != 2:
             raise SweepError(f"{where}: expected START:END, e.g. window=10:12")
-        lo, hi = (_canonical("window", p, 0.0, flag) for p in parts)
+        lo, hi = (number(part) for part in parts)
         return f"{lo!r}:{hi!r}"
     if name == "ordering":
         try:
             return check_ordering(text)
         except HosmError as e:
             raise SweepError(f"{where}: {e}") from None
-    if isinstance(default, bool):
-        t = text.lower()
-        if t in ("1", "true", "yes", "on"):
-            return True
-        if t in ("0", "false", "no", "off"):
-            return False
-        raise SweepError(f"{where}: expected true or false")
-    if isinstance(default, int):
-        v = number()
-        if v != int(v):
-            raise SweepError(f"{where}: expected an integer")
-        return int(v)
-    return number()
+    if isinstance(default, bool) or isinstance(default, int):
+        try:  # the one typed-value parser
+            return parse_value(text, type(default), f"{flag} {name}")
+        except HosmError as e:
+            raise SweepError(str(e)) from None
+    return number(text)
 
 
 def parse_grid(scenario, items):
