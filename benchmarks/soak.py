@@ -1,6 +1,6 @@
 """Soak: a long car3 run whose resident memory must not grow with the horizon.
 
-``python -m benchmarks.soak [--fmu-steps N] [--in-process-steps M] [--rows R]``
+``python -m benchmarks.soak [--fmu-steps N] [--in-process-steps M] [--rows R] [--backend B]``
 
 car3 (the scenario file: nested 3-sliding controller, cascade differentiator, kinematic car
 by explicit Euler, Gauss-Seidel with the controller first) at tau = 1e-3 s over N (through
@@ -32,7 +32,7 @@ def rss():
     raise RuntimeError("VmRSS not found in /proc/self/status")
 
 
-def soak(kind, steps, rows=10_000, build_dir=None):
+def soak(kind, steps, rows=10_000, build_dir=None, backend="python"):
     """Run car3 for ``steps`` steps; return a dict of the figures and the two RSS."""
     from hosm import scenario as sc
     from hosm_core.closed_loop import every_for
@@ -52,7 +52,8 @@ def soak(kind, steps, rows=10_000, build_dir=None):
     t0 = time.perf_counter()
     every = every_for(steps, rows)
     if kind == "fmu":
-        result = sc.run_fmus(s, build_dir, record_every=every, progress=progress, monitor=mon)
+        result = sc.run_fmus(s, build_dir, record_every=every, progress=progress, monitor=mon,
+                             backend=backend)
     else:
         result = sc.run_in_process(s, record_every=every, monitor=mon, progress=progress)
     seconds = time.perf_counter() - t0
@@ -71,17 +72,20 @@ def main(argv=None):
     ap.add_argument("--in-process-steps", type=float, default=1e7)
     ap.add_argument("--rows", type=int, default=10_000, help="rows recorded at most")
     ap.add_argument("--build-dir")
+    ap.add_argument("--backend", choices=("python", "native"), default="python",
+                    help="whose FMUs the FMU soak runs (native: about 20x fewer us a step)")
     args = ap.parse_args(argv)
-    from hosm.build import ensure_fmus
-    ensure_fmus(args.build_dir, quiet=True)
+    from hosm.backends import ensure
+    ensure(args.build_dir, args.backend, quiet=True)
     ok = True
     for kind, steps in (("in-process", int(args.in_process_steps)), ("fmu", int(args.fmu_steps))):
         if steps <= 0:
             continue
-        r = soak(kind, steps, args.rows, args.build_dir)
+        r = soak(kind, steps, args.rows, args.build_dir, args.backend)
         good = r["growth"] < LIMIT
         ok &= good
-        print(f"soak {kind}: car3, {r['steps']:.3g} steps of tau = {r['tau']:g} s "
+        label = f"fmu ({args.backend})" if kind == "fmu" else kind
+        print(f"soak {label}: car3, {r['steps']:.3g} steps of tau = {r['tau']:g} s "
               f"({r['seconds']:.0f} s wall), {r['rows']} rows kept (every {r['every']}. step); "
               f"RSS {r['rss_first'] / 2**20:.2f} MiB after step {r['first_step']}, "
               f"{r['rss_start'] / 2**20:.2f} MiB after step {r['start_step']} (1 %), "
