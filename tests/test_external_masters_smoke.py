@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
     sys.path.insert(0, str(ROOT))
 
+from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import masters as em  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -263,7 +264,7 @@ def _six_decimals(values):
 @needs_ecos
 @pytest.mark.parametrize("parameters", ["ssv", "inline"])
 def test_ecos_cli_on_ssp_matches_reference(fmus, reference, tmp_path, parameters):
-    ssp = em.write_ssp(tmp_path / "xm.ssp", fmus, CONNECTIONS, START_VALUES, record=RECORD,
+    ssp = ssp_writer.write_ssp(tmp_path / "xm.ssp", fmus, CONNECTIONS, START_VALUES, record=RECORD,
                        parameters=parameters, start=0.0, stop=STOP)
     for stop in (STOP, 0.5):  # 0.5: fewer than 10 steps, which the bare CLI dies on
         n = round(stop / TAU)
@@ -278,7 +279,7 @@ def test_fmpy_simulate_ssp_matches_reference_with_its_offsets(fmus, tmp_path):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 
-    ssp = em.write_ssp(tmp_path / "xm.ssp", fmus, CONNECTIONS, START_VALUES, record=RECORD)
+    ssp = ssp_writer.write_ssp(tmp_path / "xm.ssp", fmus, CONNECTIONS, START_VALUES, record=RECORD)
     ssd = read_ssd(str(ssp))  # validates against fmpy's SSP 1.0 schema
     bound = {c.name: {p.name: p.value for b in c.parameterBindings for s in b.parameterValues
                       for p in s.parameters} for c in ssd.system.elements}
@@ -311,20 +312,20 @@ def test_fmpy_simulate_ssp_matches_reference_with_its_offsets(fmus, tmp_path):
 def test_cross_check_tree_passes(fmus, tmp_path):
     n, tau = 20, 0.1
     src = jacobi_reference({"src": fmus["src"]}, [], {}, tau, n, [("src", "y"), ("src", "count")])
-    em.write_cross_check_tree(tmp_path, "PythonFMU", "0.7.0", "hosm_xm_source", fmus["src"],
+    crosscheck.write_cross_check_tree(tmp_path, "PythonFMU", "0.7.0", "hosm_xm_source", fmus["src"],
                               {"time": src["time"], "y": src["src.y"], "count": src["src.count"]},
                               0.0, n * tau, tau)
     t = np.arange(n + 1) * tau
     u = np.sin(t)
     y = 2.0 * np.concatenate([u[:1], u[:-1]])  # y(t_{k+1}) = 2 u(t_k); y(0) = 2 u(0)
-    model_dir = em.write_cross_check_tree(tmp_path, "PythonFMU", "0.7.0", "hosm_xm_gain",
+    model_dir = crosscheck.write_cross_check_tree(tmp_path, "PythonFMU", "0.7.0", "hosm_xm_gain",
                                           fmus["g"], {"time": t, "y": y}, 0.0, n * tau, tau,
                                           inputs={"time": t, "u": u})
     assert model_dir == tmp_path / "fmus/2.0/cs/linux64/PythonFMU/0.7.0/hosm_xm_gain"
     assert sorted(p.name for p in model_dir.iterdir()) == [
         "ReadMe.md", "hosm_xm_gain.fmu", "hosm_xm_gain_in.csv", "hosm_xm_gain_ref.csv",
         "hosm_xm_gain_ref.opt"]
-    report = em.run_cross_check(tmp_path)
+    report = crosscheck.run_cross_check(tmp_path)
     assert set(report) == {"hosm_xm_source", "hosm_xm_gain"}
     for model, entry in report.items():
         assert entry["passed"], (model, entry["messages"])
@@ -334,10 +335,10 @@ def test_cross_check_tree_passes(fmus, tmp_path):
     assert validate_repo(str(tmp_path)) == (2, 0, [])
 
     # a wrong reference fails the band test
-    em.write_cross_check_tree(tmp_path, "PythonFMU", "0.7.0", "hosm_xm_gain", fmus["g"],
+    crosscheck.write_cross_check_tree(tmp_path, "PythonFMU", "0.7.0", "hosm_xm_gain", fmus["g"],
                               {"time": t, "y": y + 10.0 * np.cos(5.0 * t)}, 0.0, n * tau, tau,
                               inputs={"time": t, "u": u})
-    bad = em.run_cross_check(tmp_path)["hosm_xm_gain"]
+    bad = crosscheck.run_cross_check(tmp_path)["hosm_xm_gain"]
     assert not bad["passed"] and "epsilon band" in bad["messages"][0]
 
 

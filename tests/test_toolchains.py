@@ -36,8 +36,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
     sys.path.insert(0, str(ROOT))
 
+from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import masters as em  # noqa: E402
-from hosm import backends, native, scenario as sc  # noqa: E402
+from hosm import backends, cli, native, scenario as sc  # noqa: E402
 from hosm.toolchains import compare as tc  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -203,7 +204,7 @@ def test_time_conventions_are_what_the_tools_pass_to_do_step(probe, tmp_path, ta
         t, h = tc.step_times(tool, tau, n)
         np.testing.assert_array_equal(res["p.t"][1:], t, err_msg=tool)
         np.testing.assert_array_equal(res["p.h"][1:], h, err_msg=tool)
-    ssp = em.write_ssp(tmp_path / "probe.ssp", fmus, [], {}, record=rec)
+    ssp = ssp_writer.write_ssp(tmp_path / "probe.ssp", fmus, [], {}, record=rec)
     rows = simulate_ssp(str(ssp), stop_time=stop, step_size=tau)
     m = tc.fmpy_ssp_steps(tau, stop)
     t, h = tc.step_times("fmpy-ssp", tau, m)
@@ -308,7 +309,7 @@ def test_cross_check_tree_passes_fmpy_cross_check(build_dir, backend, tmp_path):
         assert sorted(p.name for p in folder.iterdir()) == sorted(
             ["ReadMe.md", f"{model}.fmu", f"{model}_in.csv", f"{model}_ref.csv",
              f"{model}_ref.opt"])
-    report = em.run_cross_check(tmp_path)
+    report = crosscheck.run_cross_check(tmp_path)
     assert set(report) == set(models)
     for model, entry in report.items():
         assert entry["passed"], (model, entry["messages"])
@@ -327,7 +328,7 @@ def test_cross_check_tree_passes_fmpy_cross_check(build_dir, backend, tmp_path):
 def test_both_backends_in_one_cross_check_tree(build_dir, tmp_path):
     for backend in backends.BACKENDS:
         tc.write_cross_check(tmp_path, build_dir, backend)
-    report = em.run_cross_check(tmp_path)
+    report = crosscheck.run_cross_check(tmp_path)
     expected = {f"{tool}/{m}" if m in NATIVE_MODELS else m
                 for tool, models in CROSS_CHECK_FOLDERS.values() for m in models}
     assert set(report) == expected
@@ -339,18 +340,18 @@ def test_both_backends_in_one_cross_check_tree(build_dir, tmp_path):
 def test_cross_check_and_ssp_commands(build_dir, backend, tmp_path, capsys):
     import zipfile
     out = tmp_path / "cc"
-    assert tc.main(["--build-dir", str(build_dir), "-q", "crosscheck", "--out", str(out),
+    assert cli.main(["--build-dir", str(build_dir), "-q", "crosscheck", "--out", str(out),
                     "--backend", backend]) == 0
     printed = capsys.readouterr().out
     models = CROSS_CHECK_FOLDERS[backend][1]
     assert all(f"{m}" in printed for m in models) and printed.count("passed") == len(models)
     ssp = tmp_path / "Chain4.ssp"
-    assert tc.main(["--build-dir", str(build_dir), "-q", "ssp", "chain4", "--out", str(ssp),
+    assert cli.main(["--build-dir", str(build_dir), "-q", "ssp", "chain4", "--out", str(ssp),
                     "--stop", "2", "--backend", backend]) == 0
     with zipfile.ZipFile(ssp) as z:
         assert z.read("resources/IntegratorChain.fmu") == (
             backends.fmu_dir(build_dir, backend) / "IntegratorChain.fmu").read_bytes()
-    assert tc.main(["--build-dir", str(build_dir), "ssp", "nope"]) == 2
+    assert cli.main(["--build-dir", str(build_dir), "ssp", "nope"]) == 2
     assert "unknown scenario 'nope'" in capsys.readouterr().err
 
 

@@ -62,6 +62,8 @@ from hosm_core.closed_loop import simulate, step_count
 from hosm_core.errors import HosmError
 
 from . import masters as em
+from .crosscheck import run_cross_check, write_cross_check_tree
+from .ssp import write_ssp
 from .. import scenario as sc
 
 __all__ = [
@@ -481,7 +483,7 @@ def write_scenario_ssp(scenario, build_dir, path=None):
     """
     build_dir = Path(build_dir)
     path = Path(path) if path is not None else build_dir / f"{ssp_name(scenario.name)}.ssp"
-    return em.write_ssp(path, scenario.fmus(build_dir), list(scenario.connections),
+    return write_ssp(path, scenario.fmus(build_dir), list(scenario.connections),
                         scenario.parameters, record=scenario.record,
                         system_name=ssp_name(scenario.name), start=0.0, stop=scenario.stop)
 
@@ -709,7 +711,7 @@ def write_cross_check(out_root, build_dir, backend="python"):
             import importlib.metadata
             version = importlib.metadata.version("hosm")
         ref, inputs, opts = cross_check_reference(model)
-        written[model] = em.write_cross_check_tree(
+        written[model] = write_cross_check_tree(
             out_root, tool, version, model, fmu, ref, opts["start"], opts["stop"],
             opts["step"], inputs, readme=_cross_check_readme(model, tool, version, opts,
                                                              backend))
@@ -741,7 +743,7 @@ def cmd_crosscheck(args):
         for model, folder in written.items():
             print(f"{model:<16} {folder}")
     else:
-        report = {Path(e["path"]).resolve(): e for e in em.run_cross_check(out).values()}
+        report = {Path(e["path"]).resolve(): e for e in run_cross_check(out).values()}
         for model, folder in written.items():
             entry = report[Path(folder).resolve()]
             ok &= entry["passed"]
