@@ -42,9 +42,16 @@ def _scenario(args):
     return s.with_overrides(tau=args.tau, stop=args.stop, sets=args.set or ())
 
 
+_ENSURED = {}  # (build_dir, backend) -> FMU paths, checked once per command
+
+
 def _ensure_fmus(build_dir, quiet, backend="python"):
+    """The FMUs, built when missing or stale; checked (and reported) once per command."""
     from .backends import ensure
-    return ensure(build_dir, backend, quiet=quiet)
+    key = (str(build_dir), backend)
+    if key not in _ENSURED:
+        _ENSURED[key] = ensure(build_dir, backend, quiet=quiet)
+    return _ENSURED[key]
 
 
 def _simulate(s, args, desc=None):
