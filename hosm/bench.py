@@ -136,28 +136,37 @@ def row_car3_in_process(steps, build_dir):
                             record=s.record, record_every=steps)
 
 
-def row_car3_fmu_python(steps, build_dir):
-    from . import scenario as sc
-    s = _car3(steps)
-    return lambda: sc.run_fmus(s, build_dir, record_every=steps)
+def car3_fmu_row(backend):
+    """The factory of the car3 row through ``backend``'s FMUs (hosm.master)."""
+    def factory(steps, build_dir):
+        from . import scenario as sc
+        from .backends import ensure
+        ensure(build_dir, backend, quiet=True)
+        s = _car3(steps)
+        return lambda: sc.run_fmus(s, build_dir, record_every=steps, backend=backend)
+    return factory
 
 
-def row_floor_python(steps, build_dir):
-    from .build import ensure_fmus
-    from .master import cosimulate
-    fmus = ensure_fmus(build_dir, quiet=True)
-    floor = {"a": fmus["TrivialFloor"], "b": fmus["TrivialFloor"]}
-    conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
-    return lambda: cosimulate(floor, conns, TAU, steps * TAU, record=[("a", "y")],
-                              record_every=steps)
+def floor_row(backend):
+    """The factory of the floor row: two of ``backend``'s TrivialFloor FMUs, y = u, coupled
+    in a ring by the same master."""
+    def factory(steps, build_dir):
+        from .backends import ensure
+        from .master import cosimulate
+        fmus = ensure(build_dir, backend, quiet=True)
+        floor = {"a": fmus["TrivialFloor"], "b": fmus["TrivialFloor"]}
+        conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
+        return lambda: cosimulate(floor, conns, TAU, steps * TAU, record=[("a", "y")],
+                                  record_every=steps)
+    return factory
 
 
 #: row name -> (description, factory(steps, build_dir) -> a callable that runs ``steps``)
 ROWS = {
     "car3-lean": ("car3 in plain floats (the lean baseline)", row_car3_lean),
     "car3-in-process": ("car3 in process (hosm_core.closed_loop)", row_car3_in_process),
-    "car3-fmu-python": ("car3 through the pythonfmu FMUs (hosm.master)", row_car3_fmu_python),
-    "floor-python": ("two trivial pythonfmu FMUs y = u (the floor)", row_floor_python),
+    "car3-fmu-python": ("car3 through the pythonfmu FMUs (hosm.master)", car3_fmu_row("python")),
+    "floor-python": ("two trivial pythonfmu FMUs y = u (the floor)", floor_row("python")),
 }
 
 #: the ratios the bench reports: (row, against)
@@ -166,30 +175,9 @@ RATIOS = (("car3-in-process", "car3-lean"), ("car3-fmu-python", "floor-python"))
 
 # --- the native rows (``--backend native``: the C FMUs of <build-dir>/native, hosm.backends) ---
 
-def _native_fmus(build_dir):
-    from .backends import ensure
-    return ensure(build_dir, "native", quiet=True)
-
-
-def row_car3_fmu_native(steps, build_dir):
-    from . import scenario as sc
-    _native_fmus(build_dir)
-    s = _car3(steps)
-    return lambda: sc.run_fmus(s, build_dir, record_every=steps, backend="native")
-
-
-def row_floor_native(steps, build_dir):
-    from .master import cosimulate
-    fmus = _native_fmus(build_dir)
-    floor = {"a": fmus["TrivialFloor"], "b": fmus["TrivialFloor"]}
-    conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
-    return lambda: cosimulate(floor, conns, TAU, steps * TAU, record=[("a", "y")],
-                              record_every=steps)
-
-
 NATIVE_ROWS = {
-    "car3-fmu-native": ("car3 through the native FMUs (hosm.master)", row_car3_fmu_native),
-    "floor-native": ("two trivial native FMUs y = u (the floor)", row_floor_native),
+    "car3-fmu-native": ("car3 through the native FMUs (hosm.master)", car3_fmu_row("native")),
+    "floor-native": ("two trivial native FMUs y = u (the floor)", floor_row("native")),
 }
 ROWS.update(NATIVE_ROWS)
 RATIOS += (("car3-fmu-native", "floor-native"), ("car3-fmu-native", "car3-fmu-python"))

@@ -8,7 +8,6 @@
 """
 import json
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from hosm import build, sweep
+from sweep_faults import WorkerKiller
 
 pytestmark = pytest.mark.integration
 
@@ -135,17 +135,8 @@ def test_monte_carlo_reports_the_fraction_converged(client, build_dir, tmp_path)
 
 
 def test_a_killed_worker_loses_and_duplicates_nothing(client, build_dir, reference, tmp_path):
-    killed = {}
-
-    def kill_a_busy_worker(row, c):
-        if killed:
-            return
-        busy = [(addr, len(keys)) for addr, keys in c.processing().items() if keys]
-        assert busy, "no point in flight when the first result came"
-        addr, in_flight = busy[0]
-        pid = c.run(os.getpid, workers=[addr])[addr]
-        os.kill(pid, signal.SIGKILL)
-        killed.update(pid=pid, in_flight=in_flight)
+    kill_a_busy_worker = WorkerKiller()
+    killed = kill_a_busy_worker.killed
 
     p = sweep.plan("chain4", grid=[f"tau={TAUS}"])
     report = sweep.run_sweep(p, tmp_path, client=client, build_dir=build_dir, quiet=True,

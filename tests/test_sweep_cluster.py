@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from hosm import build, sweep
+from sweep_faults import WorkerKiller
 
 pytestmark = pytest.mark.integration
 
@@ -92,17 +93,8 @@ def test_a_worker_process_killed_mid_sweep_on_a_started_cluster(scheduler, build
     assert all(r["status"] == "ok" for r in reference.rows.values())
     slopes = sweep.tau_slopes(p, reference.rows)
 
-    killed = {}
-
-    def kill_a_busy_worker(row, c):
-        if killed:
-            return
-        busy = [(addr, len(keys)) for addr, keys in c.processing().items() if keys]
-        assert busy, "no point in flight when the first result came"
-        addr, in_flight = busy[0]
-        pid = c.run(os.getpid, workers=[addr])[addr]
-        os.kill(pid, signal.SIGKILL)
-        killed.update(pid=pid, in_flight=in_flight)
+    kill_a_busy_worker = WorkerKiller()
+    killed = kill_a_busy_worker.killed
 
     out = tmp_path / "killed"
     report = sweep.run_sweep(p, out, scheduler=scheduler, build_dir=build_dir, quiet=True,
