@@ -3,8 +3,18 @@
 A :class:`CoreSlave` subclass names one component of :mod:`hosm_core.components` (which holds all
 the equations). This module registers one FMI variable per row of the model's interface table
 (``fmu_src/<Model>/interface.csv``, read by :mod:`hosm_core.interface`: name, causality,
-variability, type, start and description), builds the component in ``exit_initialization_mode``,
-calls ``component.do_step(t, tau, inputs)`` in ``do_step`` and copies the outputs back.
+variability, type, start and description), builds the component in ``exit_initialization_mode``
+and calls ``component.do_step(t, tau, inputs)`` in ``do_step``.
+
+Where the values live
+---------------------
+Not in attributes: in three dicts, so that a step copies nothing. ``_params`` holds the
+parameters (the keywords of the component at ``exit_initialization_mode``), ``_inputs`` the
+inputs (the very dict passed to ``component.do_step``; fmi2SetReal writes into it), and
+``_out`` the outputs: the dict the component returned from its last ``do_step`` (the
+component's own output dict, read by fmi2GetReal as it is), a copy of ``component.outputs()``
+before the first step, the values of an FMU state after fmi2SetFMUstate, NaN after a failure.
+The getters and setters registered with pythonfmu's variables read and write the same dicts.
 
 The FMI 2.0 co-simulation state machine
 ---------------------------------------
@@ -98,6 +108,7 @@ import ctypes
 import hashlib
 import importlib
 import importlib.util
+import functools
 import io
 import math
 import os
@@ -413,38 +424,48 @@ class CoreSlave(Fmi2Slave):
         self._wrapped = "logger" in kwargs
         self._failure = None
         self._core_class = cls = components.COMPONENTS[self.component]
-        self._inputs = tuple(cls.INPUTS)
+        # The values live in three dicts, not in attributes ("Where the values live" in the
+        # module docstring): parameters, inputs (the dict handed to the component's do_step),
+        # and the outputs (the dict the component returned from its last do_step).
+        self._params = {}
+        self._inputs = {}
         self._nan_outputs = dict.fromkeys(cls.OUTPUTS, math.nan)
         self.core = cls()  # the defaults give the outputs' start values
-        self._publish(self.core.outputs())
+        self._out = self.core.outputs()
         variables = {}  # value reference -> interface row
         for row in interface.variables(self.component):
             if row.causality == "output":
                 var = Real(row.name, causality=Fmi2Causality.output,
                            variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
-                           description=row.description)
+                           description=row.description, getter=self._output_getter(row.name))
             else:
-                setattr(self, row.name, row.start)
+                where = self._inputs if row.causality == "input" else self._params
+                where[row.name] = row.start
                 causality = getattr(Fmi2Causality, row.causality)
                 var = _FMI_TYPES[row.type](row.name, causality=causality,
                                            variability=_VARIABILITY[row.variability],
-                                           description=row.description)
+                                           description=row.description,
+                                           getter=functools.partial(where.__getitem__, row.name),
+                                           setter=functools.partial(where.__setitem__, row.name))
             self.register_variable(var)
             variables[var.value_reference] = row
         self._variables = variables
         self._names = tuple(row.name for row in variables.values())
-        # per FMI type and state: value reference -> attribute name, for the fast paths
+        # per FMI type and state, for the fast paths: "get": value reference -> output name
+        # (read from self._out); "get_var" / "set": value reference -> (dict, name) of a
+        # parameter or input
         self._access = {}
         for fmi_type in ("Real", "Integer", "Boolean", "String"):
             rows = {vr: row for vr, row in variables.items() if row.type == fmi_type}
-            every = {vr: row.name for vr, row in rows.items()}
-            inputs = {vr: row.name for vr, row in rows.items()
-                      if row.causality == "input"
-                      or row.causality == "parameter" and row.variability == "tunable"}
-            before = {vr: row.name for vr, row in rows.items() if row.causality != "output"}
+            outputs = {vr: row.name for vr, row in rows.items() if row.causality == "output"}
+            values = {vr: (self._inputs if row.causality == "input" else self._params, row.name)
+                      for vr, row in rows.items() if row.causality != "output"}
+            inputs = {vr: slot for vr, slot in values.items()
+                      if rows[vr].causality == "input" or rows[vr].variability == "tunable"}
             self._access[fmi_type] = {
-                "get": {s: (every if s in _GETTABLE else {}) for s in _STATES},
-                "set": {INSTANTIATED: before, INITIALIZATION_MODE: before,
+                "get": {s: (outputs if s in _GETTABLE else {}) for s in _STATES},
+                "get_var": {s: (values if s in _GETTABLE else {}) for s in _STATES},
+                "set": {INSTANTIATED: values, INITIALIZATION_MODE: values,
                         STEP_COMPLETE: inputs, TERMINATED: {}, ERROR: {}},
             }
         self._setup = False
@@ -502,9 +523,8 @@ class CoreSlave(Fmi2Slave):
         if self._state != INITIALIZATION_MODE:
             self._reject_state(call, (INITIALIZATION_MODE,))
         try:
-            self.core = self._core_class(**{name: getattr(self, name)
-                                            for name in self._core_class.PARAMETERS})
-            self._publish(self.core.outputs())
+            self.core = self._core_class(**self._params)
+            self._out = self.core.outputs()
         except Exception as exc:
             self._fail(call, exc)
         self._t_prev = self._start_time
@@ -512,18 +532,18 @@ class CoreSlave(Fmi2Slave):
         self._enter(STEP_COMPLETE)
 
     def do_step(self, current_time, step_size):
-        # the hot path: one test of state, step and time, then the component (which checks
-        # its inputs once)
+        # the hot path: one test of state, step and time (communication_point_ok, inlined),
+        # then the component, which checks its inputs once and returns its output dict
+        t_prev = self._t_prev
+        h_prev = self._h_prev
         if (self._state != STEP_COMPLETE or not 0.0 < step_size < _INF
-                or not communication_point_ok(current_time, self._t_prev, self._h_prev)):
+                or not abs(current_time - (t_prev + h_prev))
+                <= TIME_RTOL * (abs(t_prev) + abs(h_prev))):
             self._reject_step(current_time, step_size)
         try:
-            outputs = self.core.do_step(current_time, step_size,
-                                        {name: getattr(self, name) for name in self._inputs})
+            self._out = self.core.do_step(current_time, step_size, self._inputs)
         except Exception as exc:
             self._fail(f"fmi2DoStep at t = {current_time!r}", exc)
-        for name, value in outputs.items():
-            setattr(self, name, value)
         self._t_prev = current_time
         self._h_prev = step_size
         return True
@@ -536,26 +556,29 @@ class CoreSlave(Fmi2Slave):
     # --- variable access: a fast path per call, a slow one that says what is wrong ----------
 
     def set_real(self, vrs, values):
-        names = self._set_real
+        slots = self._set_real
         try:
             for vr, value in zip(vrs, values):
-                setattr(self, names[vr], value)
+                where, name = slots[vr]
+                where[name] = value
         except KeyError:
             self._set_checked("fmi2SetReal", "Real", vrs, values)
 
     def set_integer(self, vrs, values):
-        names = self._set_integer
+        slots = self._set_integer
         try:
             for vr, value in zip(vrs, values):
-                setattr(self, names[vr], value)
+                where, name = slots[vr]
+                where[name] = value
         except KeyError:
             self._set_checked("fmi2SetInteger", "Integer", vrs, values)
 
     def set_boolean(self, vrs, values):
-        names = self._set_boolean
+        slots = self._set_boolean
         try:
             for vr, value in zip(vrs, values):
-                setattr(self, names[vr], bool(value))
+                where, name = slots[vr]
+                where[name] = bool(value)
         except KeyError:
             self._set_checked("fmi2SetBoolean", "Boolean", vrs, values)
 
@@ -563,28 +586,47 @@ class CoreSlave(Fmi2Slave):
         self._set_checked("fmi2SetString", "String", vrs, values)
 
     def get_real(self, vrs):
+        # outputs: straight from the component's output dict; anything else: _get_values
+        out = self._out
         names = self._get_real
         try:
-            return [getattr(self, names[vr]) for vr in vrs]
+            return [out[names[vr]] for vr in vrs]
         except KeyError:
-            self._get_checked("fmi2GetReal", "Real", vrs)
+            return self._get_values("fmi2GetReal", "Real", vrs, None)
 
     def get_integer(self, vrs):
-        names = self._get_integer
-        try:
-            return [int(getattr(self, names[vr])) for vr in vrs]
-        except KeyError:
-            self._get_checked("fmi2GetInteger", "Integer", vrs)
+        return self._get_values("fmi2GetInteger", "Integer", vrs, int)
 
     def get_boolean(self, vrs):
-        names = self._get_boolean
-        try:
-            return [bool(getattr(self, names[vr])) for vr in vrs]
-        except KeyError:
-            self._get_checked("fmi2GetBoolean", "Boolean", vrs)
+        return self._get_values("fmi2GetBoolean", "Boolean", vrs, bool)
 
     def get_string(self, vrs):
         self._get_checked("fmi2GetString", "String", vrs)
+
+    def _get_values(self, call, fmi_type, vrs, convert):
+        """The values of ``vrs`` of any causality (outputs, parameters, inputs), or the
+        failure of :meth:`_get_checked` naming what is wrong."""
+        access = self._access[fmi_type]
+        outputs, slots = access["get"][self._state], access["get_var"][self._state]
+        out = self._out
+        try:
+            values = [out[outputs[vr]] if vr in outputs else slots[vr][0][slots[vr][1]]
+                      for vr in vrs]
+        except KeyError:
+            self._get_checked(call, fmi_type, vrs)
+        return values if convert is None else [convert(v) for v in values]
+
+    def _value(self, name):
+        """The current value of variable ``name`` (no checks)."""
+        for where in (self._params, self._inputs, self._out):
+            if name in where:
+                return where[name]
+        raise KeyError(name)
+
+    def _output_getter(self, name):
+        # pythonfmu's ScalarVariable.getter of an output (its base class's get_* and
+        # _get_fmu_state would call it; this class overrides those)
+        return lambda: self._out[name]
 
     def _describe(self, call, fmi_type, vr):
         """Why ``call`` cannot reach value reference ``vr`` whatever the state, or None."""
@@ -608,16 +650,16 @@ class CoreSlave(Fmi2Slave):
                               f"{call} on outputs (fmi2DoStep computes them)")
                 elif self._state not in _SETTABLE:
                     self._reject_state(f"{call} of {row.name}", _SETTABLE)
-                elif value == getattr(self, row.name):
+                elif value == self._value(row.name):
                     continue  # a fixed parameter set again to its value: nothing changes
                 else:
                     reason = (f"{row.name} = {value!r}: expected no change after "
                               "fmi2ExitInitializationMode (a fixed parameter; the running "
-                              f"component uses {getattr(self, row.name)!r})")
+                              f"component uses {self._value(row.name)!r})")
             if reason is not None:
                 self._fail(call, FmiCallFailed(reason))
-            setattr(self, self._variables[vr].name, bool(value) if fmi_type == "Boolean"
-                    else value)
+            where, name = self._access[fmi_type]["set"][INSTANTIATED][vr]
+            where[name] = bool(value) if fmi_type == "Boolean" else value
 
     def _get_checked(self, call, fmi_type, vrs):
         for vr in vrs:
@@ -636,7 +678,7 @@ class CoreSlave(Fmi2Slave):
     def _snapshot(self):
         return copy.deepcopy({
             "names": self._names,
-            "values": {name: getattr(self, name) for name in self._names},
+            "values": {name: self._value(name) for name in self._names},
             "core": self.core,
             "state": self._state,
             "failure": self._failure,
@@ -677,8 +719,11 @@ class CoreSlave(Fmi2Slave):
             if tuple(data["names"]) != self._names:
                 raise FmiCallFailed(f"FMU state with variables {data['names']}: expected "
                                     f"{self._names}")
-            for name, value in data["values"].items():
-                setattr(self, name, value)
+            values = data["values"]
+            for where in (self._params, self._inputs):
+                for name in where:
+                    where[name] = values[name]
+            self._out = {name: values[name] for name in self._nan_outputs}
             self.core = data["core"]
             self._failure = data["failure"]
             self._setup = data["setup"]
@@ -744,10 +789,6 @@ class CoreSlave(Fmi2Slave):
         self._get_integer = access["Integer"]["get"][state]
         self._get_boolean = access["Boolean"]["get"][state]
 
-    def _publish(self, outputs):
-        for name, value in outputs.items():
-            setattr(self, name, value)
-
     def _reject_state(self, call, allowed):
         reason = f"called in state {self._state}: expected state {' or '.join(allowed)}"
         if self._state == ERROR and self._failure is not None:
@@ -785,7 +826,7 @@ class CoreSlave(Fmi2Slave):
             self._failure = f"{call}: {reason}"
         self._enter(ERROR)
         # No value may look valid after a failure.
-        self._publish(self._nan_outputs)
+        self._out = dict(self._nan_outputs)
         if self._wrapped:
             # pythonfmu 0.7.0's handler decrefs these three and keeps using them (module docstring).
             for obj in (self, type(self), self.log_queue):
