@@ -4,19 +4,25 @@ Rows (the table :data:`ROWS`, row name -> function; add a row by adding an entry
 
 - ``car3-lean``: the car3 equations written for speed (plain floats, no validation, no
   dispatch): the baseline of the in-process loop;
+- ``car3-pure``: the same loop as calls of the public pure step functions alone
+  (:func:`~hosm_core.differentiators.cascade_step`, :func:`~hosm_core.laws.nested_law`,
+  :func:`~hosm_core.plants.car_step`, :func:`~hosm_core.plants.car_sigma`) in a bare loop:
+  what the one path through the public functions costs before any component or coupling;
 - ``car3-in-process``: the same loop through :mod:`hosm_core.closed_loop`;
 - ``car3-fmu-python``: car3 through the pythonfmu FMUs, coupled by :mod:`hosm.master`;
 - ``floor-python``: two trivial pythonfmu FMUs (y = u) coupled by the same master: the floor
   that the FMI boundary and the master cost;
 - with ``--backend native`` also ``car3-fmu-native`` and ``floor-native``: the same two
   loops through the native (C) FMUs of ``<build-dir>/native``, in the same run, with the
-  goals of :data:`NATIVE_GOALS`.
+  goals of :data:`NATIVE_GOALS` (all goals: :data:`GOALS`).
 
 Then the controller-plus-differentiator update alone (hosm_core), for r = 2..5.
 
 Each row: ``steps`` communication steps of tau = 1e-3 s (car3 from the scenario's initial
 state, Gauss-Seidel, controller first, nothing recorded but the last row), best of
-``repeats``. A benchmark, not a test: machines are noisy, so compare the ratios of one run.
+``repeats``. The rows take turns (repeat 1 of every row, then repeat 2, ...), so a load that
+comes and goes touches every row alike. A benchmark, not a test: machines are noisy, so
+compare the ratios of one run.
 ``--json FILE`` writes ``{"rows": [{"name", "us_per_step"}, ...], ...}``.
 """
 import json
@@ -24,6 +30,7 @@ import math
 import time
 from pathlib import Path
 
+from hosm_core import differentiators, laws, plants
 from hosm_core.closed_loop import simulate
 from hosm_core.components import ControllerCore
 
@@ -121,6 +128,42 @@ def car3_lean(steps, tau=TAU):
     return s0, s1, s2, s3, u
 
 
+def car3_pure(steps, tau=TAU):
+    """car3 as in :func:`car3_lean`, but each equation is one call of its public pure step
+    function, as the components call them: the cascade (the first sample sets each stage to
+    its input, :func:`~hosm_core.differentiators.first_order_step`, then
+    :func:`~hosm_core.differentiators.cascade_step`), :func:`~hosm_core.laws.nested_law`,
+    :func:`~hosm_core.plants.car_step` and :func:`~hosm_core.plants.car_sigma`. No
+    component, no coupling, no check: the cost of the one path through the public
+    functions. Returns what :func:`car3_lean` returns (the same doubles)."""
+    cascade_step, first_order_step = differentiators.cascade_step, \
+        differentiators.first_order_step
+    nested_law, car_step, car_sigma = laws.nested_law, plants.car_step, plants.car_sigma
+    v, l, amp, wn, off = 10.0, 5.0, 10.0, 0.05, 5.0
+    alpha, beta, p = 20.0, (1.0, 2.0), 6.0
+    gains = ((7.0, 15.0), (15.0, 50.0))
+    t_enable = 0.5
+    state, u = (0.0, 0.0, 0.0, 0.0), 0.0
+    sigma = car_sigma(state, v, l, amp, wn, off, u)
+    z = None
+    for i in range(steps):
+        t = i * tau
+        if z is None:  # the first sample: each stage starts at its input
+            x, z = sigma[0], []
+            d = [x]
+            for lam, mu in gains:
+                x, z0, z1 = first_order_step(x, 0.0, x, tau, lam, mu)
+                z += (z0, z1)
+                d.append(x)
+        else:
+            d, z = cascade_step(z, sigma[0], tau, gains)
+        w, _ = nested_law(d, alpha, beta, p)
+        u = w if t + 1e-9 * tau >= t_enable else 0.0
+        state = car_step(state, u, tau, v, l)
+        sigma = car_sigma(state, v, l, amp, wn, off, u)
+    return (*sigma, u)
+
+
 def _car3(steps):
     from . import scenario as sc
     return sc.load("car3").with_overrides(stop=steps * TAU, sets=[f"window=0:{steps * TAU}"])
@@ -128,6 +171,10 @@ def _car3(steps):
 
 def row_car3_lean(steps, build_dir):
     return lambda: car3_lean(steps)
+
+
+def row_car3_pure(steps, build_dir):
+    return lambda: car3_pure(steps)
 
 
 def row_car3_in_process(steps, build_dir):
@@ -164,13 +211,18 @@ def floor_row(backend):
 #: row name -> (description, factory(steps, build_dir) -> a callable that runs ``steps``)
 ROWS = {
     "car3-lean": ("car3 in plain floats (the lean baseline)", row_car3_lean),
+    "car3-pure": ("car3 as calls of the public pure functions", row_car3_pure),
     "car3-in-process": ("car3 in process (hosm_core.closed_loop)", row_car3_in_process),
     "car3-fmu-python": ("car3 through the pythonfmu FMUs (hosm.master)", car3_fmu_row("python")),
     "floor-python": ("two trivial pythonfmu FMUs y = u (the floor)", floor_row("python")),
 }
 
+#: the issue's goals (issue 10): ratio -> at most
+GOALS = {"car3-in-process/car3-lean": 1.5, "car3-fmu-python/floor-python": 1.5}
+
 #: the ratios the bench reports: (row, against)
-RATIOS = (("car3-in-process", "car3-lean"), ("car3-fmu-python", "floor-python"))
+RATIOS = (("car3-in-process", "car3-lean"), ("car3-pure", "car3-lean"),
+          ("car3-in-process", "car3-pure"), ("car3-fmu-python", "floor-python"))
 
 
 # --- the native rows (``--backend native``: the C FMUs of <build-dir>/native, hosm.backends) ---
@@ -183,6 +235,7 @@ ROWS.update(NATIVE_ROWS)
 RATIOS += (("car3-fmu-native", "floor-native"), ("car3-fmu-native", "car3-fmu-python"))
 #: the issue's goals for the native FMUs: ratio -> at most
 NATIVE_GOALS = {"car3-fmu-native/floor-native": 1.3, "car3-fmu-native/car3-fmu-python": 0.5}
+GOALS.update(NATIVE_GOALS)
 
 
 def rows_for(backend="python"):
@@ -195,10 +248,10 @@ def rows_for(backend="python"):
 
 
 def goal_lines(ratios):
-    """One line per goal of :data:`NATIVE_GOALS` among ``ratios``: met or not."""
+    """One line per goal of :data:`GOALS` among ``ratios``: met or not."""
     return [f"goal {key:<37} {ratios[key]:>6.2f} <= {limit:g}: "
             f"{'met' if ratios[key] <= limit else 'NOT met'}"
-            for key, limit in NATIVE_GOALS.items() if key in ratios]
+            for key, limit in GOALS.items() if key in ratios]
 
 
 def core_update_us(r, n=20_000, repeats=3):
@@ -218,18 +271,19 @@ def core_update_us(r, n=20_000, repeats=3):
     return res
 
 
-def measure(steps=20_000, build_dir=None, repeats=3, rows=None):
+def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
     """{row name: us per step} for the rows named (default: all of :data:`ROWS`)."""
     from .build import ensure_fmus
     ensure_fmus(build_dir, quiet=True)
-    out = {}
-    for name in rows or ROWS:
-        fn = ROWS[name][1](steps, build_dir)
-        out[name] = _best(fn, repeats) / steps * 1e6
-    return out
+    runs = {name: ROWS[name][1](steps, build_dir) for name in rows or ROWS}
+    best = dict.fromkeys(runs, math.inf)
+    for _ in range(repeats):  # the rows take turns: a passing load touches all alike
+        for name, fn in runs.items():
+            best[name] = min(best[name], _best(fn, 1))
+    return {name: value / steps * 1e6 for name, value in best.items()}
 
 
-def main(steps=20_000, build_dir=None, quiet=False, repeats=3, json_path=None, core=True,
+def main(steps=20_000, build_dir=None, quiet=False, repeats=5, json_path=None, core=True,
          backend="python"):
     us = measure(steps, build_dir, repeats, rows=rows_for(backend))
     print(f"hosm bench: {steps} communication steps of tau = {TAU:g} s, best of {repeats}")

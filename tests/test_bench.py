@@ -30,3 +30,10 @@ def test_json_rows(tmp_path, monkeypatch):
     assert doc["rows"] == [{"name": "car3-lean", "us_per_step": 2.0},
                            {"name": "car3-in-process", "us_per_step": 3.0}]
     assert np.isclose(doc["ratios"]["car3-in-process/car3-lean"], 1.5)
+
+
+def test_car3_pure_functions_equal_the_lean_loop_bit_for_bit():
+    """The bare loop of the public pure functions (the row car3-pure) computes the same
+    doubles as car3-lean: 2000 steps of tau = 1e-3, past t_enable."""
+    assert bench.car3_pure(2000) == bench.car3_lean(2000)
+    assert bench.car3_pure(2000)[-1] != 0.0
