@@ -558,6 +558,10 @@ class CoreSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         slots = self._set_real
         try:
+            if len(vrs) == 1:  # the coupling's usual call: no zip, no loop
+                where, name = slots[vrs[0]]
+                where[name] = values[0]
+                return
             for vr, value in zip(vrs, values):
                 where, name = slots[vr]
                 where[name] = value
@@ -590,6 +594,8 @@ class CoreSlave(Fmi2Slave):
         out = self._out
         names = self._get_real
         try:
+            if len(vrs) == 1:  # the coupling's usual call: no comprehension
+                return [out[names[vrs[0]]]]
             return [out[names[vr]] for vr in vrs]
         except KeyError:
             return self._get_values("fmi2GetReal", "Real", vrs, None)
