@@ -117,6 +117,23 @@ def test_defaults_and_start_values(model):
         assert var(s, name).start == expected[name]
 
 
+
+@pytest.mark.parametrize("model", MODELS)
+def test_pythonfmu_getters_and_setters_reach_the_same_values(model):
+    # the adapter keeps its values in dicts, not attributes; pythonfmu's ScalarVariable
+    # getter/setter must read and write those same values
+    params, input_name, signal = CASES[model]
+    s = make(model, **params)
+    s.exit_initialization_mode()
+    step(s, 0.0, TAU, **{input_name: signal(0.0)})
+    for v in s.vars.values():
+        getter = {Real: s.get_real, Integer: s.get_integer, Boolean: s.get_boolean}[type(v)]
+        assert [v.getter()] == getter([v.value_reference]), v.name
+    v = var(s, input_name)
+    v.setter(0.25)
+    assert s.get_real([v.value_reference]) == [0.25]
+    assert all(v.setter is None for v in s.vars.values() if v.causality == Fmi2Causality.output)
+
 def test_model_options_and_class_attributes():
     s = slave_class("HosmController")(instance_name="x", resources=str(FMU_SRC))
     xml = s.to_xml()
