@@ -18,12 +18,14 @@ Rows (the table :data:`ROWS`, row name -> function; add a row by adding an entry
 
 Then the controller-plus-differentiator update alone (hosm_core), for r = 2..5.
 
-Each row: ``steps`` communication steps of tau = 1e-3 s (car3 from the scenario's initial
-state, Gauss-Seidel, controller first, nothing recorded but the last row), best of
-``repeats``. The rows take turns (repeat 1 of every row, then repeat 2, ...), so a load that
-comes and goes touches every row alike. A benchmark, not a test: machines are noisy, so
-compare the ratios of one run.
-``--json FILE`` writes ``{"rows": [{"name", "us_per_step"}, ...], ...}``.
+Each row runs ``steps`` and ``steps // 10`` communication steps of tau = 1e-3 s (car3 from
+the scenario's initial state, Gauss-Seidel, controller first, nothing recorded but the last
+row); the cost per step is the difference of the two times over the difference of the
+steps, and what a run costs once (model descriptions, instantiation, the FMUs' imports) is
+reported beside it as ``setup`` (:func:`measure`). Best of ``repeats``; the rows take turns
+(repeat 1 of every row, then repeat 2, ...), so a load that comes and goes touches every row
+alike. A benchmark, not a test: machines are noisy, so compare the ratios of one run.
+``--json FILE`` writes ``{"rows": [{"name", "us_per_step", "setup_ms"}, ...], ...}``.
 """
 import json
 import math
@@ -272,24 +274,41 @@ def core_update_us(r, n=20_000, repeats=3):
 
 
 def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
-    """{row name: us per step} for the rows named (default: all of :data:`ROWS`)."""
+    """{row name: (us per step, setup ms)} for the rows named (default: all of :data:`ROWS`).
+
+    Each row runs twice, ``steps`` and ``steps // 10`` communication steps: the cost per
+    step is the difference of the two times over the difference of the steps, so what a run
+    costs once (reading the model descriptions, instantiating the FMUs and importing their
+    bundled Python, allocating the record) is not spread over its steps; that once-per-run
+    cost is reported beside it (the short run's time less its steps). Best of ``repeats``,
+    the rows taking turns."""
     from .build import ensure_fmus
     ensure_fmus(build_dir, quiet=True)
-    runs = {name: ROWS[name][1](steps, build_dir) for name in rows or ROWS}
-    best = dict.fromkeys(runs, math.inf)
+    short = max(1, steps // 10)
+    runs = {name: (ROWS[name][1](steps, build_dir), ROWS[name][1](short, build_dir))
+            for name in rows or ROWS}
+    best = {name: [math.inf, math.inf] for name in runs}
     for _ in range(repeats):  # the rows take turns: a passing load touches all alike
-        for name, fn in runs.items():
-            best[name] = min(best[name], _best(fn, 1))
-    return {name: value / steps * 1e6 for name, value in best.items()}
+        for name, fns in runs.items():
+            for k, fn in enumerate(fns):
+                best[name][k] = min(best[name][k], _best(fn, 1))
+    out = {}
+    for name, (long_run, short_run) in best.items():
+        per_step = (long_run - short_run) / (steps - short)
+        out[name] = (per_step * 1e6, (short_run - short * per_step) * 1e3)
+    return out
 
 
 def main(steps=20_000, build_dir=None, quiet=False, repeats=5, json_path=None, core=True,
          backend="python"):
-    us = measure(steps, build_dir, repeats, rows=rows_for(backend))
-    print(f"hosm bench: {steps} communication steps of tau = {TAU:g} s, best of {repeats}")
-    print(f"{'row':<18} {'description':<48} {'us/step':>9}")
-    for name, value in us.items():
-        print(f"{name:<18} {ROWS[name][0]:<48} {value:>9.2f}")
+    measured = measure(steps, build_dir, repeats, rows=rows_for(backend))
+    us = {name: value[0] for name, value in measured.items()}
+    print(f"hosm bench: tau = {TAU:g} s; us per step from runs of {steps} and "
+          f"{max(1, steps // 10)} steps (their difference), best of {repeats}; setup: "
+          "the rest of the short run")
+    print(f"{'row':<18} {'description':<48} {'us/step':>9} {'setup ms':>9}")
+    for name, (value, setup) in measured.items():
+        print(f"{name:<18} {ROWS[name][0]:<48} {value:>9.2f} {setup:>9.1f}")
     ratios = {f"{a}/{b}": us[a] / us[b] for a, b in RATIOS if a in us and b in us}
     for key, value in ratios.items():
         print(f"ratio {key:<36} {value:>6.2f}")
@@ -304,7 +323,8 @@ def main(steps=20_000, build_dir=None, quiet=False, repeats=5, json_path=None, c
             print(f"{'r = ' + str(r):<46} {u['arbitrary-order']:>9.2f} {u['cascade']:>8.2f}")
     if json_path:
         doc = {"steps": steps, "tau": TAU, "repeats": repeats,
-               "rows": [{"name": k, "us_per_step": v} for k, v in us.items()],
+               "rows": [{"name": k, "us_per_step": v, "setup_ms": m}
+                        for k, (v, m) in measured.items()],
                "ratios": ratios}
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(doc, indent=2) + "\n")

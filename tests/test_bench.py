@@ -22,13 +22,13 @@ def test_car3_lean_equals_the_in_process_loop_bit_for_bit():
 
 
 def test_json_rows(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench, "measure", lambda *a, **k: {"car3-lean": 2.0,
-                                                           "car3-in-process": 3.0})
+    monkeypatch.setattr(bench, "measure", lambda *a, **k: {"car3-lean": (2.0, 0.0),
+                                                           "car3-in-process": (3.0, 1.5)})
     path = tmp_path / "b.json"
     bench.main(steps=10, json_path=path, core=False)
     doc = json.loads(path.read_text())
-    assert doc["rows"] == [{"name": "car3-lean", "us_per_step": 2.0},
-                           {"name": "car3-in-process", "us_per_step": 3.0}]
+    assert doc["rows"] == [{"name": "car3-lean", "us_per_step": 2.0, "setup_ms": 0.0},
+                           {"name": "car3-in-process", "us_per_step": 3.0, "setup_ms": 1.5}]
     assert np.isclose(doc["ratios"]["car3-in-process/car3-lean"], 1.5)
 
 
@@ -37,3 +37,19 @@ def test_car3_pure_functions_equal_the_lean_loop_bit_for_bit():
     doubles as car3-lean: 2000 steps of tau = 1e-3, past t_enable."""
     assert bench.car3_pure(2000) == bench.car3_lean(2000)
     assert bench.car3_pure(2000)[-1] != 0.0
+
+
+def test_measure_separates_the_cost_per_step_from_the_setup(monkeypatch):
+    """A row that sleeps 20 ms once and 50 us per step: measure() gives 50 us per step and
+    20 ms of setup (to the sleep's resolution), not (20 ms + n 50 us) / n."""
+    import time
+
+    def factory(steps, build_dir):
+        def run():
+            time.sleep(0.02 + steps * 50e-6)
+        return run
+    monkeypatch.setitem(bench.ROWS, "sleepy", ("test row", factory))
+    monkeypatch.setattr("hosm.build.ensure_fmus", lambda *a, **k: None)
+    (us, setup_ms), = bench.measure(steps=1000, repeats=2, rows=["sleepy"]).values()
+    assert abs(us - 50.0) < 5.0
+    assert abs(setup_ms - 20.0) < 3.0
