@@ -29,11 +29,12 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(HOSM) bench --backend native --json out/bench.json
-	$(PY) -m benchmarks.soak
+	$(PY) -m benchmarks.soak --fmu-steps 1e7
 	$(PY) -m benchmarks.soak --backend native --in-process-steps 0 --fmu-steps 1e7
 	$(PY) -m benchmarks.native_memory
 	$(PY) -m benchmarks.libcosim_speed
 	$(PY) -m benchmarks.fmu_calls
+	$(PY) -m benchmarks.fmu_core_share
 	$(PY) -m benchmarks.sweep_workers
 
 clean:
