@@ -11,9 +11,7 @@ the scenario's initial state, nothing recorded but the last row):
 
 - ``car3-fmu-python``: car3 through the real FMUs;
 - ``car3-fmu-stubbed``: the same co-simulation through the FMUs whose components do nothing;
-- ``floor-python``: two TrivialFloor FMUs (y = u), measured beside each of the two above
-  (pythonfmu imports an FMU's script by its module name, so the real and the stubbed FMUs,
-  two builds of the same models, run in separate processes; the two take turns, twice);
+- ``floor-python``: two TrivialFloor FMUs (y = u);
 - ``cores-in-process``: the two components' ``do_step`` alone, called in process on car3's
   own input sequence (no coupling, no FMI).
 
@@ -22,7 +20,6 @@ car3-fmu-python - floor-python is the components' own Python, which the last row
 outside the FMUs. A benchmark, not a test: compare the rows of one run.
 """
 import argparse
-import json
 import math
 import os
 import shutil
@@ -131,50 +128,28 @@ def measure(rows, steps, repeats):
     return {k: (a - b) / (steps - short) * 1e6 for k, (a, b) in best.items()}
 
 
-def _child(kind, build, floor, steps, repeats):
-    """One process's rows (pythonfmu imports an FMU's script by its module name, so two
-    builds of one model in one process would both run the first one's Python: the real and
-    the stubbed FMUs are measured in separate processes, each beside the floor)."""
-    fmus = {m: str(Path(build) / f"{m}.fmu") for m in ("HosmController", "KinematicCar")}
-    rows = {f"car3-fmu-{kind}": _fmu_row(fmus), f"floor-python ({kind} run)": _floor_row(floor)}
-    if kind == "python":
-        rows["cores-in-process"] = _cores_row
-    print(json.dumps(measure(rows, steps, repeats)))
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--build-dir", default="build")
-    ap.add_argument("--child", nargs=2, metavar=("KIND", "BUILD"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     real = ensure_fmus(args.build_dir, quiet=True)
-    if args.child:
-        _child(args.child[0], args.child[1], real["TrivialFloor"], args.steps, args.repeats)
-        return 0
-    us = {}
     with tempfile.TemporaryDirectory(prefix="hosm-stub-") as tmp:
         stub = build_stubbed(tmp)
-        for _ in range(2):  # the two processes take turns, twice
-            for kind, build in (("python", Path(real["HosmController"]).parent),
-                                ("stubbed", stub)):
-                out = subprocess.run(
-                    [sys.executable, "-m", "benchmarks.fmu_core_share", "--steps",
-                     str(args.steps), "--repeats", str(args.repeats), "--build-dir",
-                     args.build_dir, "--child", kind, str(build)],
-                    check=True, capture_output=True, text=True).stdout
-                for k, v in json.loads(out.splitlines()[-1]).items():
-                    us[k] = min(us.get(k, math.inf), v)
+        stubbed = {m: str(stub / f"{m}.fmu") for m in ("HosmController", "KinematicCar")}
+        rows = {"car3-fmu-python": _fmu_row(real), "car3-fmu-stubbed": _fmu_row(stubbed),
+                "floor-python": _floor_row(real["TrivialFloor"]),
+                "cores-in-process": _cores_row}
+        us = measure(rows, args.steps, args.repeats)
     print(f"fmu_core_share: tau = {TAU:g} s, us per step from runs of {args.steps} and "
-          f"{max(1, args.steps // 10)} steps, best of {args.repeats} in each of 2 turns")
+          f"{max(1, args.steps // 10)} steps, best of {args.repeats}")
     for k, v in us.items():
-        print(f"{k:<30} {v:8.2f}")
-    print(f"gap car3-fmu-python - floor                   "
-          f"{us['car3-fmu-python'] - us['floor-python (python run)']:6.2f} us")
-    print(f"gap car3-fmu-stubbed - floor (the adapter)    "
-          f"{us['car3-fmu-stubbed'] - us['floor-python (stubbed run)']:6.2f} us")
-    print(f"the two cores alone, in process               {us['cores-in-process']:6.2f} us")
+        print(f"{k:<20} {v:8.2f}")
+    floor = us["floor-python"]
+    print(f"gap car3-fmu-python - floor-python           {us['car3-fmu-python'] - floor:6.2f} us")
+    print(f"gap car3-fmu-stubbed - floor (the adapter)   {us['car3-fmu-stubbed'] - floor:6.2f} us")
+    print(f"the two cores alone, in process              {us['cores-in-process']:6.2f} us")
     return 0
 
 

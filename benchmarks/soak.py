@@ -95,7 +95,8 @@ def main(argv=None):
               f"({r['result_bytes'] / 2**20:.2f} MiB, bounded by --rows); "
               f"sup|sigma^(j)| over [{r['window'][0]:g}, {r['window'][1]:g}] = "
               + ", ".join(f"{v:.3g}" for v in r["sups"])
-              + f"; convergence time {r['t_conv']}", flush=True)
+              + "; convergence time " + ("never" if r["t_conv"] is None
+                                         else f"{r['t_conv']:.6g} s"), flush=True)
     return 0 if ok else 1
 
 

@@ -4,8 +4,10 @@ Every FMU script (``fmu_src/<Model>/<script>.py``) runs this file with :func:`ru
 and calls :func:`load`, which returns the FMU's own copy of the shared adapter
 (``hosm_fmu_adapter.py``). The file is run, never imported: an import would be cached by
 module name, so two FMUs in one process would share the first one's copy. For the same reason
-the adapter is loaded under a module name made from its path (each FMU's ``resources/`` holds
-its own copy; in the source tree all scripts share ``fmu_src/hosm_fmu_adapter.py``).
+the adapter is loaded under a private module name: inside an FMU one made from the contents of
+the FMU's ``resources/`` (two builds of one model in one process each run their own code);
+in the source tree, where all scripts share ``fmu_src/hosm_fmu_adapter.py``, one made from its
+path.
 
 pythonfmu 0.7.0's findClass re-executes the script at every fmi2Instantiate, with separate
 locals, and then Py_DECREFs the script module's ``__dict__``, which it only borrowed. Unless
@@ -23,7 +25,7 @@ ADAPTER = "hosm_fmu_adapter.py"
 
 
 def find(script_file, name):
-    """``name`` next to the script (inside an FMU) or one folder up (the source tree)."""
+    """``name`` next to ``script_file`` (inside an FMU) or one folder up (the source tree)."""
     here = Path(script_file).resolve().parent
     for folder in (here, here.parent):
         if (folder / name).is_file():
@@ -31,16 +33,59 @@ def find(script_file, name):
     raise FileNotFoundError(f"{name}: expected next to {here} or in {here.parent}")
 
 
+def running_folder(script_globals):
+    """The folder of the FMU whose script is running.
+
+    pythonfmu 0.7.0 instantiates an FMU by putting its resources folder first on
+    ``sys.path`` and running the script there in the namespace of the module first imported
+    under the script's name, so ``__file__`` is that first FMU's, which may be another build
+    of the same model. The resources folder says which FMU it is: ``sys.path[0]`` when it
+    holds a ``slavemodule.txt`` naming this module, else the script's own folder (the
+    source tree, pythonfmu's builder)."""
+    first = Path(sys.path[0]) if sys.path else None
+    if first is not None:
+        try:
+            if (first / "slavemodule.txt").read_text().strip() == script_globals["__name__"]:
+                return first.resolve()
+        except OSError:
+            pass
+    return Path(script_globals["__file__"]).resolve().parent
+
+
+def content_key(folder):
+    """A digest of the Python and table files under an FMU's resources ``folder``: two
+    extractions of one build share it, two different builds do not."""
+    digest = hashlib.sha1()
+    for path in sorted(folder.rglob("*")):
+        if path.suffix in (".py", ".csv", ".txt") and "__pycache__" not in path.parts \
+                and path.is_file():
+            digest.update(path.relative_to(folder).as_posix().encode("utf-8") + b"\0")
+            digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
 def load(script_globals, script_locals):
-    """Keep the script's namespace alive and return the adapter that sits next to it (found
-    at the first call; later calls, from pythonfmu's re-executions, return the same one)."""
+    """Keep the script's namespace alive and return the adapter of the FMU being
+    instantiated (:func:`running_folder`).
+
+    Inside an FMU the adapter is loaded under a name made from the contents of the FMU's
+    resources (:func:`content_key`), so that every extraction of one build shares one copy
+    of the adapter and its bundled ``hosm_core``, and another build of the same model, in
+    the same process, runs its own code, not the first one's. In the source tree the name
+    is made from the adapter's path."""
     builtins.__dict__.setdefault("_pythonfmu_module_keepalive", []).append(script_globals)
     if script_locals is not script_globals:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(script_globals))
-    if "_hosm_fmu_adapter" in script_globals:
-        return script_globals["_hosm_fmu_adapter"]
-    path = find(script_globals["__file__"], ADAPTER)
-    name = "_hosm_fmu_adapter_" + hashlib.sha1(str(path).encode("utf-8")).hexdigest()[:12]
+    folder = running_folder(script_globals)
+    known = script_globals.setdefault("_hosm_fmu_adapters", {})  # folder -> adapter
+    if str(folder) in known:
+        return known[str(folder)]
+    path = find(folder / "script.py", ADAPTER)
+    if path.parent == folder and (folder / "slavemodule.txt").is_file():  # inside an FMU
+        key = content_key(folder)
+    else:
+        key = hashlib.sha1(str(path).encode("utf-8")).hexdigest()[:12]
+    name = "_hosm_fmu_adapter_" + key
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
@@ -50,5 +95,5 @@ def load(script_globals, script_locals):
         except BaseException:
             del sys.modules[name]
             raise
-    script_globals["_hosm_fmu_adapter"] = sys.modules[name]
+    known[str(folder)] = sys.modules[name]
     return sys.modules[name]

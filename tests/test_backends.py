@@ -48,7 +48,7 @@ def test_bench_json_and_goals(tmp_path, monkeypatch, capsys):
 
     def measure(steps, build_dir, repeats, rows=None):
         seen["rows"] = rows
-        return {k: us[k] for k in rows if k in us}
+        return {k: (us[k], 30.0) for k in rows if k in us}
 
     monkeypatch.setattr(bench, "measure", measure)
     path = tmp_path / "b.json"
@@ -56,7 +56,7 @@ def test_bench_json_and_goals(tmp_path, monkeypatch, capsys):
     assert seen["rows"] == bench.rows_for("native")
     doc = json.loads(path.read_text())
     assert {r["name"] for r in doc["rows"]} == ISSUE_ROWS
-    assert all(set(r) == {"name", "us_per_step"} for r in doc["rows"])
+    assert all(set(r) == {"name", "us_per_step", "setup_ms"} for r in doc["rows"])
     printed = capsys.readouterr().out
     assert "goal car3-fmu-native/floor-native" in printed and "1.14 <= 1.3: met" in printed
     assert "goal car3-fmu-native/car3-fmu-python" in printed and "0.27 <= 0.5: met" in printed
@@ -68,7 +68,7 @@ def test_bench_native_writes_every_row(tmp_path, fmu_dir):
     the lean baseline) in one run; speed itself is the benchmark's, not asserted here."""
     path = tmp_path / "bench.json"
     p = subprocess.run([sys.executable, "-m", "hosm.cli", "--build-dir", str(fmu_dir), "-q",
-                        "bench", "--backend", "native", "--steps", "300", "--json", str(path)],
+                        "bench", "--backend", "native", "--steps", "3000", "--json", str(path)],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     rows = {r["name"]: r["us_per_step"] for r in json.loads(Path(path).read_text())["rows"]}

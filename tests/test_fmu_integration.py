@@ -423,3 +423,28 @@ def test_runs_from_another_directory_without_the_repository(fmus, tmp_path):
     assert out["host"] is False and out["bundles"]
     want = [row["sigma"] for row in reference("IntegratorChain", params, input_name, values)]
     assert np.max(np.abs(np.array(out["sigma"]) - want)) <= 1e-12
+
+
+def test_two_builds_of_one_model_in_one_process_each_run_their_own_code(fmus, tmp_path):
+    """pythonfmu runs every HosmController script in the namespace of the module first
+    imported under that name, with that first FMU's ``__file__``. A second build whose
+    controller does nothing (its ``do_step`` returns the start outputs, u = 0) must still give
+    u = 0 after the real one ran in this process, and the real one u = -alpha after it."""
+    src = tmp_path / "src"
+    for pkg in (build.CORE, build.FMU_SRC, build.ROOT / "hosm"):
+        shutil.copytree(pkg, src / pkg.name, ignore=shutil.ignore_patterns("__pycache__"))
+    with open(src / "hosm_core" / "components.py", "a", encoding="utf-8") as f:
+        f.write("\n\nControllerCore.do_step = lambda self, t, tau, inputs: self._out\n")
+    code = ("from hosm.build import build_fmus; build_fmus(%r, names=['HosmController'], "
+            "quiet=True, native=False)" % str(tmp_path / "b"))
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path,
+                   env=dict(os.environ, PYTHONPATH=str(src)))
+    variant = tmp_path / "b" / "HosmController.fmu"
+
+    def last_u(path):
+        res = simulate_fmu(str(path), stop_time=0.01, step_size=H, output=["u"],
+                           start_values={"sigma": 1.0, "t_enable": 0.0, "alpha": 2.0})
+        return float(res["u"][-1])
+
+    assert [last_u(p) for p in (fmus["HosmController"], variant, fmus["HosmController"],
+                                variant)] == [-2.0, 0.0, -2.0, 0.0]
