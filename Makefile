@@ -35,6 +35,8 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.libcosim_speed
 	$(PY) -m benchmarks.fmu_calls
 	$(PY) -m benchmarks.fmu_core_share
+	$(PY) -m benchmarks.core_ablation
+	$(PY) -m benchmarks.against_tree .
 	$(PY) -m benchmarks.sweep_workers
 
 clean:
