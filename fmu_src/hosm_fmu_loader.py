@@ -39,17 +39,20 @@ def running_folder(script_globals):
     pythonfmu 0.7.0 instantiates an FMU by putting its resources folder first on
     ``sys.path`` and running the script there in the namespace of the module first imported
     under the script's name, so ``__file__`` is that first FMU's, which may be another build
-    of the same model. The resources folder says which FMU it is: ``sys.path[0]`` when it
-    holds a ``slavemodule.txt`` naming this module, else the script's own folder (the
-    source tree, pythonfmu's builder)."""
-    first = Path(sys.path[0]) if sys.path else None
-    if first is not None:
+    of the same model, and may be gone (fmpy removes an extraction after its run). Inside an
+    FMU (``__file__`` in a folder with a ``slavemodule.txt``, or in one that is gone) the
+    resources folder says which FMU it is: ``sys.path[0]`` when it holds a
+    ``slavemodule.txt`` naming this module. Otherwise (the source tree, pythonfmu's builder)
+    the script's own folder."""
+    own = Path(script_globals["__file__"]).resolve().parent
+    if sys.path and (not own.is_dir() or (own / "slavemodule.txt").is_file()):
+        first = Path(sys.path[0])
         try:
             if (first / "slavemodule.txt").read_text().strip() == script_globals["__name__"]:
                 return first.resolve()
         except OSError:
             pass
-    return Path(script_globals["__file__"]).resolve().parent
+    return own
 
 
 def content_key(folder):
