@@ -19,6 +19,7 @@ What is left when all are replaced is the components' own part: the boundary che
 thin wrappers, the output dicts. A benchmark, not a test: compare the rows of one run.
 """
 import argparse
+import contextlib
 import math
 import sys
 import time
@@ -43,8 +44,9 @@ VARIANTS = {
 VARIANTS["all four"] = sum(VARIANTS.values(), ())
 
 
-def inputs(steps):
-    """car3's own sigma and u sequences over ``steps`` steps."""
+def car3_inputs(steps):
+    """car3's own sigma and u sequences over ``steps`` steps from the scenario's initial
+    state."""
     ctrl, car = sc.load("car3").components().values()
     sigmas, controls = [], []
     out = car.outputs()
@@ -57,7 +59,8 @@ def inputs(steps):
 
 
 def time_components(sigmas, controls):
-    """Seconds of the controller's and the car's do_step over the sequences."""
+    """Seconds of the controller's and the car's do_step (fresh car3 components) over the
+    sequences."""
     ctrl, car = sc.load("car3").components().values()
     ci, ki = {"sigma": 0.0}, {"u": 0.0}
     t0 = time.perf_counter()
@@ -76,11 +79,13 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--repeats", type=int, default=7)
     args = ap.parse_args(argv)
-    sigmas, controls = inputs(args.steps)
+    sigmas, controls = car3_inputs(args.steps)
     best = {v: [math.inf, math.inf] for v in VARIANTS}
     for _ in range(args.repeats):
         for name, patches in VARIANTS.items():
-            with _patched(patches):
+            with contextlib.ExitStack() as stack:
+                for target, attribute, replacement in patches:
+                    stack.enter_context(mock.patch.object(target, attribute, replacement))
                 c, k = time_components(sigmas, controls)
             best[name] = [min(best[name][0], c), min(best[name][1], k)]
     us = {v: (c / args.steps * 1e6, k / args.steps * 1e6) for v, (c, k) in best.items()}
@@ -91,21 +96,6 @@ def main(argv=None):
     for v, (c, k) in us.items():
         print(f"{v:<12} {c:>10.2f} {k:>8.2f} {full_c + full_k - c - k:>8.2f}")
     return 0
-
-
-class _patched:
-    """Apply (target, attribute, replacement) patches for a with-block."""
-
-    def __init__(self, patches):
-        self.patchers = [mock.patch.object(t, a, r) for t, a, r in patches]
-
-    def __enter__(self):
-        for p in self.patchers:
-            p.start()
-
-    def __exit__(self, *exc):
-        for p in reversed(self.patchers):
-            p.stop()
 
 
 if __name__ == "__main__":

@@ -20,20 +20,19 @@ car3-fmu-python - floor-python is the components' own Python, which the last row
 outside the FMUs. A benchmark, not a test: compare the rows of one run.
 """
 import argparse
-import math
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from hosm import bench
 from hosm import scenario as sc
 from hosm.build import CORE, FMU_SRC, ROOT, ensure_fmus
-from hosm.master import cosimulate
 
-TAU = 1e-3
+from .core_ablation import TAU, car3_inputs, time_components
+
 
 #: appended to the copied hosm_core/components.py: the components keep their variables and
 #: their outputs' start values, and a step computes nothing
@@ -66,66 +65,20 @@ def build_stubbed(dest):
     return build
 
 
-def _car3(steps):
-    return sc.load("car3").with_overrides(stop=steps * TAU, sets=[f"window=0:{steps * TAU}"])
-
-
-def _fmu_row(fmus):
-    def factory(steps):
-        s = _car3(steps)
-        paths = {"controller": fmus["HosmController"], "plant": fmus["KinematicCar"]}
-        return lambda: cosimulate(paths, s.connections, s.tau, s.stop,
-                                  start_values=s.parameters, order=s.order,
-                                  record=s.record, record_every=steps)
+def stubbed_row(stub_dir):
+    """The bench factory of car3 through the stubbed FMUs in ``stub_dir`` (not
+    :func:`hosm.bench.car3_fmu_row`: its check that the FMUs match the sources would
+    rebuild them)."""
+    def factory(steps, build_dir):
+        s = bench._car3(steps)
+        return lambda: sc.run_fmus(s, stub_dir, record_every=steps)
     return factory
 
 
-def _floor_row(floor):
-    def factory(steps):
-        conns = [("a", "y", "b", "u"), ("b", "y", "a", "u")]
-        return lambda: cosimulate({"a": floor, "b": floor}, conns, TAU, steps * TAU,
-                                  record=[("a", "y")], record_every=steps)
-    return factory
-
-
-def _cores_row(steps):
-    """The two components' do_step on the input sequence car3 gives them."""
-    s = _car3(steps)
-    comps = s.components()
-    ctrl, car = comps["controller"], comps["plant"]
-    sigmas, controls = [], []
-    out = car.outputs()
-    for i in range(steps):
-        sigmas.append(out["sigma"])
-        u = ctrl.do_step(i * TAU, TAU, {"sigma": out["sigma"]})["u"]
-        controls.append(u)
-        out = car.do_step(i * TAU, TAU, {"u": u})
-
-    def run():
-        c, k = _car3(steps).components().values()
-        ci, ki = {"sigma": 0.0}, {"u": 0.0}
-        for i in range(steps):
-            t = i * TAU
-            ci["sigma"] = sigmas[i]
-            c.do_step(t, TAU, ci)
-            ki["u"] = controls[i]
-            k.do_step(t, TAU, ki)
-    return run
-
-
-def measure(rows, steps, repeats):
-    """{row: us per step}: runs of ``steps`` and ``steps // 10``, their difference, best of
-    ``repeats``, the rows taking turns."""
-    short = max(1, steps // 10)
-    runs = {k: (f(steps), f(short)) for k, f in rows.items()}
-    best = {k: [math.inf, math.inf] for k in runs}
-    for _ in range(repeats):
-        for k, fns in runs.items():
-            for j, fn in enumerate(fns):
-                t0 = time.perf_counter()
-                fn()
-                best[k][j] = min(best[k][j], time.perf_counter() - t0)
-    return {k: (a - b) / (steps - short) * 1e6 for k, (a, b) in best.items()}
+def cores_row(steps, build_dir):
+    """The bench factory of the two components' do_step alone on car3's own inputs."""
+    sigmas, controls = car3_inputs(steps)
+    return lambda: time_components(sigmas, controls)
 
 
 def main(argv=None):
@@ -134,14 +87,14 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--build-dir", default="build")
     args = ap.parse_args(argv)
-    real = ensure_fmus(args.build_dir, quiet=True)
+    ensure_fmus(args.build_dir, quiet=True)
     with tempfile.TemporaryDirectory(prefix="hosm-stub-") as tmp:
-        stub = build_stubbed(tmp)
-        stubbed = {m: str(stub / f"{m}.fmu") for m in ("HosmController", "KinematicCar")}
-        rows = {"car3-fmu-python": _fmu_row(real), "car3-fmu-stubbed": _fmu_row(stubbed),
-                "floor-python": _floor_row(real["TrivialFloor"]),
-                "cores-in-process": _cores_row}
-        us = measure(rows, args.steps, args.repeats)
+        rows = {"car3-fmu-python": bench.car3_fmu_row("python"),
+                "car3-fmu-stubbed": stubbed_row(build_stubbed(tmp)),
+                "floor-python": bench.floor_row("python"),
+                "cores-in-process": cores_row}
+        us = {k: v for k, (v, _) in
+              bench.measure_rows(rows, args.steps, args.build_dir, args.repeats).items()}
     print(f"fmu_core_share: tau = {TAU:g} s, us per step from runs of {args.steps} and "
           f"{max(1, args.steps // 10)} steps, best of {args.repeats}")
     for k, v in us.items():

@@ -24,9 +24,9 @@ from pathlib import Path
 ADAPTER = "hosm_fmu_adapter.py"
 
 
-def find(script_file, name):
-    """``name`` next to ``script_file`` (inside an FMU) or one folder up (the source tree)."""
-    here = Path(script_file).resolve().parent
+def find(here, name):
+    """``name`` in the script's folder ``here`` (inside an FMU) or one folder up (the
+    source tree)."""
     for folder in (here, here.parent):
         if (folder / name).is_file():
             return folder / name
@@ -83,7 +83,7 @@ def load(script_globals, script_locals):
     known = script_globals.setdefault("_hosm_fmu_adapters", {})  # folder -> adapter
     if str(folder) in known:
         return known[str(folder)]
-    path = find(folder / "script.py", ADAPTER)
+    path = find(folder, ADAPTER)
     if path.parent == folder and (folder / "slavemodule.txt").is_file():  # inside an FMU
         key = content_key(folder)
     else:

@@ -273,8 +273,9 @@ def core_update_us(r, n=20_000, repeats=3):
     return res
 
 
-def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
-    """{row name: (us per step, setup ms)} for the rows named (default: all of :data:`ROWS`).
+def measure_rows(factories, steps, build_dir=None, repeats=5):
+    """{row name: (us per step, setup ms)} of ``factories`` (name -> factory(steps,
+    build_dir) -> a callable that runs ``steps``).
 
     Each row runs twice, ``steps`` and ``steps // 10`` communication steps: the cost per
     step is the difference of the two times over the difference of the steps, so what a run
@@ -282,11 +283,9 @@ def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
     bundled Python, allocating the record) is not spread over its steps; that once-per-run
     cost is reported beside it (the short run's time less its steps). Best of ``repeats``,
     the rows taking turns."""
-    from .build import ensure_fmus
-    ensure_fmus(build_dir, quiet=True)
     short = max(1, steps // 10)
-    runs = {name: (ROWS[name][1](steps, build_dir), ROWS[name][1](short, build_dir))
-            for name in rows or ROWS}
+    runs = {name: (factory(steps, build_dir), factory(short, build_dir))
+            for name, factory in factories.items()}
     best = {name: [math.inf, math.inf] for name in runs}
     for _ in range(repeats):  # the rows take turns: a passing load touches all alike
         for name, fns in runs.items():
@@ -297,6 +296,15 @@ def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
         per_step = (long_run - short_run) / (steps - short)
         out[name] = (per_step * 1e6, (short_run - short * per_step) * 1e3)
     return out
+
+
+def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
+    """:func:`measure_rows` of the rows of :data:`ROWS` named (default: all), after
+    building any FMU that is missing or stale."""
+    from .build import ensure_fmus
+    ensure_fmus(build_dir, quiet=True)
+    return measure_rows({name: ROWS[name][1] for name in rows or ROWS}, steps, build_dir,
+                        repeats)
 
 
 def main(steps=20_000, build_dir=None, quiet=False, repeats=5, json_path=None, core=True,
