@@ -17,7 +17,8 @@ of 2 000 steps of tau = 1e-3, best of 5, the rows taking turns; car3 from the sc
 initial state, nothing recorded but the last row), through the API that both old and new
 trees have (``hosm.scenario.load/run_fmus``, ``hosm.master.cosimulate``,
 ``hosm_core.closed_loop.simulate``), with the tree's FMUs in ``TREE/build``. Prints one JSON
-line of us per step.
+line of us per step. The timing loop is written here rather than taken from
+:func:`hosm.bench.measure_rows`: ``hosm`` is the other tree's, which may not have it.
 """
 import json
 import math
