@@ -31,7 +31,7 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "_examples", "README-draft.md", "**/GALLERY_HEADER.rst",
+exclude_patterns = ["_build", "_examples", "**/GALLERY_HEADER.rst",
                     "gallery/*.py", "gallery/*.ipynb", "gallery/*.md5", "gallery/*.codeobj.json",
                     "gallery/*.zip"]
 #: no request leaves the machine when a page is opened: no web fonts, no MathJax

@@ -1,6 +1,6 @@
 """Every command and Python snippet of the documentation runs (integration).
 
-The pages of ``docs/`` (the site's hand-written pages and ``docs/README-draft.md``) hold fenced
+The pages of ``docs/`` (the site's hand-written pages) and ``README.md`` hold fenced
 blocks: ``sh`` blocks are commands, run in order in one bash shell each with ``set -e``;
 ``console`` blocks are a command after ``$ `` and its output, which must be printed exactly;
 ``python`` blocks run as scripts. Each runs in a scratch folder in which ``build`` is the
@@ -34,7 +34,7 @@ _FENCE = re.compile(r"(?P<note><!--\s*illustrative:(?P<why>.*?)-->\s*\n)?"
 def blocks():
     """(page, line, language, code, illustrative reason or None) of every fenced block."""
     out = []
-    for path in sorted(DOCS.rglob("*.md")):
+    for path in [REPO / "README.md", *sorted(DOCS.rglob("*.md"))]:
         text = path.read_text(encoding="utf-8")
         for m in _FENCE.finditer(text):
             indent = len(m["indent"])
