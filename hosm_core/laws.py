@@ -36,7 +36,7 @@ LAW_NAMES = {NESTED: "nested", QUASI_CONTINUOUS: "quasi-continuous"}
 #: alpha = 300 beta_6 (suggested 1.2e5 for |d| <= 1; 32/32 starts at 8e4 and 1.2e5,
 #: 4e4 diverges); geometric beta (equal ratios) never converged at r = 7.
 #: r = 8 is an unverified placeholder: no tested gain converged at a usable alpha (use the
-#: quasi-continuous law there). README, "Gains for r >= 5".
+#: quasi-continuous law there). docs/design/accuracy.md, "Gains for r >= 5".
 NESTED_BETA = {
     1: (),
     2: (1.0,),

@@ -133,7 +133,7 @@ def test_nested_default_converges_r7(disturbance):
 def test_nested_default_r8_does_not_converge():
     """Nested law, r = 8, the placeholder beta, alpha = SUGGESTED_ALPHA (3000), d = cos t,
     x0 = (1, 0, ..., 0), tau = 2e-3, horizon 150 s: records that it does NOT converge
-    (README, "Gains for r >= 5": no tested nested r = 8 gain converged at a usable alpha;
+    (docs/design/accuracy.md, "Gains for r >= 5": no tested nested r = 8 gain converged at a usable alpha;
     use the quasi-continuous law). A default that converges makes this fail, so that the
     defaults and the docs get updated."""
     r = 8

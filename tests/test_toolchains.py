@@ -1,4 +1,4 @@
-"""The project's FMUs in tools we did not write (hosm.toolchains.compare; README, "Independent masters and tool chains").
+"""The project's FMUs in tools we did not write (hosm.toolchains.compare; docs/guides/toolchains.md).
 
 1. car3 and chain4 under libcosim (libcosimpy) and Ecos (ecospy) against hosm.master, all in
    Jacobi order: max |sigma difference| over the run <= 1e-9. Every difference that is not

@@ -140,10 +140,10 @@ REPO = __import__("pathlib").Path(__file__).resolve().parent.parent
 
 
 def test_the_margin_is_stated_once_in_the_same_words():
-    """hosm tune prints MEASURED_MARGIN; the README and the controller's README quote it."""
+    """hosm tune prints MEASURED_MARGIN; the tuning guide and the controller's README quote it."""
     text = tuning.MEASURED_MARGIN
     assert text in tuning.format_suggestion(tuning.for_plant("car3"))
-    for doc in ("README.md", "fmu_src/HosmController/README.md"):
+    for doc in ("docs/guides/tuning.md", "fmu_src/HosmController/README.md"):
         assert text in (REPO / doc).read_text(), doc
 
 

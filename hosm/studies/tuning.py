@@ -39,7 +39,7 @@ MARGIN_RATIOS = (0.5, 0.65, 0.75, 0.85, 1.0, 1.5, 2.0, 3.0, 4.0, 8.0, 16.0)
 
 #: What the margin sweep of car3-output measures (:func:`margin_summary` of
 #: ``margin_sweep("car3")``, the scenario's tau = 1e-3, window [25, 30], Euler); quoted by
-#: ``hosm tune``, the README and ``fmu_src/HosmController/README.md``, and re-measured by
+#: ``hosm tune``, docs/guides/tuning.md and ``fmu_src/HosmController/README.md``, and re-measured by
 #: ``tests/test_tuning.py``.
 MEASURED_MARGIN = ("L / L_rule 0.5 to 0.85: lost; 1: at the edge (more than 10x the best "
                    "sup |sigma|); 1.5 to 8: within 2x of the best (best at 2); 16: coarser "
