@@ -11,6 +11,7 @@ and runs through the FMUs only: it has no in-process twin.
 """
 import copy
 import math
+import sys
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -537,10 +538,12 @@ def sigma_convergence_time(result, scenario, threshold=None):
     scenario : Scenario
         The scenario it ran.
     threshold : float, optional
-        The band (default: 10 times the window's sup of sigma).
+        The band (default: 10 times the window's sup of sigma; when sigma is exactly 0 over
+        the window, the smallest normal double, so that the time is the one after which
+        sigma stays exactly 0).
     """
     m = _monitored(result, scenario)
     name = scenario.metrics[0]
     if threshold is None:
-        threshold = 10.0 * m.sup(name)
+        threshold = 10.0 * m.sup(name) or sys.float_info.min
     return m.convergence_time(name, threshold)

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from hosm import scenario as sc
 from hosm.studies import linear_plant as study
 from hosm.toolchains.compare import cross_check_reference
 from hosm_core import linear
@@ -246,3 +247,15 @@ def test_linear3_accuracy_scales_like_tau_to_the_r_minus_j():
     sups, slopes = study.linear3_sups()
     assert all(abs(slope - (3 - j)) <= 0.5 for j, slope in enumerate(slopes)), slopes
     assert sups[-1, 0] < 1e-5 and sups[-1, 1] < 1e-3 and sups[-1, 2] < 0.1, sups[-1]
+
+
+def test_a_plant_at_rest_converges_at_time_zero():
+    """linear3 with no reference and no disturbance from x(0) = 0: sigma is exactly 0 at every
+    step, so the default band (10x the window's sup, here 0) falls back to the smallest
+    normal double and the convergence time is 0, not an error about threshold = 0."""
+    s = sc.load("linear3").with_overrides(stop=2.0, sets=[
+        "plant.ref_amplitude_1=0", "plant.d_amplitude_1=0", "window=1:2"])
+    mon = sc.monitor(s)
+    sc.run_in_process(s, monitor=mon)
+    assert sc.accuracy(mon, s)[0] == 0.0
+    assert sc.sigma_convergence_time(mon, s) == 0.0

@@ -68,7 +68,8 @@ def model_page(name, folder):
     fmus = [f"`build/{name}.fmu` (pythonfmu, FMI 2.0 co-simulation)"]
     if m.native:
         fmus.append(f"`build/native/{name}.fmu` (native C, FMI 2.0 co-simulation, with "
-                    "`sources/` for other platforms)")
+                    "binaries for linux64, aarch64-linux, win64 and darwin64, and `sources/` for "
+                    f"other platforms); `build/native/fmi3/{name}.fmu` (FMI 3.0)")
     component = (f"{{py:class}}`hosm_core.components.{m.component}`" if m.component
                  else "none (pythonfmu directly)")
     lines = [f"(model-{name})=", f"# {title}", "", f"*{m.description}.*", "",
