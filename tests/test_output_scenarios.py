@@ -91,17 +91,18 @@ def test_chain4_output_at_1e_2():
 
 @pytest.mark.integration
 def test_chain4_output_at_1e_4():
-    # implicit, eq. (4), order 3, L = 95.31, [10, 12]: measured 9.41e-11, 2.71e-8, 1.38e-5,
-    # 2.02e-2 (exact 2.74e-12, 1.99e-9, 3.39e-6, 1.12e-2; the paper 1.5e-12, 1.1e-9, 2.4e-6,
+    # implicit, eq. (4), order 3, L = 95.31, [10, 12]: measured 8.35e-11, 2.27e-8, 1.24e-5,
+    # 1.96e-2 since the power functions replaced pow (9.41e-11, 2.71e-8, 1.38e-5, 2.02e-2
+    # before; this loop is sensitive to the last bits) (exact 2.74e-12, 1.99e-9, 3.39e-6, 1.12e-2; the paper 1.5e-12, 1.1e-9, 2.4e-6,
     # 0.01), converged by t = 10 (3.0e-11 to 9.4e-11 on each 2-s window of [10, 20]; with
     # L = 95.3137 the transient differs and [10, 12] gives 1.21e-10, 2.91e-8, 1.66e-5, 2.24e-2)
     ours, exact, paper = row("chain4-output", 1e-4)
-    # sigma missed: 63 x the paper, 34 x exact (the exact loop is itself at 1.8 x the paper,
+    # sigma missed: 56 x the paper, 30 x exact (63 x and 34 x before the power functions) (the exact loop is itself at 1.8 x the paper,
     # so 0.1 x is out of reach for it too): as at 1e-2, the sigma'' estimate's error (1.9e-6)
     # divided by tau in eq. (4) (up to 0.04) exceeds sigma''' (0.011 in the exact loop)
     assert ours[0] <= 1.6e-10
-    assert ours[1] <= 20 * exact[1]                 # missed, 13.6 x exact
-    assert ours[2] <= 6.5 * exact[2]                # missed, 4.1 x exact
+    assert ours[1] <= 20 * exact[1]                 # missed, 11.4 x exact (13.6 before)
+    assert ours[2] <= 6.5 * exact[2]                # missed, 3.7 x exact (4.1 before)
     assert ours[3] <= 2.6 * exact[3]                # missed, 1.8 x exact
 
 
