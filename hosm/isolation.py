@@ -14,7 +14,8 @@ caller turns into a failed row or one :class:`ChildFailed` exception.
 - :func:`call` is :func:`run_function` that returns the value, re-raises the function's own
   exception, and raises :class:`ChildFailed` for a crash or a timeout.
 
-The child sees the caller's ``sys.path`` (``PYTHONPATH``), so it imports the same modules,
+The child sees the caller's ``sys.path`` (``PYTHONPATH``) less the FMUs' ``resources/``
+folders pythonfmu leaves there (:func:`importable_path`), so it imports the same modules,
 and dies with its parent (``PR_SET_PDEATHSIG`` on Linux): a killed caller (a Dask worker)
 leaves no orphan behind. One child per call, never reused: an FMU's process-wide state
 (pythonfmu's script namespace, its interpreter guard) never leaks from one call to the next.
@@ -27,6 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -118,9 +120,43 @@ class Outcome:
         return " / ".join(out[-lines:])
 
 
+def _is_fmu_resources(entry):
+    """Whether ``entry`` of ``sys.path`` is a pythonfmu FMU's extracted ``resources/``
+    (it holds ``slavemodule.txt``)."""
+    try:
+        return (Path(entry) / "slavemodule.txt").is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def importable_path():
+    """``sys.path`` without the FMUs' ``resources/`` folders: the path a child process gets.
+
+    pythonfmu puts each FMU's ``resources/`` first on the host's ``sys.path`` when it
+    instantiates the FMU, and leaves it there. Each holds a bundled ``hosm_core`` and its own
+    model folder, so a child started with that path would import the first FMU's copy (one
+    model only) in place of the installed package. The host itself is not affected: it
+    imported ``hosm_core`` before any FMU.
+    """
+    return [p for p in sys.path if p and not _is_fmu_resources(p)]
+
+
+@contextmanager
+def clean_sys_path():
+    """Within the block, ``sys.path`` is :func:`importable_path` (for code that starts
+    processes from ``sys.path`` itself, as multiprocessing's spawn does for Dask's workers);
+    restored after."""
+    saved = list(sys.path)
+    sys.path[:] = importable_path()
+    try:
+        yield
+    finally:
+        sys.path[:] = saved
+
+
 def _environment(env):
     env = dict(os.environ if env is None else env)
-    path = [p for p in sys.path if p]
+    path = importable_path()
     if env.get("PYTHONPATH"):
         path.append(env["PYTHONPATH"])
     env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(path))

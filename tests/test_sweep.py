@@ -231,3 +231,23 @@ def test_native_fmi3_sweep_equals_the_python_one(client, build_dir, reference, t
                              quiet=True, backend="native", fmi=3)
     assert (build_dir / "native" / "fmi3" / "IntegratorChain.fmu").is_file()
     assert [same(r) for r in report.ordered()] == [same(r) for r in reference.ordered()]
+
+
+def test_children_and_workers_import_the_installed_hosm_core_not_an_fmus(build_dir, tmp_path,
+                                                                          monkeypatch):
+    """pythonfmu leaves each instantiated FMU's resources/ first on the host's sys.path, and
+    each holds a bundled hosm_core with its own model folder only. A sweep point's child and
+    a new LocalCluster's workers (spawned with the host's sys.path) must still import the
+    installed hosm_core and see every model (a KinematicCar extraction left first on the path
+    gave the children one model, KinematicCar, and failed every chain4 point)."""
+    from fmpy import extract
+
+    from hosm import isolation
+    from hosm_core import interface
+    resources = Path(extract(str(build_dir / "KinematicCar.fmu"), unzipdir=tmp_path / "car"))
+    monkeypatch.syspath_prepend(str(resources / "resources"))
+    models = interface.model_names()
+    assert len(models) > 1
+    assert isolation.call("hosm_core.interface:model_names", cwd=tmp_path) == models
+    with sweep.connect(workers=1) as c:
+        assert tuple(c.submit(interface.model_names, pure=False).result()) == models

@@ -73,7 +73,7 @@ def model_page(name, folder):
     component = (f"{{py:class}}`hosm_core.components.{m.component}`" if m.component
                  else "none (pythonfmu directly)")
     lines = [f"(model-{name})=", f"# {title}", "", f"*{m.description}.*", "",
-             "| at a glance | |", "|---|---|",
+             f"| at a glance | {name} |", "|---|---|",
              f"| FMUs | {'; '.join(fmus)} |",
              f"| equations | {component} |",
              f"| source folder | `fmu_src/{name}/`: `model.toml`, `interface.csv`, "

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from hosm_core.errors import HosmError
 
+from ..isolation import clean_sys_path
 from .plan import (CONTROLLER_MODEL, RESULTS, Plan, SchedulerError, SweepError,
                    _check_point, _text)
 from .results import ResultsFile
@@ -172,10 +173,13 @@ def connect(scheduler=None, workers=None, timeout=10.0, quiet=True):
         raise SweepError(f"--workers {n}: expected at least 1")
     # the scheduler serves HTTP (health, metrics) even without a dashboard: on an ephemeral
     # port of 127.0.0.1, so that sweeps side by side do not fight over 8787
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                           scheduler_kwargs={"dashboard": False},
-                           silence_logs=logging.ERROR if quiet else logging.WARNING)
+    # the workers are spawned with this process's sys.path: not the FMUs' resources/ that
+    # pythonfmu left on it (their bundled hosm_core would shadow the installed one)
+    with clean_sys_path():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                               scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.ERROR if quiet else logging.WARNING)
     try:
         client = Client(cluster)
         try:

@@ -137,9 +137,11 @@ def _import_optional(module, package, extra=""):
 
 
 def _sys_path():
-    """The existing directories of ``sys.path``, as a ``PYTHONPATH`` value."""
+    """The existing directories of ``sys.path`` (less the FMUs' ``resources/``,
+    :func:`hosm.isolation.importable_path`), as a ``PYTHONPATH`` value."""
+    from hosm.isolation import importable_path
     return os.pathsep.join(dict.fromkeys(
-        str(Path(p).resolve()) for p in sys.path if p and Path(p).is_dir()))
+        str(Path(p).resolve()) for p in importable_path() if Path(p).is_dir()))
 
 
 def _steps(tau, stop):
