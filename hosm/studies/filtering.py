@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hosm.studies import pyplot, save_figure
 from hosm_core.filtering import make_differentiator
 from hosm_core.noise import TelegraphNoise, UniformNoise, square_wave
 
@@ -284,9 +285,7 @@ def format_closed_loop(table):
 # --- figures ---------------------------------------------------------------------------------
 
 def figure_noise(table, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     noises = list(dict.fromkeys(k[0] for k in table))
     fig, axes = plt.subplots(1, len(noises), figsize=(4.2 * len(noises), 4), squeeze=False)
     for ax, noise in zip(axes[0], noises):
@@ -305,14 +304,12 @@ def figure_noise(table, path):
     axes[0][0].legend(fontsize=7)
     fig.suptitle(f"f = sin t + noise, n = {ORDER}, L = {LIPSCHITZ:g}, tau = {TAU:g}",
                  fontsize=10)
-    return _save(fig, path, plt)
+    return save_figure(fig, path)
 
 
 def figure_square_trace(path, tau=TAU, horizon=HORIZON, disc=1, every=50):
     """The z_1 and z_2 errors on the square wave over the whole run, n_f = 0..3."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
     for nf in FILTERING_ORDERS:
         t, y = signal_run("square", nf, disc, tau, horizon)
@@ -330,15 +327,7 @@ def figure_square_trace(path, tau=TAU, horizon=HORIZON, disc=1, every=50):
     axes[0].legend(fontsize=8, ncol=2)
     axes[0].set_title(f"f = sin t + square wave 0.1 at 1 kHz, n = {ORDER}, L = {LIPSCHITZ:g}, "
                       f"tau = {tau:g}, {DISC_NAMES[disc]}", fontsize=9)
-    return _save(fig, path, plt)
-
-
-def _save(fig, path, plt):
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def main(argv=None):

@@ -20,8 +20,8 @@ tau = 5e-3). ``conv`` is the sweep's test ``|sigma| < 1e-2`` from before the win
 """
 import argparse
 import sys
-from pathlib import Path
 
+from hosm.studies import pyplot, save_figure
 from hosm_core.metrics import loglog_slope
 
 EPS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
@@ -59,9 +59,7 @@ def format_noise(rows, s):
 
 
 def figure(rows, s, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     eps = [e for e, _ in rows]
     r = len(s.metrics)
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -74,11 +72,7 @@ def figure(rows, s, path):
     ax.set_title(f"{s.name}, tau = {s.tau:g}; dotted: eps^((r-j)/r)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def main(argv=None):

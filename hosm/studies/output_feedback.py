@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hosm.studies import pyplot, save_figure
 from hosm import scenario as sc
 from hosm.report import exact_variant
 from hosm_core.closed_loop import simulate
@@ -239,9 +240,7 @@ JUMPS = {"car3-output": 2 * 23.3 * 20.0, "chain4-output": 2 * 1.0 * 40.0}
 def figure_chain4(path, gains=(95.31, 190.6, 300.0, 1000.0, 3000.0, 1e4, 1e5)):
     """sup |sigma| / exact on the scenario's window and the later one, against L, for eq. (4)
     with the change of the sigma'' estimate and eq. (3) with the sigma''' estimate."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, tau in zip(axes, TAUS["chain4-output"]):
         stop, wins = windows_of("chain4-output", tau)
@@ -268,15 +267,13 @@ def figure_chain4(path, gains=(95.31, 190.6, 300.0, 1000.0, 3000.0, 1e4, 1e5)):
         ax.set_title(f"chain4-output, tau = {tau:g}", fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7)
-    return _save(fig, path, plt)
+    return save_figure(fig, path)
 
 
 def figure_car3(path, tau=1e-3, span=(27.0, 27.05)):
     """sigma'' and its estimates (order 2 Euler, order 2 implicit, order 3 implicit) over a
     short span of the window, each in its own loop, with the control's switches."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for ax, (label, settings) in zip(axes, [CAR3_VARIANTS[0], CAR3_VARIANTS[1],
                                             CAR3_VARIANTS[4]]):
@@ -296,15 +293,7 @@ def figure_car3(path, tau=1e-3, span=(27.0, 27.05)):
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("t (s)")
-    return _save(fig, path, plt)
-
-
-def _save(fig, path, plt):
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 def main(argv=None):
