@@ -68,7 +68,7 @@ class Result(NamedTuple):
 
 def compile_master(out_dir):
     """Compile ``cmaster.c`` into ``out_dir``; return the executable's path."""
-    from hosm.build.native import fmi_headers_dir
+    from hosm.builder.native import fmi_headers_dir
     exe = Path(out_dir) / "cmaster"
     cmd = [CC, *CFLAGS, "-I", str(fmi_headers_dir()), "-o", str(exe), str(SOURCE), "-ldl",
            "-lm"]

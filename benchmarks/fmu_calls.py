@@ -20,7 +20,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from hosm_core.components import COMPONENTS
 
-from hosm import build
+from hosm import builder
 
 TAU = 1e-3
 
@@ -112,7 +112,7 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--dest", default=None, help="build folder (default: <repo>/build)")
     args = parser.parse_args(argv)
-    fmus = build.ensure(args.dest)
+    fmus = builder.ensure(args.dest)
     rows = []
     for label, (model, params, input_name, signal) in CASES.items():
         us = fmu_us_per_step(fmus[model], params, input_name, signal, args.steps, args.repeats)

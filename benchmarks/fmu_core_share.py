@@ -29,8 +29,8 @@ from pathlib import Path
 
 from hosm import bench
 from hosm import scenario as sc
-from hosm import build as hosm_build
-from hosm.build import CORE, FMU_SRC, ROOT
+from hosm import builder as hosm_build
+from hosm.builder import CORE, FMU_SRC, ROOT
 
 from .core_ablation import TAU, car3_inputs, time_components
 
@@ -58,8 +58,8 @@ def build_stubbed(dest):
     with open(src / "hosm_core" / "components.py", "a", encoding="utf-8") as f:
         f.write(STUB)
     build = Path(dest) / "build"
-    code = ("from hosm import build; "
-            f"build.build({str(build)!r}, names=['HosmController', 'KinematicCar'], "
+    code = ("from hosm import builder; "
+            f"builder.build({str(build)!r}, names=['HosmController', 'KinematicCar'], "
             "backends=('python',), quiet=True)")
     env = dict(os.environ, PYTHONPATH=str(src))
     subprocess.run([sys.executable, "-c", code], check=True, env=env, cwd=dest)

@@ -20,8 +20,8 @@ from hosm_core.errors import HosmError
 def bench(points=8, tau=2e-3, workers=(1, 2), build_dir=None, quiet=True):
     """Run the sweep once per worker count; return [(workers, startup s, sweep s, rows)]."""
     from hosm import sweep
-    from hosm import build
-    build.ensure(build_dir)
+    from hosm import builder
+    builder.ensure(build_dir)
     p = sweep.plan("chain4", grid=[f"tau={tau!r}"], samples=points,
                    perturb=["plant.x0_0=0.5:1.5"])
     out = []

@@ -2,8 +2,8 @@
 ``reproduce``, ``bench`` and ``sweep`` (``--backend``, ``--fmi``):
 
 - ``python`` (the default, the design's reference): the pythonfmu FMUs in ``<build-dir>/``,
-  built by :mod:`hosm.build.pythonfmu`; FMI 2.0 only;
-- ``native``: the C source-code FMUs, built by :mod:`hosm.build.native`: FMI 2.0 in
+  built by :mod:`hosm.builder.pythonfmu`; FMI 2.0 only;
+- ``native``: the C source-code FMUs, built by :mod:`hosm.builder.native`: FMI 2.0 in
   ``<build-dir>/native/``, FMI 3.0 in ``<build-dir>/native/fmi3/``.
 
 All have the same model names, variables and value references, so a scenario runs on any
@@ -48,7 +48,7 @@ def fmu_dir(build_dir=None, backend=DEFAULT, fmi=2):
     """The folder of ``backend``'s FMUs of FMI version ``fmi``: ``build_dir`` (python),
     ``build_dir/native`` or ``build_dir/native/fmi3``.
 
-    ``build_dir`` as :func:`hosm.build.resolve_dest` reads it (None: the default build
+    ``build_dir`` as :func:`hosm.builder.resolve_dest` reads it (None: the default build
     folder; relative: to the checkout, or to the current directory when installed).
 
     Parameters
@@ -60,13 +60,13 @@ def fmu_dir(build_dir=None, backend=DEFAULT, fmi=2):
     fmi : int
         2 or 3 (3: native only).
     """
-    from . import build
-    return build.fmu_dir(build_dir, check(backend, fmi), fmi)
+    from . import builder
+    return builder.fmu_dir(build_dir, check(backend, fmi), fmi)
 
 
 def ensure(build_dir=None, backend=DEFAULT, names=None, quiet=True, fmi=2):
     """The FMUs of ``backend`` and FMI version ``fmi``, building those that are missing or
-    stale (:func:`hosm.build.ensure`).
+    stale (:func:`hosm.builder.ensure`).
 
     Parameters
     ----------
@@ -86,8 +86,8 @@ def ensure(build_dir=None, backend=DEFAULT, names=None, quiet=True, fmi=2):
     dict
         model name -> Path of the .fmu file (in :func:`fmu_dir`).
     """
-    from . import build
-    return build.ensure(build_dir, check(backend, fmi), names=names, quiet=quiet, fmi=fmi)
+    from . import builder
+    return builder.ensure(build_dir, check(backend, fmi), names=names, quiet=quiet, fmi=fmi)
 
 
 def resolve(args):

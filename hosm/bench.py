@@ -395,8 +395,8 @@ def measure_rows(factories, steps, build_dir=None, repeats=5):
 def measure(steps=20_000, build_dir=None, repeats=5, rows=None):
     """:func:`measure_rows` of the rows of :data:`ROWS` named (default: all), after
     building any FMU that is missing or stale."""
-    from . import build
-    build.ensure(build_dir)
+    from . import builder
+    builder.ensure(build_dir)
     return measure_rows({name: ROWS[name][1] for name in rows or ROWS}, steps, build_dir,
                         repeats)
 

@@ -95,10 +95,10 @@ def _simulate(s, args, desc=None):
 
 
 def cmd_build(args):
-    from . import build
+    from . import builder
     from .toolchains.compare import build_extras
-    backends = args.backend or tuple(build.BACKENDS)
-    built = build.build(args.build_dir, names=args.models or None, backends=backends,
+    backends = args.backend or tuple(builder.BACKENDS)
+    built = builder.build(args.build_dir, names=args.models or None, backends=backends,
                         force=args.force, quiet=args.quiet, platforms=args.platforms)
     for backend, paths in built.items():
         for name, p in paths.items():

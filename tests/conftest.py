@@ -9,7 +9,7 @@ forgetting the marker.
 """
 import pytest
 
-from hosm import build
+from hosm import builder
 
 
 def pytest_collection_modifyitems(config, items):
@@ -23,17 +23,17 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     """A folder holding freshly built FMUs of both backends (every model folder), built by
-    :func:`hosm.build.build`; the native ones with this machine's binary only (the quick
+    :func:`hosm.builder.build`; the native ones with this machine's binary only (the quick
     build: the tests that run them here need no other)."""
     d = tmp_path_factory.mktemp("fmus")
-    build.build(d, quiet=True, platforms="host")
+    builder.build(d, quiet=True, platforms="host")
     return d
 
 
 @pytest.fixture(scope="session")
 def all_platforms_dir(tmp_path_factory):
     """A folder holding the native FMUs as ``hosm build`` makes them by default: a binary
-    for every platform of :data:`hosm.build.platforms.PLATFORMS` (built once per session)."""
+    for every platform of :data:`hosm.builder.platforms.PLATFORMS` (built once per session)."""
     d = tmp_path_factory.mktemp("fmus_all")
-    build.build(d, quiet=True, backends=("native",), platforms="all")
-    return d / build.NATIVE_SUBDIR
+    builder.build(d, quiet=True, backends=("native",), platforms="all")
+    return d / builder.NATIVE_SUBDIR

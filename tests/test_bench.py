@@ -53,7 +53,7 @@ def test_measure_separates_the_cost_per_step_from_the_setup(monkeypatch):
             time.sleep(0.02 + steps * 50e-6)
         return run
     monkeypatch.setitem(bench.ROWS, "sleepy", ("test row", factory))
-    monkeypatch.setattr("hosm.build.ensure", lambda *a, **k: None)
+    monkeypatch.setattr("hosm.builder.ensure", lambda *a, **k: None)
     (us, setup_ms), = bench.measure(steps=1000, repeats=2, rows=["sleepy"]).values()
     assert abs(us - 50.0) < 5.0
     assert abs(setup_ms - 20.0) < 3.0

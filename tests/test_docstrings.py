@@ -122,6 +122,6 @@ def test_the_check_itself():
     assert check("bare", bare, None) == "bare: no docstring"
 
 
-@pytest.mark.parametrize("module", ["hosm_core.laws", "hosm.master", "hosm.build"])
+@pytest.mark.parametrize("module", ["hosm_core.laws", "hosm.master", "hosm.builder"])
 def test_the_reference_covers_the_modules_users_script_against(module):
     assert module in API_MODULES

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import test_fmu_integration as fmi
-from hosm import build
+from hosm import builder
 from hosm.studies import filtering as study
 from hosm_core.components import DifferentiatorCore
 
@@ -47,7 +47,7 @@ def fmu_rows(path, params, values):
 
 @pytest.fixture(scope="module")
 def paths(fmu_dir):
-    py = build.ensure(fmu_dir, names=[MODEL])[MODEL]
+    py = builder.ensure(fmu_dir, names=[MODEL])[MODEL]
     return {"python": py, "native": fmu_dir / "native" / f"{MODEL}.fmu"}
 
 

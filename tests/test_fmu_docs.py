@@ -1,5 +1,5 @@
 """Each FMU documents itself: ``documentation/index.html`` (FMI 2.0 section 2.3), rendered
-from the model's README by :mod:`hosm.build.fmu_docs`, in both backends; the page is part of
+from the model's README by :mod:`hosm.builder.fmu_docs`, in both backends; the page is part of
 the GUID digest; the FMUs still validate."""
 import html
 import zipfile
@@ -7,7 +7,7 @@ import zipfile
 import pytest
 
 from hosm import models
-from hosm.build import fmu_docs, native, pythonfmu
+from hosm.builder import fmu_docs, native, pythonfmu
 from hosm_core import interface
 
 MODELS = models.names()

@@ -25,12 +25,12 @@ from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 import hosm_core
-from hosm import build, models
+from hosm import builder, models
 from hosm_core.components import COMPONENTS
 
 pytestmark = pytest.mark.integration
 
-REPO = build.REPO
+REPO = builder.REPO
 H = 2.0 ** -7
 FATAL = 4
 ERROR = 3
@@ -41,7 +41,7 @@ from fmu_cases import ADAPTER_MODELS as MODELS, CASES  # noqa: E402  (shared wit
 @pytest.fixture(scope="session")
 def fmus(fmu_dir):
     """model name -> path, from the session's build (tests/conftest.py)."""
-    return build.ensure(fmu_dir)
+    return builder.ensure(fmu_dir)
 
 
 class Log:
@@ -146,20 +146,20 @@ def test_build_produces_valid_up_to_date_fmus(fmus):
         assert validate_fmu(str(path)) == [], name
         md = read_model_description(str(path))
         assert md.coSimulation.canGetAndSetFMUstate
-        assert md.guid == build.pythonfmu.guid(name)
+        assert md.guid == builder.pythonfmu.guid(name)
         for v in md.modelVariables:
             if v.causality == "output":
                 assert v.initial == "exact" and v.start is not None, v.name
             if v.type in ("Integer", "Boolean"):
                 assert v.variability in ("fixed", "discrete"), v.name
     mtimes = {n: p.stat().st_mtime_ns for n, p in fmus.items()}
-    again = build.ensure(next(iter(fmus.values())).parent)
+    again = builder.ensure(next(iter(fmus.values())).parent)
     assert again == fmus
     assert {n: p.stat().st_mtime_ns for n, p in again.items()} == mtimes  # nothing rebuilt
 
 
 def test_build_is_reproducible(fmus, tmp_path):
-    path = build.build(tmp_path, names=["IntegratorChain"], backends=("python",), force=True,
+    path = builder.build(tmp_path, names=["IntegratorChain"], backends=("python",), force=True,
                        quiet=True)["python"]["IntegratorChain"]
     assert path.read_bytes() == fmus["IntegratorChain"].read_bytes()
     with zipfile.ZipFile(path) as z:
@@ -188,14 +188,14 @@ def test_controller_fmu_bundles_only_what_it_runs(fmus):
     for research in ("gain_search", "accuracy", "car_study", "sweep", "studies"):
         assert not any(research in n for n in resources), research
     assert "resources/fmu_src/HosmController/interface.csv" in resources
-    # the fmu_src files beside the script: exactly build.pythonfmu.bundle's list, which holds every
+    # the fmu_src files beside the script: exactly builder.pythonfmu.bundle's list, which holds every
     # module the adapter's files import from each other (the adapter and its parts, and
     # pythonfmu's workarounds)
     top = {n.split("/", 1)[1] for n in resources if n.count("/") == 1 and n.endswith(".py")}
-    listed = {rel for _, rel in build.pythonfmu.bundle("HosmController") if "/" not in rel}
+    listed = {rel for _, rel in builder.pythonfmu.bundle("HosmController") if "/" not in rel}
     assert top == listed | {"hosm_controller_fmu.py"}
     for rel in listed:
-        assert {f"{m}.py" for m in _relative_imports(build.FMU_SRC / rel)} <= listed, rel
+        assert {f"{m}.py" for m in _relative_imports(builder.FMU_SRC / rel)} <= listed, rel
     with zipfile.ZipFile(fmus["TrivialFloor"]) as z:
         floor = sorted(n for n in z.namelist() if n.startswith("resources/")
                        and not n.startswith("resources/pythonfmu/"))
@@ -205,16 +205,16 @@ def test_controller_fmu_bundles_only_what_it_runs(fmus):
 
 def test_pythonfmu_failure_raises_build_error_with_its_output(tmp_path, monkeypatch):
     src = tmp_path / "fmu_src"
-    shutil.copytree(build.FMU_SRC / "TrivialFloor", src / "Broken")
+    shutil.copytree(builder.FMU_SRC / "TrivialFloor", src / "Broken")
     for f in (src / "Broken").iterdir():
         f.write_text(f.read_text().replace("TrivialFloor", "Broken"))
     (src / "Broken" / "trivial_floor_fmu.py").write_text(
         "raise RuntimeError('this script is broken on purpose')\n")
     monkeypatch.setattr(hosm_core.interface, "tables_root", lambda: src)
-    with pytest.raises(build.BuildError, match="(?s)pythonfmu failed to build Broken.*broken on purpose"):
-        build.build(tmp_path / "out", backends=("python",), quiet=True)
-    with pytest.raises(build.BuildError, match="unknown model name"):
-        build.build(tmp_path / "out", names=["Nope"], quiet=True)
+    with pytest.raises(builder.BuildError, match="(?s)pythonfmu failed to build Broken.*broken on purpose"):
+        builder.build(tmp_path / "out", backends=("python",), quiet=True)
+    with pytest.raises(builder.BuildError, match="unknown model name"):
+        builder.build(tmp_path / "out", names=["Nope"], quiet=True)
 
 
 # --- simulate_fmu equals the core ------------------------------------------------------------
@@ -393,7 +393,7 @@ def test_many_instances_in_one_process(fmus, model):
         with slave(fmus[model], name=f"n{i}") as fmu:
             fmu.doStep(0.0, H)
         gc.collect()
-    module = sys.modules[build.pythonfmu.script_name(model)[:-3]]
+    module = sys.modules[builder.pythonfmu.script_name(model)[:-3]]
     assert sys.getrefcount(module.__dict__) >= 3
 
 
@@ -459,11 +459,11 @@ def test_two_builds_of_one_model_in_one_process_each_run_their_own_code(fmus, tm
     controller does nothing (its ``do_step`` returns the start outputs, u = 0) must still give
     u = 0 after the real one ran in this process, and the real one u = -alpha after it."""
     src = tmp_path / "src"
-    for pkg in (build.CORE, build.FMU_SRC, build.ROOT / "hosm"):
+    for pkg in (builder.CORE, builder.FMU_SRC, builder.ROOT / "hosm"):
         shutil.copytree(pkg, src / pkg.name, ignore=shutil.ignore_patterns("__pycache__"))
     with open(src / "hosm_core" / "components.py", "a", encoding="utf-8") as f:
         f.write("\n\nControllerCore.do_step = lambda self, t, tau, inputs: self._out\n")
-    code = ("from hosm import build; build.build(%r, names=['HosmController'], "
+    code = ("from hosm import builder; builder.build(%r, names=['HosmController'], "
             "backends=('python',), quiet=True)" % str(tmp_path / "b"))
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path,
                    env=dict(os.environ, PYTHONPATH=str(src)))

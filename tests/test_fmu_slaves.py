@@ -1,6 +1,6 @@
 """Fast tier: the FMU slave classes called directly, without building or loading an FMU.
 
-Each script is staged as the build stages it (:func:`hosm.build.pythonfmu.stage`), without
+Each script is staged as the build stages it (:func:`hosm.builder.pythonfmu.stage`), without
 the bundled ``hosm_core`` so that it runs on the source tree's, and imported under a private
 module name (never under its own module name, which would shadow the built FMUs' scripts in
 the integration tier, since pythonfmu imports a script by its module name once per process).
@@ -16,7 +16,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Inte
 from pythonfmu.enums import Fmi2Status
 
 import hosm_core
-from hosm.build import pythonfmu
+from hosm.builder import pythonfmu
 from hosm_core.components import COMPONENTS
 
 from fmu_cases import ADAPTER_MODELS as MODELS  # every model over the shared adapter

@@ -369,9 +369,9 @@ def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir
     256 steps of h = 2^-7 on sigma = sin 3t + 0.2 (held over each step)."""
     from fmpy import simulate_fmu
 
-    from hosm import build
+    from hosm import builder
 
-    path = build.ensure(fmu_dir)["HosmController"]
+    path = builder.ensure(fmu_dir)["HosmController"]
     h, count = 2.0**-7, 256
     params = dict(r=3, alpha=2.0, differentiator=1, discretization=2, differentiator_gain=30.0,
                   t_enable=0.05)

@@ -15,7 +15,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from hosm import build, models
+from hosm import builder, models
 from hosm_core import interface
 from hosm_core.components import COMPONENTS, CORE_CLASSES
 from hosm_core.errors import ModelError
@@ -63,7 +63,7 @@ def test_unknown_model_and_malformed_manifest_are_one_line_errors(tmp_path):
 def _copy_tree_with_a_renamed_floor(src, new):
     """The packages in ``src``, with fmu_src/TrivialFloor copied to fmu_src/<new> and the
     model renamed inside the copied folder only (file contents and names)."""
-    for pkg in (build.CORE, build.FMU_SRC, build.ROOT / "hosm"):
+    for pkg in (builder.CORE, builder.FMU_SRC, builder.ROOT / "hosm"):
         shutil.copytree(pkg, src / pkg.name, ignore=shutil.ignore_patterns("__pycache__"))
     folder = src / "fmu_src" / new
     shutil.copytree(src / "fmu_src" / "TrivialFloor", folder)

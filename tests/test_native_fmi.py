@@ -35,7 +35,7 @@ from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # 
 
 from hosm import models  # noqa: E402
 from hosm_core import interface  # noqa: E402
-from hosm.build import native  # noqa: E402
+from hosm.builder import native  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

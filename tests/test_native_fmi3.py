@@ -34,7 +34,7 @@ from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # 
                      same_bits)
 
 from hosm import models  # noqa: E402
-from hosm.build import native  # noqa: E402
+from hosm.builder import native  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

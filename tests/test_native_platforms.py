@@ -1,4 +1,4 @@
-"""The native FMUs' binaries for every platform of hosm.build.platforms, tested where they run.
+"""The native FMUs' binaries for every platform of hosm.builder.platforms, tested where they run.
 
 - Each FMU of ``hosm build`` (all platforms) has ``linux64``, ``aarch64-linux``, ``win64``
   and ``darwin64`` binaries (FMI 2.0.4 folder names), no ``.pdb`` or ``.lib``, and validates.
@@ -40,7 +40,7 @@ from test_native_fmi import FMI2_CS  # noqa: E402
 
 from hosm import models  # noqa: E402
 from hosm import scenario as sc  # noqa: E402
-from hosm.build import native, platforms  # noqa: E402
+from hosm.builder import native, platforms  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

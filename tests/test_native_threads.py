@@ -27,7 +27,7 @@ import cross  # noqa: E402
 from harness import random_config, same_bits  # noqa: E402
 
 from hosm import models  # noqa: E402
-from hosm.build import native  # noqa: E402
+from hosm.builder import native  # noqa: E402
 
 pytestmark = pytest.mark.integration
 

@@ -1,12 +1,12 @@
-"""The platform table of the native build (hosm.build.platforms), without compiling: names,
+"""The platform table of the native build (hosm.builder.platforms), without compiling: names,
 folders per FMI version, the universal Mach-O layout. (The binaries themselves:
 tests/test_native_platforms.py.)"""
 import struct
 
 import pytest
 
-from hosm.build import platforms
-from hosm.build.platforms import PlatformError
+from hosm.builder import platforms
+from hosm.builder.platforms import PlatformError
 
 
 def test_select_names_keys_folders_host_and_all():

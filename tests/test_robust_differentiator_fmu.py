@@ -10,7 +10,7 @@ from fmpy.fmi1 import FMICallException
 
 import test_fmu_integration as fmi
 import test_fmu_slaves as fast
-from hosm import build
+from hosm import builder
 from hosm_core.components import COMPONENTS, DifferentiatorCore, predict
 from hosm_core.differentiators import RobustExactDifferentiator
 
@@ -192,8 +192,8 @@ def simulate(path, params, values):
 @pytest.mark.integration
 @pytest.mark.parametrize("params", [PARAMS, CUBIC_PARAMS], ids=["taylor", "implicit"])
 def test_built_fmu_equals_the_core_and_validates(fmu_dir, params):
-    path = build.ensure(fmu_dir, names=[MODEL])[MODEL]
-    build.validate(path)
+    path = builder.ensure(fmu_dir, names=[MODEL])[MODEL]
+    builder.validate(path)
     values = [signal(k * fmi.H) for k in range(256)]
     res = simulate(path, params, values)
     expected = fmi.reference(MODEL, params, "f", values)
@@ -203,7 +203,7 @@ def test_built_fmu_equals_the_core_and_validates(fmu_dir, params):
 
 @pytest.mark.integration
 def test_built_fmu_state_and_bad_input(fmu_dir):
-    path = build.ensure(fmu_dir, names=[MODEL])[MODEL]
+    path = builder.ensure(fmu_dir, names=[MODEL])[MODEL]
     values = [signal(k * fmi.H) for k in range(80)]
     with fmi.slave(path, PARAMS) as fmu:
         fmi.run_steps(fmu, MODEL, "f", values[:40])
@@ -236,7 +236,7 @@ def test_built_fmu_state_and_bad_input(fmu_dir):
 def test_built_fmu_implicit_outputs_are_the_cubic_at_the_end_of_the_step(fmu_dir):
     # the row at t_(k+1) holds the outputs of the step from t_k: f^(i)(t_(k+1)) to round-off
     assert fmi.H == TAU
-    path = build.ensure(fmu_dir, names=[MODEL])[MODEL]
+    path = builder.ensure(fmu_dir, names=[MODEL])[MODEL]
     res = simulate(path, CUBIC_PARAMS, [cubic(0, k * fmi.H) for k in range(256)])
     assert np.array_equal(res["time"], np.arange(257) * fmi.H)
     rows = [{f"z_{i}": float(res[f"z_{i}"][k]) for i in range(8)} for k in range(257)]

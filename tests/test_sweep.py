@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from hosm import build, sweep
+from hosm import builder, sweep
 from sweep_faults import WorkerKiller
 
 pytestmark = pytest.mark.integration
@@ -28,7 +28,7 @@ SAME = ("id", "overrides", "sample", "status", "sup", "convergence_time", "conve
 @pytest.fixture(scope="module")
 def build_dir(tmp_path_factory):
     path = tmp_path_factory.mktemp("fmus")
-    build.ensure(path)
+    builder.ensure(path)
     return path
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from hosm import build, sweep
+from hosm import builder, sweep
 from sweep_faults import WorkerKiller
 
 pytestmark = pytest.mark.integration
@@ -72,7 +72,7 @@ def scheduler(tmp_path_factory):
 @pytest.fixture(scope="module")
 def build_dir(tmp_path_factory):
     path = tmp_path_factory.mktemp("fmus")
-    build.ensure(path)
+    builder.ensure(path)
     return path
 
 

@@ -38,7 +38,7 @@ if str(ROOT) not in sys.path:  # so that `pytest` works without installing the p
 
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import masters as em  # noqa: E402
-from hosm import backends, build, cli, scenario as sc  # noqa: E402
+from hosm import backends, builder, cli, scenario as sc  # noqa: E402
 from hosm.toolchains import compare as tc  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -62,7 +62,7 @@ def build_dir(tmp_path_factory):
     """The project FMUs (pythonfmu and native) and both Car3.ssp, made as `hosm build`
     makes them."""
     dest = tmp_path_factory.mktemp("toolchain_build")
-    build.build(dest, quiet=True, platforms="host")  # the tool chains run them here
+    builder.build(dest, quiet=True, platforms="host")  # the tool chains run them here
     tc.build_extras(dest)
     return dest
 

@@ -36,7 +36,7 @@ def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_pa
                    "fmu_src/HosmController/model.toml", "fmu_src/HosmController/model.c",
                    "fmu_src/TrivialFloor/trivial_floor_fmu.py",
                    "fmu_src/KinematicCar/README.md", "hosm_core/components.py",
-                   "hosm/scenarios/car3.toml", "hosm/build/pythonfmu.py"):
+                   "hosm/scenarios/car3.toml", "hosm/builder/pythonfmu.py"):
         assert needed in names, needed
 
     venv = tmp_path / "venv"

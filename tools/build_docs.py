@@ -38,8 +38,8 @@ sys.path.insert(0, str(REPO))
 API_MODULES = (
     [f"hosm_core.{m.name}" for m in pkgutil.iter_modules([str(REPO / "hosm_core")])]
     + ["hosm.master", "hosm.scenario", "hosm.system", "hosm.models", "hosm.backends",
-       "hosm.build", "hosm.build.common", "hosm.build.pythonfmu", "hosm.build.native",
-       "hosm.build.model_description", "hosm.build.fmu_docs",
+       "hosm.builder", "hosm.builder.common", "hosm.builder.pythonfmu", "hosm.builder.native",
+       "hosm.builder.model_description", "hosm.builder.fmu_docs",
        "hosm.sweep", "hosm.sweep.plan", "hosm.sweep.execute", "hosm.sweep.results",
        "hosm.sweep.analysis", "hosm.studies.tuning"])
 
@@ -47,7 +47,7 @@ API_MODULES = (
 API_SECTIONS = {"The numerical core (hosm_core)": "hosm_core.",
                 "Co-simulation: master, system, scenarios": ("hosm.master", "hosm.system",
                                                              "hosm.scenario", "hosm.backends"),
-                "Models and the build": ("hosm.models", "hosm.build"),
+                "Models and the build": ("hosm.models", "hosm.builder"),
                 "Sweeps on Dask": ("hosm.sweep",),
                 "Tuning": ("hosm.studies.tuning",)}
 
@@ -287,7 +287,7 @@ def _parse(path):
 def build(out, build_dir=None, fmus=True, quiet=False):
     """Stage, run Sphinx (``-W --keep-going``) and check the links; returns (exit status,
     seconds). ``build_dir``: where the FMUs are (built there first when ``fmus``)."""
-    from hosm import build as hosm_build
+    from hosm import builder as hosm_build
     t0 = time.monotonic()
     out = Path(out).resolve()
     fmu_folder = hosm_build.common.resolve_dest(build_dir)

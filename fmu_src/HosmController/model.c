@@ -45,7 +45,7 @@ typedef char hosm_table_order_check[(VR_beta_7 - VR_beta_1 == 6 &&
                                      VR_sigma_d7 - VR_sigma_d1 == 6 &&
                                      VR_sigma_hat_7 - VR_sigma_hat_0 == 7) ? 1 : -1];
 
-/* laws.NESTED_BETA and laws.QC_BETA, generated from hosm_core/laws.py (hosm.native_tables) */
+/* laws.NESTED_BETA and laws.QC_BETA, generated from hosm_core/laws.py (hosm.builder.native_tables) */
 #include "hosm_laws.h"
 
 static const char *const BETA_NAMES[] = {"beta_1", "beta_2", "beta_3", "beta_4", "beta_5",

@@ -2,7 +2,7 @@
    hosm_fmi3.c) and one model (model.c).
 
    The native FMUs are compiled as one translation unit, all.c (written by
-   hosm/build/native.py), one per FMI version, the model's sources the same in both:
+   hosm/builder/native.py), one per FMI version, the model's sources the same in both:
        #include "variables.h"     generated from fmu_src/<Model>/interface.csv
        #include "model.c"         the model's equations: ModelData and the model_* functions
        #include "hosm_fmi2.c"     every fmi2 function (or hosm_fmi3.c: every fmi3 function),

@@ -494,9 +494,9 @@ def write_scenario_ssp(scenario, build_dir, path=None):
 def write_car3_ssp(build_dir, scenario_name="car3"):
     """Write ``<build_dir>/Car3.ssp`` from the car3 scenario (see :func:`write_scenario_ssp`).
 
-    ``build_dir`` resolved as ``hosm build`` does (:func:`hosm.build.resolve_dest`).
+    ``build_dir`` resolved as ``hosm build`` does (:func:`hosm.builder.resolve_dest`).
     """
-    from ..build import resolve_dest
+    from ..builder import resolve_dest
     build_dir = resolve_dest(build_dir)
     s = sc.load(scenario_name)
     return write_scenario_ssp(s, build_dir, build_dir / f"{ssp_name(s.name)}.ssp")

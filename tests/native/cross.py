@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from hosm.build import native, platforms
+from hosm.builder import native, platforms
 
 HERE = Path(__file__).resolve().parent
 MASTER = HERE / "master.c"

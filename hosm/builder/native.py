@@ -12,12 +12,12 @@ For each model whose folder holds ``model.c`` (:func:`hosm.models.names` with ba
   so ``fmpy compile`` (or any tool that builds source FMUs) makes the binary for another
   platform;
 - ``binaries/<folder>/<Model>.<so|dll|dylib>`` for each platform asked for
-  (:mod:`hosm.build.platforms`: FMI 2.0's ``linux64``, ``aarch64-linux``, ``win64``, and
+  (:mod:`hosm.builder.platforms`: FMI 2.0's ``linux64``, ``aarch64-linux``, ``win64``, and
   ``darwin64`` with one universal x86_64 + arm64 file; FMI 3.0's platform tuples), compiled
-  by zig with :data:`hosm.build.platforms.CFLAGS` (only the fmiN functions are exported:
+  by zig with :data:`hosm.builder.platforms.CFLAGS` (only the fmiN functions are exported:
   ``-fvisibility=hidden`` and ``FMIN_Export``);
-- ``modelDescription.xml`` (:func:`hosm.build.model_description.fmi2_cosimulation`,
-  :func:`~hosm.build.model_description.fmi3_cosimulation`).
+- ``modelDescription.xml`` (:func:`hosm.builder.model_description.fmi2_cosimulation`,
+  :func:`~hosm.builder.model_description.fmi3_cosimulation`).
 
 One interface, two backends: ``variables.h`` (value references, types, start values) and
 the modelDescription come from the model's ``interface.csv``, the table the pythonfmu FMU
@@ -25,12 +25,12 @@ registers its variables from, in the same order, so the value references are the
 FMU's. An output's start value is the hosm_core component's output at the parameter
 defaults, as in the pythonfmu build.
 
-Reproducible (:mod:`hosm.build.common`): the GUID (FMI 3.0: the instantiation token) is a
+Reproducible (:mod:`hosm.builder.common`): the GUID (FMI 3.0: the instantiation token) is a
 digest of the FMI version, the sources, table,
 manifest, output starts, the compiler's version, flags and platform table, and this build's
 own code, and not of which platforms were asked for: a platform's binary is the same in an
 FMU built for it alone (``--platforms host``) as in one built for all. zig's output is
-deterministic (:mod:`hosm.build.platforms`), so two builds are byte-identical.
+deterministic (:mod:`hosm.builder.platforms`), so two builds are byte-identical.
 """
 import shutil
 import tempfile
@@ -40,7 +40,8 @@ from typing import NamedTuple
 
 from hosm_core import interface
 
-from .. import models, native_tables
+from .. import models
+from . import native_tables
 from . import fmu_docs, model_description, platforms as _platforms
 from .common import (model_names, FMU_SRC, BuildError, Digest, fmu_dir, folder_entries, up_to_date,
                      validate, write_zip)
@@ -49,12 +50,15 @@ SHARED = FMU_SRC / "native"
 #: the plumbing both FMI versions compile (beside the version's API file)
 SHARED_FILES = ("hosm_model.h", "hosm_pymath.c", "hosm_powers.c", "hosm_differentiator.c",
                 "hosm_cosim.c")
-GENERATOR = "hosm.native"
+GENERATOR = "hosm.builder.native"
+#: the modelDescription's generationTool: a tool name (the cross-check tree's tool folder),
+#: kept as the FMUs have always declared it
+TOOL = "hosm.native"
 
 
 class Version(NamedTuple):
     """What differs between the FMI versions of a native FMU (the binaries folders come from
-    :mod:`hosm.build.platforms`)."""
+    :mod:`hosm.builder.platforms`)."""
 
     fmi: int
     api: str          # the version's plumbing in fmu_src/native
@@ -71,7 +75,7 @@ VERSIONS = {
 }
 FMI_HEADERS = VERSIONS[2].headers
 
-#: the platforms of ``hosm build`` (``--platforms``; :func:`hosm.build.platforms.select`)
+#: the platforms of ``hosm build`` (``--platforms``; :func:`hosm.builder.platforms.select`)
 DEFAULT_PLATFORMS = "all"
 
 
@@ -279,7 +283,7 @@ def model_description_xml(model, guid_, fmi=2):
     """
     write = (model_description.fmi2_cosimulation if fmi == 2
              else model_description.fmi3_cosimulation)
-    return write(model, guid_, description(model), rows(model), GENERATOR)
+    return write(model, guid_, description(model), rows(model), TOOL)
 
 
 def platforms_in(path, model, fmi=2):
@@ -362,7 +366,7 @@ def build(build_dir=None, names=None, force=False, quiet=False, platforms=DEFAUL
     quiet : bool
         Print nothing.
     platforms : str or sequence of str
-        The platforms to carry binaries for (:func:`hosm.build.platforms.select`: ``"all"``,
+        The platforms to carry binaries for (:func:`hosm.builder.platforms.select`: ``"all"``,
         ``"host"``, platform keys or FMI 2.0 folder names). An FMU with the current GUID and
         a binary for each of them is up to date (it may have more).
     fmi : int

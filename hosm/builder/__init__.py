@@ -1,11 +1,11 @@
 """Build the project's FMUs (the ``hosm build`` command): one dispatcher over the backends.
 
-- :mod:`hosm.build.pythonfmu`: the pythonfmu FMUs, ``<build>/<Model>.fmu``;
-- :mod:`hosm.build.native`: the native (C) FMUs, ``<build>/native/<Model>.fmu`` (FMI 2.0)
+- :mod:`hosm.builder.pythonfmu`: the pythonfmu FMUs, ``<build>/<Model>.fmu``;
+- :mod:`hosm.builder.native`: the native (C) FMUs, ``<build>/native/<Model>.fmu`` (FMI 2.0)
   and ``<build>/native/fmi3/<Model>.fmu`` (FMI 3.0);
-- :mod:`hosm.build.common`: what both share (the build folder, content GUIDs, reproducible
+- :mod:`hosm.builder.common`: what both share (the build folder, content GUIDs, reproducible
   zips, validation, the up-to-date check);
-- :mod:`hosm.build.model_description`: modelDescription.xml with ElementTree.
+- :mod:`hosm.builder.model_description`: modelDescription.xml with ElementTree.
 
 Every model folder of :mod:`hosm.models` is built in every backend it has (a folder without
 ``model.c`` has no native FMU). An FMU whose GUID equals the digest of its current sources is
@@ -50,7 +50,7 @@ def build(build_dir=None, names=None, *, backends=tuple(BACKENDS), force=False, 
     quiet : bool
         Print nothing.
     platforms : str or sequence of str
-        The native FMUs' platforms (:func:`hosm.build.platforms.select`; default all of
+        The native FMUs' platforms (:func:`hosm.builder.platforms.select`; default all of
         them; ``"host"``: this machine's only, the quick build).
 
     Returns
