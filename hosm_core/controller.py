@@ -3,6 +3,10 @@
 The state is the previous sample of sigma^(r-2) (for eq. (4)) and the k integrators of the
 relative-degree augmentation. Everything numerical is delegated to the pure laws.
 
+With ``law_discretization = 1`` the law is the implicit one of :mod:`hosm_core.implicit`
+(the prediction with the nominal input gain ``input_gain``), and the state also holds the
+law's output of the previous sample (for the implicit form of eq. (4)).
+
 References
 ----------
 .. [L01] A. Levant, IEEE TAC 46(9), 2001: eq. (3) (nested law), eq. (4) (discrete
@@ -13,7 +17,7 @@ import math
 
 import numpy as np
 
-from . import laws
+from . import implicit, laws
 from .errors import ParameterError
 from .validation import as_int, as_positive, finite_measurements
 from .zoh import chain_mean, chain_step
@@ -68,10 +72,22 @@ class SlidingController:
         Over a step the law's output is held; the applied u (held by the zero-order hold of
         the co-simulation) is the mean of the integrated u over the step, which transfers to
         the plant exactly the impulse the continuous integrators would.
+    law_discretization : int or str
+        0 / "explicit": the law at the sample (eq. (3), (4), [L05]); 1 / "implicit": the law
+        solved at the predicted state (:mod:`hosm_core.implicit`).
+    input_gain : float
+        g_n > 0, the nominal |d sigma^(r) / du| of the implicit law's prediction (its sign
+        is that of alpha). Unused by the explicit law.
+    reach : sequence of float, optional
+        c_1..c_{r-1} > 0 of the implicit inner layers (default
+        :func:`hosm_core.implicit.default_reach`).
+    relaxation : float
+        kappa in (0, 1] of the implicit law (1: the predicted sliding variable lands on 0).
     """
 
     def __init__(self, r, alpha, law=laws.NESTED, beta=None, p=None, time_scale=1.0,
-                 discrete=False, control_integrators=0):
+                 discrete=False, control_integrators=0, law_discretization=implicit.EXPLICIT,
+                 input_gain=1.0, reach=None, relaxation=1.0):
         self.r = laws.check_order(r)
         self.law = laws.check_law(law)
         self.alpha = laws.check_alpha(alpha)
@@ -86,16 +102,26 @@ class SlidingController:
                                  "is defined for the nested law (law = 0) only")
         self.control_integrators = as_int("control_integrators", control_integrators,
                                           0, self.r - 1)
+        self.law_discretization = implicit.check_discretization(law_discretization)
+        self.input_gain = implicit.check_input_gain(input_gain)
+        self.reach = implicit.check_reach(reach, self.r)
+        self.relaxation = implicit.check_relaxation(relaxation)
+        self._implicit = self.law_discretization == implicit.IMPLICIT
         # derived: the applied magnitude lambda^r alpha (retuned with alpha, see retune) and
         # the weights lambda^{-j} of the scaled derivatives (fixed per instance)
         self._magnitude = applied_magnitude(self.alpha, self.time_scale, self.r)
         self._weights = tuple(self.time_scale ** -j for j in range(self.r))
         self._unscaled = all(w == 1.0 for w in self._weights)
+        # the implicit law's prediction in the scaled coordinates: s^(r) = lambda^-r g_n u
+        # (lambda = 1 tested directly: for r = 1 the weights are all 1.0 whatever lambda)
+        self._gain = (self.input_gain if self.time_scale == 1.0
+                      else self.input_gain * self.time_scale ** -self.r)
         self._needed = self.needed_derivatives
         # the common case, decided once: the continuous nested law, lambda = 1, no eq. (4),
         # no control integrators (then step() is one call of nested_law)
         self._plain_nested = (self.law == laws.NESTED and self._unscaled
-                              and not self.discrete and not self.control_integrators)
+                              and not self.discrete and not self.control_integrators
+                              and not self._implicit)
         self.reset()
 
     def retune(self, alpha):
@@ -122,12 +148,19 @@ class SlidingController:
     def reset(self):
         """Forget the previous sample and set the control integrators to 0."""
         self._prev_top = math.nan
+        self._prev_w = 0.0
         self._integrators = [0.0] * self.control_integrators
 
     @property
+    def _state_size(self):
+        return 1 + self.control_integrators + (1 if self._implicit else 0)
+
+    @property
     def state(self):
-        """A copy of the internal state: [previous sigma^(r-2) (NaN: none), integrators...]."""
-        return np.array([self._prev_top] + self._integrators, dtype=float)
+        """A copy of the internal state: [previous sigma^(r-2) (NaN: none), integrators...,
+        and with the implicit law the previous output w]."""
+        extra = [self._prev_w] if self._implicit else []
+        return np.array([self._prev_top] + self._integrators + extra, dtype=float)
 
     def set_state(self, state):
         """Restore a state saved from :attr:`state`: the previous top sample of eq. (4) and the
@@ -136,7 +169,7 @@ class SlidingController:
         Parameters
         ----------
         state : array_like
-            ``1 + control_integrators`` floats.
+            ``1 + control_integrators`` floats (one more with the implicit law).
 
         Raises
         ------
@@ -144,11 +177,14 @@ class SlidingController:
             A state of another shape.
         """
         state = np.asarray(state, dtype=float)
-        if state.shape != (1 + self.control_integrators,):
+        size = self._state_size
+        if state.shape != (size,):
             raise ParameterError(f"controller state of shape {state.shape}: expected "
-                                 f"({1 + self.control_integrators},)")
+                                 f"({size},)")
         self._prev_top = float(state[0])
-        self._integrators = [float(v) for v in state[1:]]
+        self._integrators = [float(v) for v in state[1:1 + self.control_integrators]]
+        if self._implicit:
+            self._prev_w = float(state[-1])
 
     def law_output(self, d, tau):
         """The discontinuous (or quasi-continuous) law's value for the sample ``d``.
@@ -173,6 +209,8 @@ class SlidingController:
             ds = d[:m]
         else:
             ds = [d[j] * self._weights[j] for j in range(m)]
+        if self._implicit:
+            return self._implicit_output(ds, tau)
         if self.discrete:
             prev = self._prev_top
             if prev != prev:  # first sample: no difference yet, Delta = 0
@@ -185,6 +223,23 @@ class SlidingController:
         else:
             w, phi = laws.quasi_continuous_law(ds, self._magnitude, self.beta)
         return w, phi
+
+    def _implicit_output(self, ds, tau):
+        """law_output of the implicit law (:mod:`hosm_core.implicit`) on the scaled sample."""
+        tau = self.time_scale * tau
+        if self.discrete:  # eq. (4): sigma^(r-1) rebuilt from the previous sample
+            prev = self._prev_top
+            if prev != prev:
+                prev = ds[-1]
+            gain = self._gain if self._magnitude > 0.0 else -self._gain
+            top = implicit.reconstructed_top(ds, prev, self._prev_w, tau, gain)
+            self._prev_top = ds[-1]
+            ds = list(ds) + [top]
+        if self.law == laws.NESTED:
+            return implicit.implicit_nested_law(ds, tau, self._magnitude, self.beta, self.p,
+                                                self._gain, self.reach, self.relaxation)
+        return implicit.implicit_qc_law(ds, tau, self._magnitude, self.beta, self._gain,
+                                        self.reach, self.relaxation)
 
     def integrate(self, w, tau):
         """Apply w = u^(k) over one step: return the applied (held) u and advance the integrators.
@@ -245,6 +300,7 @@ class SlidingController:
         w, phi = self.law_output(d, tau)
         if not enabled:
             w = 0.0
+        self._prev_w = w  # the output held over the step (the implicit eq. (4) reads it)
         if not self.control_integrators:
             return w, phi
         return self.integrate(w, tau), phi

@@ -196,10 +196,24 @@ def qc_powers(r):
     return found
 
 
-def _accumulate(m, s, b, ppow):
+def accumulate_n_sum(m, s, b, ppow):
     """Add b^p to the sum M^p * S, kept as (M, S) with M = max b so that nothing overflows
-    (|sigma^(j)|^{p/(r-j)} with p = 840 would overflow a float long before sigma does);
-    ``ppow`` is x -> x^p."""
+    (|sigma^(j)|^{p/(r-j)} with p = 840 would overflow a float long before sigma does).
+
+    Parameters
+    ----------
+    m, s : float
+        The running maximum M and the scaled sum S (0, 0 before the first term).
+    b : float
+        The next term's base |sigma^(j)|^{1/(r-j)}, >= 0.
+    ppow : callable
+        x -> x^p.
+
+    Returns
+    -------
+    tuple of float
+        The updated (M, S).
+    """
     if b > m:
         s = (s * ppow(m / b) if m > 0.0 else 0.0) + 1.0
         m = b
@@ -210,7 +224,7 @@ def _accumulate(m, s, b, ppow):
 
 def _nested_chain(d, beta, p, r):
     """phi_{len(d)-1,r} of eq. (3) and the running (M, S) of the N-sums (the steps of
-    :func:`_accumulate` written inline: this runs at every sample)."""
+    :func:`accumulate_n_sum` written inline: this runs at every sample)."""
     ppow, rows = _NESTED_POWERS.get((r, p)) or nested_powers(r, p)
     phi = d[0]
     m = s = 0.0
@@ -312,7 +326,7 @@ def nested_discrete_phi(d, prev_top, tau, beta, p):
     r = len(d) + 1
     phi, m, s = _nested_chain(d, beta, p, r)
     ppow, rows = nested_powers(r, p)
-    m, s = _accumulate(m, s, rows[r - 1][0](abs(d[r - 2])), ppow)
+    m, s = accumulate_n_sum(m, s, rows[r - 1][0](abs(d[r - 2])), ppow)
     n = m * power(1, p)(s) if m > 0.0 else 0.0
     return (d[r - 2] - prev_top) + beta[r - 2] * tau * n * sign(phi)
 

@@ -1,4 +1,5 @@
-"""Figures of merit for simulated records: sup errors, log-log slopes, convergence times.
+"""Figures of merit for simulated records: sup errors, log-log slopes, convergence times,
+chattering (the total variation of the control per second, the share of saturated steps).
 
 The paper reports accuracy as the sup of ``|sigma^(j)|`` over a window after convergence
 (Levant 2001, e.g. t in [10, 12] for the x'''' = u case) and checks the
@@ -368,3 +369,99 @@ def convergence_time(t, x, threshold, hold_until_end=True):
     e = Exceedance()
     e.add(t, a if a.ndim == 1 else np.max(a, axis=1))
     return e.hold_time(threshold) if hold_until_end else e.first_time(threshold)
+
+
+#: A sample of the control counts as saturated when |u| >= |alpha| (1 - SATURATION_RTOL).
+SATURATION_RTOL = 1e-9
+
+
+def _control_window(t, u, window, least):
+    """(t, u) restricted to the window, with at least ``least`` samples."""
+    t, u = _record(t, u)
+    if u.ndim != 1:
+        _fail("u", u.shape, f"shape ({t.size},): one control signal")
+    window = _check_window(window)
+    if window is not None:
+        mask = (t >= window[0]) & (t <= window[1])
+        t, u = t[mask], u[mask]
+    if t.size < least:
+        _fail("window", window, f"at least {least} samples; it holds {t.size}")
+    return t, u
+
+
+def total_variation_rate(t, u, window=None):
+    """The total variation of the control per second over the window: the sum of
+    ``|u_{k+1} - u_k|`` over consecutive samples inside it, divided by its span
+    ``t_last - t_first`` (the samples' times).
+
+    A control that switches between +alpha and -alpha at every step of tau gives 2 alpha /
+    tau; one that follows a smooth equivalent control gives the mean of |du/dt|.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times [s], increasing.
+    u : array_like, shape (N,)
+        The control (or the law's output u^(k)) at those times.
+    window : (float, float), optional
+        ``(t0, t1)``, both ends inclusive; default the whole record.
+
+    Returns
+    -------
+    float
+        [units of u per second]; NaN in the window propagates.
+
+    Raises
+    ------
+    ParameterError
+        Shapes that disagree, or fewer than 2 samples (or a zero span) in the window.
+    """
+    t, u = _control_window(t, u, window, 2)
+    span = float(t[-1] - t[0])
+    if not span > 0.0:
+        _fail("window", window, "samples spanning a positive time")
+    return float(np.sum(np.abs(np.diff(u))) / span)
+
+
+def saturation_share(t, u, alpha, window=None, rtol=SATURATION_RTOL):
+    """The share of the window's samples at which the control is saturated,
+    ``|u| >= |alpha| (1 - rtol)``.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times [s].
+    u : array_like, shape (N,)
+        The control (or the law's output u^(k)).
+    alpha : float
+        The law's magnitude (nonzero; its sign is ignored).
+    window : (float, float), optional
+        ``(t0, t1)``, both ends inclusive; default the whole record.
+    rtol : float
+        The relative tolerance, in [0, 1).
+
+    Returns
+    -------
+    float
+        In [0, 1]; a NaN sample counts as not saturated.
+    """
+    t, u = _control_window(t, u, window, 1)
+    alpha = float(alpha)
+    if not (np.isfinite(alpha) and alpha != 0.0):
+        _fail("alpha", alpha, "a finite nonzero magnitude")
+    if not 0.0 <= rtol < 1.0:
+        _fail("rtol", rtol, "a tolerance in [0, 1)")
+    return float(np.mean(np.abs(u) >= abs(alpha) * (1.0 - rtol)))
+
+
+def chattering(t, u, alpha, window=None):
+    """Both chattering figures of the control over the window:
+    ``{"tv_per_s": total_variation_rate, "saturated_share": saturation_share}``.
+
+    Parameters
+    ----------
+    t, u, alpha, window
+        As in :func:`saturation_share`.
+    """
+    return {"tv_per_s": total_variation_rate(t, u, window),
+            "saturated_share": saturation_share(t, u, alpha, window)}

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from hosm_core.errors import ParameterError
-from hosm_core.metrics import convergence_time, loglog_slope, sup_abs
+from hosm_core.metrics import (chattering, convergence_time, loglog_slope, saturation_share,
+                                sup_abs, total_variation_rate)
 
 T = np.arange(11) * 0.5  # 0.0, 0.5, ..., 5.0
 
@@ -132,3 +133,40 @@ def test_monitor_errors_name_the_value():
         m.convergence_time("a", -1.0)
     with pytest.raises(ParameterError, match=r"hold_until_end = False"):
         m.convergence_time("a", 1.0, hold_until_end=False)
+
+
+def test_total_variation_rate_of_sampling_rate_switching():
+    """u switching between +alpha and -alpha every step tau: TV / s = 2 alpha / tau; the
+    window restricts both the sum and the span."""
+    tau, alpha = 1e-2, 3.0
+    t = np.arange(201) * tau
+    u = alpha * (-1.0) ** np.arange(201)
+    assert total_variation_rate(t, u) == pytest.approx(2 * alpha / tau, rel=1e-12)
+    # a ramp of slope 0.5 then constant: TV / s over [0, 1] is 0.5, over [1, 2] it is 0
+    ramp = np.minimum(t, 1.0) * 0.5
+    assert total_variation_rate(t, ramp, (0.0, 1.0)) == pytest.approx(0.5, rel=1e-12)
+    assert total_variation_rate(t, ramp, (1.0, 2.0)) == 0.0
+
+
+def test_saturation_share_and_chattering():
+    t = np.arange(10) * 0.1
+    u = np.array([2.0, -2.0, 1.0, 2.0 * (1 - 1e-12), 0.0, -2.0, 0.5, np.nan, 2.0, 1.9])
+    # saturated: 2, -2, 2(1 - 1e-12), -2, 2 -> 5 of 10 (NaN is not)
+    assert saturation_share(t, u, -2.0) == 0.5
+    assert saturation_share(t, u, 2.0, (0.15, 0.45)) == pytest.approx(1 / 3)  # 1, 2(1-1e-12), 0
+    c = chattering(t[:7], u[:7], 2.0)
+    assert c == {"tv_per_s": pytest.approx((4 + 3 + 1 + 2 + 2 + 2.5) / 0.6),
+                 "saturated_share": pytest.approx(4 / 7)}
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: total_variation_rate([0.0], [1.0]), r"window = None: expected at least 2 samples"),
+    (lambda: total_variation_rate([0.0, 1.0], [1.0, 2.0], (2.0, 3.0)),
+     r"window = \(2\.0, 3\.0\): expected at least 2 samples; it holds 0"),
+    (lambda: total_variation_rate([0.0, 1.0], [[1.0], [2.0]]), r"u = \(2, 1\): expected"),
+    (lambda: saturation_share([0.0, 1.0], [1.0, 2.0], 0.0), r"alpha = 0\.0: expected a finite"),
+    (lambda: saturation_share([0.0, 1.0], [1.0, 2.0], 1.0, rtol=1.0), r"rtol = 1\.0"),
+])
+def test_chattering_errors(call, match):
+    with pytest.raises(ParameterError, match=match):
+        call()
