@@ -1,0 +1,48 @@
+"""hosm.studies.implicit_law: the inner-layer finding as assertions of the measured figures.
+
+On x^(r) = u + 0.5 cos t from x = (1, ..., 1), exact derivatives, tau = 1e-2, horizon 20 s,
+window [16, 20] (the study's chain):
+
+- the probe (the outer layer implicit, eq. (3)'s inner signs at the predicted state) removes
+  the saturation but, for r = 3, u still rings inside (-alpha, alpha): TV(u) / s above 100;
+- the shipped law (every inner layer implicit, hosm_core.implicit) follows the equivalent
+  control: TV(u) / s within 3 % of 1 / pi = 0.318 (0.5 |sin t| averaged), no saturated step;
+- the quasi-continuous law gains from the inner step as well: the outer layer alone leaves
+  TV(u) / s above 10 at r = 4, the inner step brings it to 0.318.
+"""
+import math
+
+import pytest
+
+from hosm.studies import implicit_law as st
+from hosm_core import implicit, laws
+
+
+def test_probe_law_solves_the_inclusion():
+    """The probe's bisection: u = -alpha where phi(x^(-alpha)) >= 0 etc., else phi changes
+    sign within 2^-58 alpha of u."""
+    beta, p = laws.default_beta(3), float(laws.default_p(3))
+    for d in ((1e-4, -2e-3, 0.05), (0.3, 0.0, 0.0), (-1e-7, 1e-5, -1e-3), (0.0, 0.0, 0.0)):
+        u = st.probe_law(d, 1e-2, 5.0, laws.NESTED, beta, p, 1.0)
+        base, slope = implicit.prediction(d, 1e-2, 1.0)
+
+        def phi(v, base=base, slope=slope):
+            return laws.nested_phi([b + s * v for b, s in zip(base, slope)], beta, p)
+
+        if abs(u) < 5.0:
+            h = 2.0 ** -57 * 5.0
+            assert phi(u - h) <= 0.0 <= phi(u + h)
+        else:
+            assert math.copysign(1.0, -phi(u)) == math.copysign(1.0, u) or phi(u) == 0.0
+
+
+@pytest.mark.parametrize("law, r, probe_tv", [(laws.NESTED, 3, 100.0),
+                                              (laws.QUASI_CONTINUOUS, 4, 10.0)])
+def test_inner_layers_make_u_continuous(law, r, probe_tv):
+    ex = st.chain_figures(r, 1e-2, "explicit", law)
+    probe = st.chain_figures(r, 1e-2, "probe", law)
+    shipped = st.chain_figures(r, 1e-2, "implicit", law)
+    assert probe["sat"] == 0.0 and shipped["sat"] == 0.0
+    assert probe["tv"] > probe_tv
+    assert shipped["tv"] == pytest.approx(1 / math.pi, rel=0.03)
+    assert shipped["sigma"] < ex["sigma"] / 25 and shipped["top"] < probe["top"] / 100
