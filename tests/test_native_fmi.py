@@ -121,10 +121,11 @@ def test_model_description(model, native_dir, fmu_dir):
 
 def test_reproducible_build(tmp_path):
     """Two quick builds (this machine's binary) are byte-identical (all platforms:
-    tests/test_native_platforms.py); an FMU with the platforms asked for is not rebuilt, one
-    that lacks one is."""
+    tests/test_native_platforms.py; the second is built afresh, ``force``, not copied from the
+    FMU cache); an FMU with the platforms asked for is not rebuilt, one that lacks one is."""
     a = native.build(tmp_path / "a", names=["IntegratorChain"], quiet=True, platforms="host")
-    b = native.build(tmp_path / "b", names=["IntegratorChain"], quiet=True, platforms="host")
+    b = native.build(tmp_path / "b", names=["IntegratorChain"], quiet=True, platforms="host",
+                     force=True)
     assert a["IntegratorChain"].read_bytes() == b["IntegratorChain"].read_bytes()
     # up to date: not rebuilt
     stamp = a["IntegratorChain"].stat().st_mtime_ns

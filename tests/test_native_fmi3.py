@@ -115,7 +115,7 @@ def test_reproducible_build(tmp_path):
     a = native.build(tmp_path / "a", names=["IntegratorChain"], quiet=True, fmi=3,
                      platforms="host")
     b = native.build(tmp_path / "b", names=["IntegratorChain"], quiet=True, fmi=3,
-                     platforms="host")
+                     platforms="host", force=True)  # afresh, not from the FMU cache
     assert a["IntegratorChain"].read_bytes() == b["IntegratorChain"].read_bytes()
     assert a["IntegratorChain"].parent == tmp_path / "a" / "native" / "fmi3"
 

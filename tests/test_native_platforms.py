@@ -77,9 +77,10 @@ def test_folders_and_validation(model, all_platforms_dir):
 
 
 def test_reproducible_and_host_binary_is_the_same(all_platforms_dir, fmu_dir, tmp_path):
-    """A second build for all platforms is byte-identical; the quick build's (--platforms
-    host) binary is the all-platform build's, and the GUID is the same."""
-    again = native.build(tmp_path / "again", names=["HosmController"], quiet=True)
+    """A second build for all platforms (afresh: ``force``, not from the FMU cache) is
+    byte-identical; the quick build's (--platforms host) binary is the all-platform build's,
+    and the GUID is the same."""
+    again = native.build(tmp_path / "again", names=["HosmController"], quiet=True, force=True)
     assert again["HosmController"].read_bytes() == \
         (all_platforms_dir / "HosmController.fmu").read_bytes()
     host = platforms.host()

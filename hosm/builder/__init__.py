@@ -3,15 +3,18 @@
 - :mod:`hosm.builder.pythonfmu`: the pythonfmu FMUs, ``<build>/<Model>.fmu``;
 - :mod:`hosm.builder.native`: the native (C) FMUs, ``<build>/native/<Model>.fmu`` (FMI 2.0)
   and ``<build>/native/fmi3/<Model>.fmu`` (FMI 3.0);
+- :mod:`hosm.builder.cache`: the FMU cache, keyed by the GUID (a rebuild of the same inputs
+  is a copy);
 - :mod:`hosm.builder.common`: what both share (the build folder, content GUIDs, reproducible
   zips, validation, the up-to-date check);
 - :mod:`hosm.builder.model_description`: modelDescription.xml with ElementTree.
 
 Every model folder of :mod:`hosm.models` is built in every backend it has (a folder without
 ``model.c`` has no native FMU). An FMU whose GUID equals the digest of its current sources is
-up to date and is not rebuilt; anything else is rebuilt, then validated.
+up to date and is not rebuilt; anything else is rebuilt, then validated, or copied from the FMU
+cache (:mod:`hosm.builder.cache`) where the same inputs were built before.
 """
-from . import native, platforms, pythonfmu
+from . import cache, native, platforms, pythonfmu
 from .common import (model_names, CORE, FMU_SRC, NATIVE_SUBDIR, REPO, ROOT, BuildError, default_dest,
                      fmu_dir, fmu_guid, resolve_dest, validate)
 
@@ -20,7 +23,7 @@ BACKENDS = {"python": pythonfmu, "native": native}
 
 DEFAULT_DEST = default_dest()
 
-__all__ = ["BACKENDS", "BuildError", "CORE", "DEFAULT_DEST", "FMU_SRC", "NATIVE_SUBDIR", "REPO",
+__all__ = ["BACKENDS", "BuildError", "cache", "CORE", "DEFAULT_DEST", "FMU_SRC", "NATIVE_SUBDIR", "REPO",
            "ROOT", "build", "default_dest", "ensure", "fmu_dir", "fmu_guid", "native",
            "platforms", "pythonfmu", "resolve_dest", "validate"]
 
@@ -46,7 +49,7 @@ def build(build_dir=None, names=None, *, backends=tuple(BACKENDS), force=False, 
     backends : iterable of str
         Among :data:`BACKENDS` (default: both).
     force : bool
-        Rebuild even when up to date.
+        Rebuild even when up to date, and not from the FMU cache.
     quiet : bool
         Print nothing.
     platforms : str or sequence of str

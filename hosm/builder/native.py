@@ -42,7 +42,7 @@ from hosm_core import interface
 
 from .. import models
 from . import native_tables
-from . import fmu_docs, model_description, platforms as _platforms
+from . import cache, fmu_docs, model_description, platforms as _platforms
 from .common import (model_names, FMU_SRC, BuildError, Digest, fmu_dir, folder_entries, up_to_date,
                      validate, write_zip)
 
@@ -362,7 +362,8 @@ def build(build_dir=None, names=None, force=False, quiet=False, platforms=DEFAUL
     names : iterable of str, optional
         Model names (default: every model with ``model.c``).
     force : bool
-        Rebuild even when up to date.
+        Rebuild even when up to date, and not from the FMU cache
+        (:mod:`hosm.builder.cache`; the new build replaces the cached one).
     quiet : bool
         Print nothing.
     platforms : str or sequence of str
@@ -389,13 +390,18 @@ def build(build_dir=None, names=None, force=False, quiet=False, platforms=DEFAUL
     paths = {}
     for name in names:
         target = dest / f"{name}.fmu"
-        if (not force and up_to_date(target, guid(name, fmi))
+        guid_ = guid(name, fmi)
+        if (not force and up_to_date(target, guid_)
                 and set(wanted) <= platforms_in(target, name, fmi)):
             if not quiet:
                 print(f"{name} ({label}): up to date ({target})")
         else:
-            build_one(name, target, wanted, fmi)
+            key = cache.key(name, guid_, "native", f"fmi{fmi}", *wanted)
+            how = cache.provide(key, guid_, target,
+                                lambda t, name=name: build_one(name, t, wanted, fmi),
+                                force=force)
             if not quiet:
-                print(f"{name} ({label}): built {target} ({', '.join(wanted)})")
+                print(f"{name} ({label}): built {target} ({', '.join(wanted)})"
+                      + (" (a copy from the FMU cache)" if how == "cached" else ""))
         paths[name] = target
     return paths

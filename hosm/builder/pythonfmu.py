@@ -31,7 +31,7 @@ import zipfile
 from pathlib import Path
 
 from .. import models
-from . import fmu_docs, model_description
+from . import cache, fmu_docs, model_description
 from .common import (model_names, CORE, FMU_SRC, ROOT, BuildError, Digest, fmu_dir, up_to_date, validate,
                      write_zip)
 
@@ -246,7 +246,8 @@ def build(build_dir=None, names=None, force=False, quiet=False):
     names : iterable of str, optional
         Model names (default: every model).
     force : bool
-        Rebuild even when up to date.
+        Rebuild even when up to date, and not from the FMU cache
+        (:mod:`hosm.builder.cache`; the new build replaces the cached one).
     quiet : bool
         Print nothing.
 
@@ -261,12 +262,15 @@ def build(build_dir=None, names=None, force=False, quiet=False):
     paths = {}
     for name in names:
         target = dest / f"{name}.fmu"
-        if not force and up_to_date(target, guid(name)):
+        guid_ = guid(name)
+        if not force and up_to_date(target, guid_):
             if not quiet:
                 print(f"{name}: up to date ({target})")
         else:
-            build_one(name, target)
+            how = cache.provide(cache.key(name, guid_, "python"), guid_, target,
+                                lambda t, name=name: build_one(name, t), force=force)
             if not quiet:
-                print(f"{name}: built {target}")
+                print(f"{name}: built {target}" + (" (a copy from the FMU cache)"
+                                                   if how == "cached" else ""))
         paths[name] = target
     return paths
