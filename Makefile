@@ -30,11 +30,16 @@ demo: $(STAMP)
 	$(HOSM) build --quiet
 	$(HOSM) reproduce --backend $(BACKEND) --no-build --json out/reproduce.json --figures out
 
+# the tiers and marks: tests/conftest.py. make test runs every test on every core
+# (pytest-xdist; one worker per group of tests that share an expensive fixture) and lists the
+# 25 slowest; the FMUs come from the FMU cache (hosm/builder/cache.py) when it holds them.
+TEST_JOBS ?= auto
+
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not integration"
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup --durations=25
 
 bench: $(STAMP)
 	$(HOSM) bench --backend native --json out/bench.json

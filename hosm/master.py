@@ -37,7 +37,6 @@ system is checked once by :func:`hosm.system.check_system`.
 import shutil
 from ctypes import byref
 
-import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,

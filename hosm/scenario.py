@@ -26,7 +26,7 @@ from hosm_core.interface import parse_value
 from hosm_core.metrics import Monitor
 
 from . import userfmu
-from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # checkout/build, or ./build installed
+from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # noqa: F401 (the commands' default)
 from .system import check_system, model_variables
 
 TOP_LEVEL = ("tau", "stop", "window", "ordering")

@@ -8,4 +8,6 @@ finite-time convergence", IEEE Trans. Automat. Contr. 46(9):1447-1451, 2001.
 """
 from .errors import HosmError, MeasurementError, ParameterError, ScenarioError, SimulationError
 
+__all__ = ["HosmError", "MeasurementError", "ParameterError", "ScenarioError", "SimulationError"]
+
 __version__ = "0.1.0"

@@ -1,30 +1,56 @@
-"""Shared fixtures, and the two test tiers.
+"""Shared fixtures, the test tiers and the marks by need.
 
-Tiers: ``pytest -m "not integration"`` is the fast tier (the numerical core, the interface
-tables, the FMU slave classes called directly; well under 30 s on 2 cores). Everything that
-builds or runs FMUs, runs another master, or runs a long closed loop is ``integration``: a test
-module marks itself, and any test that uses the built FMUs (:func:`fmu_dir`) or takes the
-``slow_loop`` marker is marked here as well, so a new test cannot slip into the fast tier by
-forgetting the marker.
+Marks (pyproject.toml registers them; ``--strict-markers`` refuses any other):
+
+- ``fmus``: builds FMUs or runs the built ones (any test that takes :func:`fmu_dir` or
+  :func:`all_platforms_dir` gets it here);
+- ``tools``: runs an external tool: wine, qemu, Chromium, Ecos, libcosim, gcc, valgrind
+  (installed by ``make .venv/.installed``; a missing one fails the test, naming it);
+- ``slow``: an in-process loop or computation of more than a few seconds;
+- ``integration``: everything outside the fast tier. Every ``fmus``, ``tools`` or ``slow``
+  test gets it here, so that a new test cannot slip into the fast tier by naming only its
+  need; a test with none of the three needs (child processes, a wheel build) takes it alone.
+
+Tiers::
+
+    pytest -m "not integration"         # the fast tier: the numerical core, the tables, the
+                                        # FMU slave classes called directly, the CLI's
+                                        # bad-input lines in process (well under a minute)
+    pytest -m "not tools"               # all but the external tools
+    pytest -m fmus                      # the built FMUs only
+    pytest -n 2 --dist loadgroup        # everything on both cores: make test
+
+The built FMUs come from the FMU cache (:mod:`hosm.builder.cache`): each pytest-xdist worker
+has its own session and builds :func:`fmu_dir` itself, which is a copy when the cache holds
+the same inputs (the first worker to want an FMU builds it under a lock, the other copies).
+Tests that share an expensive module fixture, or one that builds something other than an FMU
+(the documentation site, the wheel), take ``pytest.mark.xdist_group`` so that one worker
+runs them all.
 """
 import pytest
 
 from hosm import builder
 
 
+#: the marks by need; each puts its test in the integration tier
+BY_NEED = ("fmus", "tools", "slow")
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         fixtures = getattr(item, "fixturenames", ())
-        if ("fmu_dir" in fixtures or "all_platforms_dir" in fixtures
-                or item.get_closest_marker("slow_loop")):
+        if "fmu_dir" in fixtures or "all_platforms_dir" in fixtures:
+            item.add_marker(pytest.mark.fmus)
+        if any(item.get_closest_marker(m) for m in BY_NEED):
             item.add_marker(pytest.mark.integration)
 
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
-    """A folder holding freshly built FMUs of both backends (every model folder), built by
-    :func:`hosm.builder.build`; the native ones with this machine's binary only (the quick
-    build: the tests that run them here need no other)."""
+    """A folder holding the FMUs of both backends (every model folder), built by
+    :func:`hosm.builder.build` (copies from the FMU cache where it holds the same inputs);
+    the native ones with this machine's binary only (the quick build: the tests that run
+    them here need no other)."""
     d = tmp_path_factory.mktemp("fmus")
     builder.build(d, quiet=True, platforms="host")
     return d

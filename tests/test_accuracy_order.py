@@ -39,7 +39,7 @@ import pytest
 from hosm_core import laws
 from hosm.studies.accuracy import ACCURACY_CASES, accuracy_case, accuracy_table
 
-pytestmark = pytest.mark.slow_loop  # long in-process loops: the integration tier
+pytestmark = pytest.mark.slow  # long in-process loops
 
 TOLERANCE = 0.5
 

@@ -83,7 +83,7 @@ def test_bench_json_and_goals(tmp_path, monkeypatch, capsys):
     assert "5.00 <= 3: NOT met" in printed
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_bench_native_writes_every_row(tmp_path, fmu_dir):
     """`hosm bench --backend native --json FILE` measures the five rows of the issue (and
     the lean baseline) in one run; speed itself is the benchmark's, not asserted here."""

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "chost" / "host.c"
@@ -155,5 +155,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(HERE.parent))
     sys.exit(main())

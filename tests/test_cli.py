@@ -8,48 +8,16 @@ import sys
 import pytest
 from fmpy.util import read_csv
 
+from helpers.cli import one_line_error
 from hosm import scenario as sc
 
-pytestmark = pytest.mark.integration  # every test runs the hosm command in a subprocess
+pytestmark = pytest.mark.fmus  # the hosm command in a subprocess, on built FMUs
 
 
 def hosm(*args, cwd=None):
     p = subprocess.run([sys.executable, "-m", "hosm.cli", *args], capture_output=True,
                        text=True, cwd=cwd, timeout=600)
     return p.returncode, p.stdout, p.stderr
-
-
-def one_line_error(rc, err, pattern):
-    assert rc == 2, err
-    assert "Traceback" not in err
-    lines = [line for line in err.splitlines() if line.startswith("hosm: error:")]
-    assert len(lines) == 1, err
-    import re
-    assert re.search(pattern, lines[0]), lines[0]
-
-
-@pytest.mark.parametrize("args, pattern", [
-    (["run", "car9"], r"unknown scenario 'car9': expected one of car3, car3-output, car4, chain4, chain4-output"),
-    (["run", "chain4", "--set", "controller.gain=2"],
-     r"unknown parameter 'gain' of controller \(HosmController\): expected one of alpha"),
-    (["run", "chain4", "--set", "brake.alpha=2"], r"unknown instance 'brake'"),
-    (["run", "chain4", "--tau", "0"], r"tau = 0\.0: expected a finite number > 0"),
-    (["run", "chain4", "--tau=-1e-3"], r"tau = -0\.001: expected a finite number > 0"),
-    (["run", "chain4", "--tau", "20"], r"tau = 20\.0: expected a step no larger than the horizon"),
-    (["run", "chain4", "--set", "controller.alpha=0", "--in-process"], r"alpha = 0\.0"),
-    (["plot", "nope.csv"], r"result file 'nope\.csv' does not exist"),
-    (["run", "chain4", "--backend", "native", "--in-process"],
-     r"--backend native with --in-process: expected one of them"),
-    (["run", "chain4", "--fmi", "3", "--in-process"],
-     r"--fmi 3 with --in-process: expected one of them"),
-    (["run", "chain4", "--fmi", "3", "--backend", "python"],
-     r"--fmi 3 with --backend python: the python backend's FMUs are FMI 2\.0 only"),
-    (["reproduce", "--fmi", "3", "--backend", "python"], r"--fmi 3 with --backend python"),
-    (["bench", "--fmi", "3", "--backend", "python"], r"--fmi 3 with --backend python"),
-])
-def test_bad_input_is_one_line(tmp_path, args, pattern):
-    rc, out, err = hosm(*args, "--out", str(tmp_path)) if args[0] == "run" else hosm(*args)
-    one_line_error(rc, err, pattern)
 
 
 def test_missing_and_corrupt_fmu_say_how_to_build(tmp_path):

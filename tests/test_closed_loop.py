@@ -7,7 +7,7 @@ from hosm_core.closed_loop import simulate, step_count
 from hosm_core.components import ChainCore, ControllerCore
 from hosm_core.errors import MeasurementError, ParameterError
 
-@pytest.mark.parametrize("tau", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow_loop)])
+@pytest.mark.parametrize("tau", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow)])
 def test_chain4_in_process_within_3x_of_the_paper(tau):
     """x'''' = u, sigma = x - z, x(0) = x'(0) = x''(0) = x'''(0) = 1, 4-sliding nested law with
     eq. (4), alpha = 40, exact ZOH, Gauss-Seidel (controller first, no extra delay),

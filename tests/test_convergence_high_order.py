@@ -19,7 +19,7 @@ import pytest
 from hosm_core import laws
 from hosm.studies.gain_search import run_case, sphere_points, suggested_alpha
 
-pytestmark = pytest.mark.slow_loop  # long in-process loops: the integration tier
+pytestmark = pytest.mark.slow  # long in-process loops
 
 NESTED, QC = laws.NESTED, laws.QUASI_CONTINUOUS
 

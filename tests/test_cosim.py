@@ -1,6 +1,5 @@
 """Co-simulation through the real FMUs with hosm.master: the paper's rows, equality with the
 in-process loop, both orderings, and failures that keep the partial result."""
-import shutil
 
 import numpy as np
 import pytest

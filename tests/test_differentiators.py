@@ -210,7 +210,7 @@ NOISE_EPS = (1e-2, 1e-3, 1e-4)
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_noise_law_sinusoidal_noise(order):
     """With |noise| <= eps, sup |z_i - f^(i)| ~ eps^((n+1-i)/(n+1)) (Levant 1998, 2003).
 
@@ -221,7 +221,7 @@ def test_noise_law_sinusoidal_noise(order):
     """
     sups = []
     for eps in NOISE_EPS:
-        t, err = estimation_errors(order, 2e-4, 20.0, noise=lambda t: eps * np.sin(2000.0 * t))
+        t, err = estimation_errors(order, 2e-4, 20.0, noise=lambda t, eps=eps: eps * np.sin(2000.0 * t))
         sups.append(sup_abs(t, err, (10.0, 20.0)))
     sups = np.array(sups)
     for i in range(order + 1):
@@ -230,7 +230,7 @@ def test_noise_law_sinusoidal_noise(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_noise_law_uniform_noise(order):
     """As above with i.i.d. uniform noise on [-eps, eps] (numpy default_rng(1)).
 
@@ -242,7 +242,7 @@ def test_noise_law_uniform_noise(order):
     sups = []
     for eps in NOISE_EPS:
         noise = eps * np.random.default_rng(1).uniform(-1.0, 1.0, 100_000)
-        t, err = estimation_errors(order, 2e-4, 20.0, noise=lambda t: noise[: t.size])
+        t, err = estimation_errors(order, 2e-4, 20.0, noise=lambda t, noise=noise: noise[: t.size])
         sups.append(sup_abs(t, err, (10.0, 20.0)))
     sups = np.array(sups)
     for i in range(order + 1):

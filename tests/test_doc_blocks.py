@@ -56,7 +56,7 @@ def test_illustrative_blocks_are_few_and_say_why():
 
 
 def test_every_python_block_compiles():
-    for page, line, lang, code, why in BLOCKS:
+    for page, line, lang, code, _ in BLOCKS:
         if lang == "python":
             compile(code, f"{page}:{line}", "exec")
 
@@ -85,7 +85,7 @@ def _env():
                 MPLBACKEND="Agg", PYTHONPATH=str(REPO))
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 @pytest.mark.parametrize("block", RUN, ids=[f"{p}:{n}" for p, n, *_ in RUN])
 def test_block_runs(block, scratch, tmp_path):
     page, line, lang, code, _ = block

@@ -33,7 +33,7 @@ def site(fmu_dir, tmp_path_factory):
     return status, out / "html"
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_the_site_builds_without_a_warning_and_no_internal_link_is_broken(site):
     status, html = site
     assert status == 0
@@ -48,7 +48,7 @@ def test_the_site_builds_without_a_warning_and_no_internal_link_is_broken(site):
     assert {f"gallery/{p.stem}.html" for p in (REPO / "examples").glob("*.py")} <= pages
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_the_api_reference_lists_every_public_function_of_hosm_core(site):
     import importlib
     import inspect
@@ -63,7 +63,8 @@ def test_the_api_reference_lists_every_public_function_of_hosm_core(site):
         assert missing == [], name
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
+@pytest.mark.tools  # Chromium
 def test_the_pages_render_in_a_real_browser_with_their_figures(site):
     status, html = site
     if not Path(CHROMIUM).is_file():

@@ -14,7 +14,7 @@ from hosm import scenario as sc
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 
 def run_example(name, *args, cwd):

@@ -7,8 +7,6 @@ hosm.toolchains.masters). libcosimpy and ecospy are installed by `make test`
 (tools/install_external_masters.sh); where they are missing these tests fail, naming the
 install script.
 """
-import importlib
-import importlib.util
 import math
 import subprocess
 import sys
@@ -19,13 +17,11 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
-    sys.path.insert(0, str(ROOT))
 
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import masters as em  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
 
 ATOL = 1e-12
 TAU = 0.1

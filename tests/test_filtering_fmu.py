@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-import test_fmu_integration as fmi
+from helpers import fmu_run as fmi
 from hosm import builder
 from hosm.studies import filtering as study
 from hosm_core.components import DifferentiatorCore
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 MODEL = "RobustDifferentiator"
 TAU = study.TAU

@@ -34,7 +34,7 @@ def test_the_page_decides_the_guid(guid, monkeypatch):
     assert guid("HosmController") != before
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 @pytest.mark.parametrize("backend", ["python", "native"])
 def test_every_built_fmu_carries_its_page_and_validates(fmu_dir, backend):
     from fmpy.validation import validate_fmu

@@ -5,7 +5,6 @@ the bundled ``hosm_core`` so that it runs on the source tree's, and imported und
 module name (never under its own module name, which would shadow the built FMUs' scripts in
 the integration tier, since pythonfmu imports a script by its module name once per process).
 """
-import importlib.util
 import math
 import re
 import sys
@@ -13,72 +12,15 @@ from pathlib import Path
 
 import pytest
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
-from pythonfmu.enums import Fmi2Status
 
 import hosm_core
-from hosm.builder import pythonfmu
 from hosm_core.components import COMPONENTS
 
-from fmu_cases import ADAPTER_MODELS as MODELS  # every model over the shared adapter
+from helpers.fmu_cases import ADAPTER_MODELS as MODELS  # every model over the shared adapter
+from helpers.slaves import (FMU_SRC, assert_failed_state, error_lines, make, outputs, set_var,
+                            slave_class, slave_module, step, var)
 
 REPO = Path(__file__).resolve().parent.parent
-FMU_SRC = REPO / "fmu_src"
-_modules = {}
-
-
-def slave_class(model, tmp=[]):
-    if model not in _modules:
-        if not tmp:
-            import tempfile
-            tmp.append(tempfile.mkdtemp(prefix="hosm_test_slaves_"))
-        script, _ = pythonfmu.stage(model, Path(tmp[0]) / model, core=False)
-        name = "_test_fmu_src_" + script.stem
-        spec = importlib.util.spec_from_file_location(name, script)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        _modules[model] = module
-    return getattr(_modules[model], model)
-
-
-def make(model, **params):
-    """A slave with ``params`` set, initialized (exit_initialization_mode not yet called if
-    the parameters are bad: the caller does it)."""
-    s = slave_class(model)(instance_name="x", resources=str(FMU_SRC))
-    s.setup_experiment(0.0, None, None)
-    s.enter_initialization_mode()
-    for name, value in params.items():
-        set_var(s, name, value)
-    return s
-
-
-def var(s, name):
-    return next(v for v in s.vars.values() if v.name == name)
-
-
-def set_var(s, name, value):
-    v = var(s, name)
-    setter = {Real: s.set_real, Integer: s.set_integer, Boolean: s.set_boolean}[type(v)]
-    setter([v.value_reference], [value])
-
-
-def outputs(s):
-    cls = COMPONENTS[type(s).__name__]
-    vrs = [var(s, n).value_reference for n in cls.OUTPUTS]
-    return dict(zip(cls.OUTPUTS, s.get_real(vrs)))
-
-
-def step(s, t, tau, **inputs):
-    for name, value in inputs.items():
-        set_var(s, name, value)
-    assert s.do_step(t, tau) is True
-    return outputs(s)
-
-
-def error_lines(s):
-    lines = [m for m in s.log_queue if m.status == Fmi2Status.error]
-    s.log_queue.clear()
-    return [m.msg for m in lines]
-
 
 # --- registration ------------------------------------------------------------------------------
 
@@ -150,8 +92,7 @@ def test_model_options_and_class_attributes():
 
 
 def test_source_tree_adapter_uses_the_importable_hosm_core():
-    slave_class("HosmController")
-    adapter = _modules["HosmController"]._fmu
+    adapter = slave_module("HosmController")._fmu
     assert adapter.hosm_core is hosm_core  # no bundled copy next to fmu_src/
 
 
@@ -165,7 +106,7 @@ def test_trivial_floor_copies_u_to_y():
 
 # --- the mapping equals the core -----------------------------------------------------------------
 
-from fmu_cases import CASES  # noqa: E402  (shared with the other FMU test tier)
+from helpers.fmu_cases import CASES  # noqa: E402  (shared with the other FMU test tier)
 TAU = 2.0 ** -7
 
 
@@ -240,16 +181,6 @@ BAD_PARAMETERS = [
     ("LinearPlant", dict(C_1=0.0), "C = 0 (C_1..C_2 all zero, n = 2): expected a nonzero "
      "output row C"),
 ]
-
-
-def assert_failed_state(s):
-    """Outputs NaN, and the next doStep fails again with one more line."""
-    assert all(math.isnan(v) for v in outputs(s).values())
-    with pytest.raises(RuntimeError, match=r"called in state error: expected state "
-                                           r"stepComplete \(the instance failed before"):
-        s.do_step(1.0, 0.1)
-    assert len(error_lines(s)) == 1
-    assert all(math.isnan(v) for v in outputs(s).values())
 
 
 @pytest.mark.parametrize("model,params,expected", BAD_PARAMETERS,

@@ -1,6 +1,6 @@
 """The built FMUs as strict FMI 2.0 citizens, through fmpy with logging on (integration tier).
 
-* Each misuse case of ``tests/fmu_misuse.py`` fails, logs one line at fmi2Error naming the call
+* Each misuse case of ``tests/helpers/fmu_misuse.py`` fails, logs one line at fmi2Error naming the call
   and what is wrong, and leaves the instance in the error state (outputs NaN).
 * doStep's time check admits the time a master computes (float accumulation, integer
   nanoseconds, ``t0 + k h``) over 1e7 steps, and rejects a skipped or repeated point.
@@ -9,8 +9,8 @@
 * No failure path crashes the host: every case, and every case of the shared reproducer
   ``tests/repro/fmi_abuse.py`` (an unchanged copy of ``shared/repro/fmi_abuse.py``), runs
   :data:`CRASH_RUNS` times in a fresh process that exits without fmi2FreeInstance. The same
-  command with ``-n 50`` is the soak (``python tests/fmu_misuse.py soak build -n 50 --repro
-  tests/repro/fmi_abuse.py``).
+  command with ``-n 50`` is the soak (``PYTHONPATH=tests python -m helpers.fmu_misuse soak
+  build -n 50 --repro tests/repro/fmi_abuse.py``).
 
 pythonfmu 0.7.0 cannot return fmi2Error from Python (see ``fmu_src/hosm_fmu_machine.py``): each
 rejected call returns fmi2Fatal, the closest status it allows, with the reason logged at fmi2Error.
@@ -22,14 +22,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_cases import ADAPTER_MODELS, CASES as RUN_CASES
+from helpers.fmu_cases import ADAPTER_MODELS, CASES as RUN_CASES
 from fmu_src import hosm_fmu_adapter as adapter
 from hosm_core.components import COMPONENTS
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import fmu_misuse  # noqa: E402
+from helpers import fmu_misuse
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 REPRO = Path(__file__).resolve().parent / "repro" / "fmi_abuse.py"
 #: fresh processes per failure path in this test (the soak command runs 50)

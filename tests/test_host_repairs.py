@@ -15,11 +15,10 @@ Each check runs in a fresh process, so a crash is a failed assertion, not a dead
 import json
 import subprocess
 import sys
-import textwrap
 
 import pytest
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
 
 BASE = '''
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from hosm.studies.differentiators import (
-    SLOPE_TAUS,
     noise_slopes,
     polynomial,
     polynomial_run,
@@ -111,7 +110,7 @@ def test_output_weights_are_newtons_backward_formula():
     rng = np.random.default_rng(3)
     for _ in range(5):
         coef = [int(c) for c in rng.integers(-9, 10, 8)]
-        p = lambda t: sum(Fraction(c) * t**m for m, c in enumerate(coef))  # noqa: E731
+        p = lambda t, coef=coef: sum(Fraction(c) * t**m for m, c in enumerate(coef))  # noqa: E731
         samples = [p(Fraction(-k)) for k in range(8)]  # t_k = 0, h = 1
         diffs = [samples]
         for _ in range(7):
@@ -228,7 +227,7 @@ def test_sampling_accuracy_law(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_noise_law_sinusoidal_noise(order):
     """With noise eps sin(2000 t), eps = 1e-2, 1e-3, 1e-4, tau = 2e-4, L = 1, window [10, 20]:
     slopes within 0.1 of (n+1-i)/(n+1) (as for Taylor). Measured deviations <= 0.045."""
@@ -238,7 +237,7 @@ def test_noise_law_sinusoidal_noise(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_noise_law_uniform_noise(order):
     """i.i.d. uniform noise on [-eps, eps] (default_rng(1)), else as above: slopes between
     the law - 0.2 and the law + 0.05 (as for Taylor; the law is a worst-case bound)."""
@@ -362,7 +361,7 @@ def test_controller_rejects_it_for_the_cascade():
         ControllerCore(r=3, alpha=20.0, differentiator=1, discretization=3)
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir):
     """The built HosmController FMU (pythonfmu, run by fmpy's simulate_fmu) with
     differentiator = 1, discretization = 2 gives the in-process core's outputs to 1e-12 over

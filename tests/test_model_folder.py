@@ -73,7 +73,7 @@ def _copy_tree_with_a_renamed_floor(src, new):
     return folder
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_a_copied_and_renamed_folder_is_a_new_model_in_both_backends(tmp_path):
     src, out, new = tmp_path / "src", tmp_path / "build", "MyFloor"
     _copy_tree_with_a_renamed_floor(src, new)

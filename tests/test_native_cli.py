@@ -3,7 +3,7 @@ import pytest
 
 from hosm import cli
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 
 @pytest.mark.parametrize("scenario", ["chain4", "car3"])

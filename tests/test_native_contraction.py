@@ -11,7 +11,7 @@ import pytest
 
 from hosm import models
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc
 
 FMA = re.compile(r"\bvf(n)?m(add|sub)\d+[sp]d\b")
 

@@ -19,7 +19,6 @@
 import math
 import re
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -28,33 +27,19 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
+from helpers.native_cases import FMI2_CS
+from helpers.harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
                      same_bits)
 
 from hosm import models  # noqa: E402
 from hosm_core import interface  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (ASan, UBSan), Ecos, libcosim
 
 MODELS = models.names("native")
 DRIVER = Path(__file__).resolve().parent / "native" / "driver.c"
-
-#: the FMI 2.0 functions of a co-simulation FMU
-FMI2_CS = {
-    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate",
-    "fmi2FreeInstance", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
-    "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2Reset", "fmi2GetReal",
-    "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal", "fmi2SetInteger",
-    "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
-    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate",
-    "fmi2DeSerializeFMUstate", "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives",
-    "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus",
-    "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus",
-    "fmi2GetStringStatus"}
-
 
 @pytest.fixture(autouse=True)
 def _logger_proxy():

@@ -19,7 +19,6 @@ tests/test_native_fmi.py.
 """
 import math
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -28,15 +27,14 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
+from helpers.harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
                      same_bits)
 
 from hosm import models  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (ASan, UBSan), Ecos
 
 MODELS = models.names("native")
 HEADER = Path(native.fmi_headers_dir()) / "fmi3Functions.h"

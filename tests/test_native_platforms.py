@@ -24,25 +24,21 @@ import math
 import re
 import struct
 import subprocess
-import sys
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-import cross  # noqa: E402
-from test_native_equal import BAD_PARAMETERS, BAD_STEPS  # noqa: E402
-from test_native_fmi import FMI2_CS  # noqa: E402
+from helpers import cross
+from helpers.native_cases import BAD_PARAMETERS, BAD_STEPS, FMI2_CS
 
 from hosm import models  # noqa: E402
 from hosm import scenario as sc  # noqa: E402
 from hosm.builder import native, platforms  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # wine, qemu, llvm-lipo
 
 MODELS = models.names("native")
 RUN_HERE = ("x86_64-linux", "aarch64-linux", "x86_64-windows")

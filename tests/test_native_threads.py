@@ -12,7 +12,6 @@
   would) through fmpy, against the same loop run alone.
 """
 import subprocess
-import sys
 import threading
 from pathlib import Path
 
@@ -21,15 +20,14 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-import cross  # noqa: E402
-from harness import random_config, same_bits  # noqa: E402
+from helpers import cross
+from helpers.harness import random_config, same_bits  # noqa: E402
 
 from hosm import models  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (TSan), wine, qemu
 
 N_THREADS = 8
 STEPS = 3000

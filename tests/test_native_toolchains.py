@@ -12,7 +12,7 @@ from hosm import scenario as sc
 from hosm.toolchains import masters as em
 from hosm.toolchains.compare import run_system, write_scenario_ssp
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
 
 STOP = 3.0
 

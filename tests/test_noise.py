@@ -56,7 +56,7 @@ def test_plant_adds_the_sequence_to_sigma_measured_only(cls, params):
     assert noisy.outputs()["sigma_measured"] == clean.__class__(**params).outputs()["sigma"] + seq[0]
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_noise_sweep_through_hosm_sweep_equals_the_study(fmu_dir, tmp_path):
     # the command of hosm/studies/noise.py's docstring, at tau = 5e-3 to keep it short: every
     # point through the FMUs equals the in-process study bit for bit, and the accuracy

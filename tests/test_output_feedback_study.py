@@ -25,7 +25,7 @@ def test_eq4_with_the_estimated_third_derivative_is_eq3():
             assert (phi4 > 0) == (phi3 > 0)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_car3_the_sigma_second_derivative_estimate_is_what_the_goal_is_missed_by():
     # tau = 1e-3, [25, 30]: the shipped loop (order 2, Euler, L = 935) with sigma'' taken
     # exact from the plant and sigma, sigma' still estimated meets the goal on every j
@@ -39,7 +39,7 @@ def test_car3_the_sigma_second_derivative_estimate_is_what_the_goal_is_missed_by
     assert errs[0] < 0.6 * exact[0]         # the sigma' estimate is good (0.44)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_chain4_the_highest_estimate_the_law_uses_is_what_the_goal_is_missed_by():
     # tau = 1e-2, [10, 12], eq. (4): sigma'' exact, sigma and sigma' estimated: 0.28, 0.40,
     # 0.76, 0.83 x exact (met); output feedback 9.8, 7.9, 3.9, 1.4. The sigma'' estimate is
@@ -52,7 +52,7 @@ def test_chain4_the_highest_estimate_the_law_uses_is_what_the_goal_is_missed_by(
     assert 2 * errs[1] / 1e-2 > 0.5 * 1.04  # its change over tau: as large as sigma''' (1.04)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_chain4_options_measured():
     # eq. (3) with the order-3 estimate of sigma''' (= eq. (4) with it), L = 4 L_rule, against
     # the shipped eq. (4): at 1e-2 on [10, 12] 4.05 2.55 2.67 1.58 against 9.81 7.85 3.86 1.39

@@ -58,7 +58,7 @@ def row(name, tau):
             sc.accuracy(sc.run_in_process(exact_variant(s)), s), s.paper_values())
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_car3_output_at_1e_3():
     # Euler, L = 935, [25, 30]: measured 1.20e-4, 8.67e-3, 1.95 (exact 1.39e-3, 1.05e-2, 0.589)
     ours, exact, paper = row("car3-output", 1e-3)
@@ -72,7 +72,7 @@ def test_car3_output_at_1e_3():
     assert ours[2] <= 4.3 * exact[2]
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_chain4_output_at_1e_2():
     # implicit, eq. (4), order 3, L = 95.3, [10, 12]: measured 1.86e-3, 1.05e-2, 7.95e-2, 1.44
     # (exact 1.89e-4, 1.33e-3, 2.06e-2, 1.04; the paper 1.3e-4, 1.7e-3, 3.0e-2, 0.95)
@@ -89,7 +89,7 @@ def test_chain4_output_at_1e_2():
     assert ours[3] <= 1.5 * exact[3]                # goal met (1.39 x exact)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_chain4_output_at_1e_4():
     # implicit, eq. (4), order 3, L = 95.31, [10, 12]: measured 8.35e-11, 2.27e-8, 1.24e-5,
     # 1.96e-2 since the power functions replaced pow (9.41e-11, 2.71e-8, 1.38e-5, 2.02e-2
@@ -106,7 +106,7 @@ def test_chain4_output_at_1e_4():
     assert ours[3] <= 2.6 * exact[3]                # missed, 1.8 x exact
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_car3_output_holds_over_100_s():
     # tau = 1e-3, in process (equal to the FMUs bit for bit, tests/test_cosim.py)
     s = sc.load("car3-output").with_overrides(stop=100.0)

@@ -2,7 +2,6 @@
 errors, and (integration tier) the C twin fmu_src/native/hosm_powers.c bit for bit."""
 import math
 import random
-import shutil
 import subprocess
 from decimal import Decimal, getcontext
 from pathlib import Path
@@ -15,31 +14,33 @@ from hosm_core.powers import cube, ipow, power, power_plan, rpow, square
 REPO = Path(__file__).resolve().parent.parent
 sqrt, cbrt = math.sqrt, math.cbrt
 
-#: (num, den) -> the documented expression (module docstring of hosm_core.powers)
-RULES = {
-    (1, 2): lambda x: sqrt(x),
-    (1, 3): lambda x: cbrt(x),
-    (2, 3): lambda x: x / cbrt(x),
-    (1, 4): lambda x: sqrt(sqrt(x)),
-    (3, 4): lambda x: x / sqrt(sqrt(x)),
-    (1, 6): lambda x: sqrt(cbrt(x)),
-    (5, 6): lambda x: x / sqrt(cbrt(x)),
-    (1, 8): lambda x: sqrt(sqrt(sqrt(x))),
-    (3, 8): lambda x: sqrt(x) / sqrt(sqrt(sqrt(x))),
-    (5, 8): lambda x: sqrt(x) * sqrt(sqrt(sqrt(x))),
-    (7, 8): lambda x: x / sqrt(sqrt(sqrt(x))),
-    (1, 12): lambda x: sqrt(sqrt(cbrt(x))),
-    (5, 12): lambda x: sqrt(x) / sqrt(sqrt(cbrt(x))),
-    (7, 12): lambda x: sqrt(x) * sqrt(sqrt(cbrt(x))),
-    (3, 2): lambda x: x * sqrt(x),
-    (5, 3): lambda x: x * (x / cbrt(x)),
-    (2, 6.0): lambda x: cbrt(x),          # S^((r-i)/p) with p = 6.0: reduced to 1/3
-    (1, 6.0): lambda x: sqrt(cbrt(x)),
-    (6.0, 1): lambda x: (x * x) * ((x * x) * (x * x)),
-    (2, 1): lambda x: x * x,
-    (1, 1): lambda x: x,
-    (0, 1): lambda x: 1.0,
-}
+#: ((num, den), the documented expression) (module docstring of hosm_core.powers): a list,
+#: since (1, 6.0) is a case of its own and a dict would merge it into (1, 6) (equal keys)
+RULES = [
+    ((1, 2), lambda x: sqrt(x)),
+    ((1, 3), lambda x: cbrt(x)),
+    ((2, 3), lambda x: x / cbrt(x)),
+    ((1, 4), lambda x: sqrt(sqrt(x))),
+    ((3, 4), lambda x: x / sqrt(sqrt(x))),
+    ((1, 6), lambda x: sqrt(cbrt(x))),
+    ((5, 6), lambda x: x / sqrt(cbrt(x))),
+    ((1, 8), lambda x: sqrt(sqrt(sqrt(x)))),
+    ((3, 8), lambda x: sqrt(x) / sqrt(sqrt(sqrt(x)))),
+    ((5, 8), lambda x: sqrt(x) * sqrt(sqrt(sqrt(x)))),
+    ((7, 8), lambda x: x / sqrt(sqrt(sqrt(x)))),
+    ((1, 12), lambda x: sqrt(sqrt(cbrt(x)))),
+    ((5, 12), lambda x: sqrt(x) / sqrt(sqrt(cbrt(x)))),
+    ((7, 12), lambda x: sqrt(x) * sqrt(sqrt(cbrt(x)))),
+    ((3, 2), lambda x: x * sqrt(x)),
+    ((5, 3), lambda x: x * (x / cbrt(x))),
+    ((2, 6.0), lambda x: cbrt(x)),          # S^((r-i)/p) with p = 6.0: reduced to 1/3
+    ((1, 6.0), lambda x: sqrt(cbrt(x))),
+    ((6.0, 1), lambda x: (x * x) * ((x * x) * (x * x))),
+    ((2, 1), lambda x: x * x),
+    ((1, 1), lambda x: x),
+    ((0, 1), lambda x: 1.0),
+]
+EXPONENTS = [e for e, _ in RULES]
 
 #: exponents that stay x ** (num / den): a factor 5 or 7, non-integers, large integers
 FALLBACK = [(1, 5), (4, 5), (1, 7), (6, 7), (1, 60), (7, 840), (1, 2.5), (2.5, 1), (65, 1),
@@ -61,13 +62,13 @@ def value(f, *args):
         return f"OverflowError: {exc}"
 
 
-@pytest.mark.parametrize("exponent", sorted(RULES, key=str), ids=str)
-def test_each_exponent_is_its_documented_expression(exponent):
+@pytest.mark.parametrize("exponent, expression", RULES, ids=[str(e) for e in EXPONENTS])
+def test_each_exponent_is_its_documented_expression(exponent, expression):
     num, den = exponent
     for x in X:
-        want = value(RULES[exponent], x)
+        want = value(expression, x)
         if isinstance(want, float) and math.isinf(want):  # the products overflowed
-            want = value(lambda: x ** (num / den))
+            want = value(lambda v: v ** (num / den), x)
         assert value(rpow, x, num, den) == want, (exponent, x)
 
 
@@ -76,7 +77,7 @@ def test_other_exponents_are_pow_itself(exponent):
     num, den = exponent
     assert power_plan(num, den) is None
     for x in X:
-        assert value(rpow, x, num, den) == value(lambda: x ** (num / den))
+        assert value(rpow, x, num, den) == value(lambda v: v ** (num / den), x)
 
 
 def test_plans():
@@ -88,7 +89,7 @@ def test_plans():
     assert power_plan(64, 1) == (64, 1, 0) and power_plan(65, 1) is None
 
 
-@pytest.mark.parametrize("exponent", sorted(RULES, key=str) + FALLBACK[:6], ids=str)
+@pytest.mark.parametrize("exponent", EXPONENTS + FALLBACK[:6], ids=str)
 def test_zero_inf_nan_are_the_values_of_pow(exponent):
     """At 0, inf, NaN (and subnormals) every form gives what x ** y gives, and the function
     of power() gives what rpow() gives."""
@@ -162,7 +163,7 @@ def _cases():
     rng = random.Random(5)
     xs = X + SPECIAL + [1e150, 1e200, 1e300, 1.7976931348623157e308, 2.2250738585072014e-308]
     xs += [math.exp(rng.uniform(-700, 700)) for _ in range(60)]
-    exps = list(RULES) + FALLBACK + [(n, d) for d in range(1, 14) for n in range(0, 27)]
+    exps = EXPONENTS + FALLBACK + [(n, d) for d in range(1, 14) for n in range(0, 27)]
     out = []
     for num, den in exps:
         for x in xs:
@@ -182,8 +183,7 @@ def _python(op, num, den, x):
         return f"ERROR {type(exc).__name__}: {exc}"
 
 
-@pytest.mark.integration
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+@pytest.mark.tools  # gcc
 def test_c_twin_bit_for_bit(tmp_path):
     """hosm_rpow, hosm_power_plan + hosm_power_apply and hosm_ipow (fmu_src/native/
     hosm_powers.c, built with the native FMUs' flags) against rpow and ipow: every plan, every

@@ -62,7 +62,7 @@ def test_the_rows_come_from_the_scenarios():
                                                            ("car3", 1e-3)]
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_parallel_rows_equal_the_serial_rows_bit_for_bit(tmp_path, fmu_dir):
     """chain4 and chain4-output (with its exact twin), shortened to 1 s (window [0.5, 1]) at
     the paper's taus 1e-2 and 1e-4: six co-simulations through the pythonfmu FMUs, on a

@@ -1,6 +1,6 @@
 """The RobustDifferentiator FMU in both tiers: the slave class called directly (fast), and the
-built FMU run by fmpy (integration), with the helpers of tests/test_fmu_slaves.py and
-tests/test_fmu_integration.py."""
+built FMU run by fmpy (integration), with the helpers of tests/helpers/slaves.py and
+tests/helpers/fmu_run.py."""
 import math
 
 import numpy as np
@@ -8,8 +8,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-import test_fmu_integration as fmi
-import test_fmu_slaves as fast
+from helpers import fmu_run as fmi, slaves as fast
 from hosm import builder
 from hosm_core.components import COMPONENTS, DifferentiatorCore, predict
 from hosm_core.differentiators import RobustExactDifferentiator
@@ -189,7 +188,7 @@ def simulate(path, params, values):
     return res
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 @pytest.mark.parametrize("params", [PARAMS, CUBIC_PARAMS], ids=["taylor", "implicit"])
 def test_built_fmu_equals_the_core_and_validates(fmu_dir, params):
     path = builder.ensure(fmu_dir, names=[MODEL])[MODEL]
@@ -201,7 +200,7 @@ def test_built_fmu_equals_the_core_and_validates(fmu_dir, params):
         assert np.array_equal(res[name], np.array([row[name] for row in expected])), name
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_built_fmu_state_and_bad_input(fmu_dir):
     path = builder.ensure(fmu_dir, names=[MODEL])[MODEL]
     values = [signal(k * fmi.H) for k in range(80)]
@@ -232,7 +231,7 @@ def test_built_fmu_state_and_bad_input(fmu_dir):
         assert len(lines) == 1 and "order = 9: expected an integer in 1..7" in lines[0]
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_built_fmu_implicit_outputs_are_the_cubic_at_the_end_of_the_step(fmu_dir):
     # the row at t_(k+1) holds the outputs of the step from t_k: f^(i)(t_(k+1)) to round-off
     assert fmi.H == TAU

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 
 from hosm import builder, sweep
-from sweep_faults import WorkerKiller
+from helpers.sweep_faults import WorkerKiller
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 REPO = Path(__file__).resolve().parent.parent
 # horizon 12 s, window [10, 12] (the paper's), every tau divides 12

@@ -18,9 +18,9 @@ from pathlib import Path
 import pytest
 
 from hosm import builder, sweep
-from sweep_faults import WorkerKiller
+from helpers.sweep_faults import WorkerKiller
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 DASK = Path(sys.executable).parent / "dask"
 TAUS = "1e-2,5e-3,4e-3,3e-3,2e-3"   # chain4: horizon 12 s, window [10, 12]

@@ -15,7 +15,7 @@ GRID = ["tau=1e-2,5e-3,4e-3", "controller.alpha=30,40.5,61.25",
 def _rows(plan):
     """A row per point whose sups follow tau^(r-j) exactly (r = 4), scaled by the setting."""
     rows = {}
-    for k, p in enumerate(plan.points):
+    for p in plan.points:
         o = dict(p.overrides)
         scale = o["controller.alpha"] * (1 + o["controller.discretization"])
         rows[p.id] = dict(status="ok", sup=[scale * o["tau"] ** (4 - j) for j in range(4)],
@@ -40,7 +40,7 @@ def test_slopes_name_their_setting_in_full():
     assert "controller.alpha" in table.splitlines()[0] and "61.25" in table
 
 
-@pytest.mark.integration  # drawing six panels takes seconds on a loaded machine
+@pytest.mark.slow  # drawing six panels takes seconds on a loaded machine
 def test_loglog_has_one_panel_per_setting_and_the_legend_outside():
     plan = sweep.plan("chain4", grid=GRID)
     fig = sweep.loglog_figure(plan, sweep.tau_slopes(plan, _rows(plan)))

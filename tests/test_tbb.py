@@ -10,7 +10,7 @@ import pytest
 
 from hosm.toolchains import masters
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.tools  # Ecos
 
 CLEAN = ["env", "-i", "PATH=/usr/bin:/bin"]
 

@@ -33,15 +33,13 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
-    sys.path.insert(0, str(ROOT))
 
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import masters as em  # noqa: E402
 from hosm import backends, builder, cli, scenario as sc  # noqa: E402
 from hosm.toolchains import compare as tc  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
 
 TOL = 1e-9            # the bound on max |sigma difference| between masters
 PRINTED = 5e-7        # half a unit of the Ecos CLI's sixth decimal

@@ -14,20 +14,17 @@ and FMI 3.0 FMUs, each set between two steps of an open loop, against hosm_core'
   every refused call of pythonfmu 0.7 is fmi2Fatal, after which it is in its error state).
 """
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import LOG, Failure, NativeComponent, _callbacks, same_bits  # noqa: E402
+from helpers.harness import LOG, Failure, NativeComponent, _callbacks, same_bits  # noqa: E402
 
 from hosm_core.components import ControllerCore  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 TAU = 1e-3
 STEPS = 400

@@ -37,7 +37,7 @@ def test_rule_with_the_filtering_differentiator():
         tuning.suggest(3, C=0.5, Km=1.0, KM=3.0, filtering_order=4)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_rule_on_the_car_with_the_filtering_differentiator():
     # n_f = 1, Euler, tau = 1e-3, no noise: the cliff is where it was (0.75 lost, measured
     # 5.3 m), the rule's L converges (4.7e-4, 0.13 x the paper)
@@ -54,14 +54,14 @@ def test_car_bounds_are_those_stated():
     assert km == pytest.approx(p["Km"], abs=0.05) and kM == pytest.approx(p["KM"], abs=0.05)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_rule_on_the_car():
     rows = dict((q, s) for q, _, s in tuning.margin_sweep("car3", ratios=(0.5, 2.0)))
     assert rows[0.5] is None or rows[0.5][0] > 1.0          # half the rule: the loop is lost
     assert rows[2.0][0] < 3.6e-3 / 10                       # the rule: 10x below the paper
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_implicit_scheme_in_its_dead_zone_does_not_depend_on_L():
     # car3-output at tau = 1e-3 with discretization = 2: from L = L_rule / lt_0 on, every step
     # of the converged loop lands on the sliding set and the estimates are the derivatives of
@@ -74,7 +74,7 @@ def test_implicit_scheme_in_its_dead_zone_does_not_depend_on_L():
     assert rows[0.75] is None or rows[0.75][0] > 1.0        # lost
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_rule_on_the_chain():
     rows = dict((q, s) for q, _, s in tuning.margin_sweep("chain4", ratios=(0.5, 2.0), tau=1e-3,
                                                           stop=20.0, window=(15.0, 20.0)))
@@ -124,7 +124,7 @@ def third_order_loop(L, alpha, tau=1e-3, stop=30.0):
     return sup_abs(res["time"], res["plant.sigma"], (25.0, 30.0))
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_rule_on_a_third_order_plant_it_was_not_fitted_on():
     rec = tuning.suggest(3, C=0.5, Km=1.0, KM=3.0)   # alpha = 10, L_rule = 30.5, L = 61
     good = third_order_loop(rec["L"], rec["alpha"])
@@ -147,7 +147,7 @@ def test_the_margin_is_stated_once_in_the_same_words():
         assert text in (REPO / doc).read_text(), doc
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_the_stated_margin_is_what_the_margin_sweep_measures():
     rows = tuning.margin_sweep("car3")
     assert tuning.margin_summary(rows, tuning.output_scenario("car3")) == tuning.MEASURED_MARGIN

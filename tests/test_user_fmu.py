@@ -20,11 +20,11 @@ import zipfile
 
 import pytest
 
-import user_plants
+from helpers import user_plants
 from hosm import cli
 from hosm.studies.tuning import suggest
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc, libcosim, Ecos
 
 BUILDERS = {"pythonfmu": user_plants.build_pythonfmu, "c": user_plants.build_c}
 B = user_plants.BOUNDS

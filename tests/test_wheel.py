@@ -19,7 +19,7 @@ def _run(cmd, cwd, env=None):
     return proc.stdout
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_path):
     """pip wheel (with build isolation, as a user builds it), then a new venv whose own
     site-packages holds only the wheel; its dependencies (numpy, fmpy, pythonfmu, ...) come
@@ -66,7 +66,7 @@ def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_pa
     assert (empty / "out" / "chain4" / "summary.json").is_file()
 
 
-@pytest.mark.integration
+@pytest.mark.integration  # pip wheel
 def test_building_the_wheel_prints_no_package_would_be_ignored(tmp_path):
     """The model folders are declared as packages of their data files (pyproject.toml), so
     setuptools has nothing to guess: pip wheel (build isolation, default verbosity) prints no

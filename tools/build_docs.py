@@ -258,7 +258,7 @@ def check_links(html_dir):
     pages = {p: _parse(p) for p in html_dir.rglob("*.html")}
     broken = []
     for page, parsed in sorted(pages.items()):
-        for tag, key, link in parsed.links:
+        for _, _, link in parsed.links:
             url = urllib.parse.urlsplit(link)
             if url.scheme or link.startswith("//"):
                 continue

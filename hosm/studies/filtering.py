@@ -236,7 +236,7 @@ def closed_loop_run(name, nf, tau=TAU, noisy=True):
     measured sigma if ``noisy``."""
     from hosm import scenario as sc
     from hosm_core.closed_loop import simulate
-    sets = [f"controller.differentiator=2", f"controller.filtering_order={nf}"] if nf else []
+    sets = ["controller.differentiator=2", f"controller.filtering_order={nf}"] if nf else []
     s = sc.load(name).with_overrides(tau=tau, sets=sets)
     comps = s.components()
     if noisy:

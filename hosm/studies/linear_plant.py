@@ -96,7 +96,7 @@ def continuous_steps(A, B, x0, us, tau, d=None):
     d = d or (lambda t: 0.0)
     x, out = np.asarray(x0, dtype=float), []
     for k, u in enumerate(us):
-        sol = solve_ivp(lambda t, x: A @ x + B * (u + d(t)), (k * tau, (k + 1) * tau), x,
+        sol = solve_ivp(lambda t, x, u=u: A @ x + B * (u + d(t)), (k * tau, (k + 1) * tau), x,
                         method="DOP853", rtol=1e-13, atol=1e-15)
         x = sol.y[:, -1]
         out.append(x)

@@ -21,7 +21,6 @@ A. Levant, M. Livne, European Journal of Control, 2020, doi:10.1016/j.ejcon.2019
 import argparse
 import math
 import sys
-from dataclasses import replace
 
 from hosm_core import laws
 from hosm_core.differentiators import DEFAULT_GAINS

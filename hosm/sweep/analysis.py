@@ -67,7 +67,7 @@ def monte_carlo(plan_, rows):
     for key, rs in groups.items():
         done = [r for r in rs if r is not None]
         times = sorted(r["convergence_time"] for r in done if r["converged"])
-        q = (lambda x: float(np.quantile(times, x))) if times else (lambda x: None)
+        q = (lambda x, times=times: float(np.quantile(times, x))) if times else (lambda x: None)
         stats.append(dict(group=key, runs=len(rs), finished=len(done),
                           ok=sum(r["status"] == "ok" for r in done), converged=len(times),
                           fraction=len(times) / len(rs) if rs else 0.0, times=times,

@@ -15,7 +15,7 @@ from hosm_core.errors import HosmError
 
 from ..isolation import clean_sys_path
 from .plan import (CONTROLLER_MODEL, RESULTS, Plan, SchedulerError, SweepError,
-                   _check_point, _text)
+                   _text)
 from .results import ResultsFile
 
 

@@ -4,7 +4,7 @@ import os
 from pathlib import Path
 
 
-from .plan import RESULTS, SweepError
+from .plan import SweepError
 
 
 # --- the results file --------------------------------------------------------------------

@@ -52,7 +52,6 @@ finite-time convergence", IEEE Trans. Automat. Contr. 46(9):1447-1451, 2001 (the
 Modelica Association, "System Structure and Parameterization (SSP) 1.0", 2019.
 Modelica Association, "FMI Cross-Check Rules" (the vendor-tree layout).
 """
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 

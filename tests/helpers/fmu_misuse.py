@@ -5,8 +5,10 @@ model forbids, and names that call and the text its one logged line must contain
 runs in-process in ``tests/test_fmu_strict.py`` and, here, one per fresh process that then exits
 without fmi2FreeInstance (as a host may after fmi2Fatal):
 
-    python tests/fmu_misuse.py run UNZIPDIR CASE     one case in this process; prints one line
-    python tests/fmu_misuse.py soak BUILD_DIR [-n 50] [--jobs 2] [--repro FMI_ABUSE_PY]
+    PYTHONPATH=tests python -m helpers.fmu_misuse run UNZIPDIR CASE   one case in this
+                                                                       process; one line
+    PYTHONPATH=tests python -m helpers.fmu_misuse soak BUILD_DIR [-n 50] [--jobs 2]
+                                                  [--repro FMI_ABUSE_PY]
 
 ``soak`` runs every case ``-n`` times, each in a fresh process, and (with ``--repro``) every case
 of the shared reproducer ``fmi_abuse.py`` as many times, and prints the crash count per case.
@@ -318,7 +320,7 @@ def _elf_symbols(path, wanted):
     sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
                 for i in range(shnum)]
     found = dict.fromkeys(wanted)
-    for sh_name, sh_type, _, _, offset, size, link, _, _, entsize in sections:
+    for _, sh_type, _, _, offset, size, link, _, _, entsize in sections:
         if sh_type != 2:  # SHT_SYMTAB
             continue
         strtab = sections[link][4]
@@ -396,7 +398,7 @@ def _one(job, timeout=120):
     (outcome, the result line or None)."""
     from hosm.isolation import run_command, run_function
     if job[0] == "own":
-        o = run_function("fmu_misuse:case_line", job[1:], timeout=timeout)
+        o = run_function("helpers.fmu_misuse:case_line", job[1:], timeout=timeout)
         return o, (o.value if o.has_value else None)
     o = run_command(job[1], timeout=timeout)
     lines = [ln for ln in o.stdout.strip().splitlines() if not ln.startswith("pyState")]

@@ -222,7 +222,7 @@ def model_description(guid="{5ab3c7e2-6c0e-4c53-9d2e-2f1b7f3a0001}"):
         ET.SubElement(sv, "Real", real)
     structure = ET.SubElement(root, "ModelStructure")
     outputs = ET.SubElement(structure, "Outputs")
-    for vr, (name, causality, *_ ) in enumerate(_VARIABLES):
+    for vr, (_, causality, *_ ) in enumerate(_VARIABLES):
         if causality == "output":
             ET.SubElement(outputs, "Unknown", {"index": str(vr + 1)})
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

@@ -19,9 +19,10 @@ from fmpy import read_model_description
 
 from hosm.builder import native, platforms
 
-HERE = Path(__file__).resolve().parent
-MASTER = HERE / "master.c"
-THREADS = HERE / "threads.c"
+#: the C hosts' sources
+NATIVE = Path(__file__).resolve().parent.parent / "native"
+MASTER = NATIVE / "master.c"
+THREADS = NATIVE / "threads.c"
 INSTALL = "tools/install_cross_runners.sh (as root), or: apt-get install --no-install-recommends"
 
 #: platform key -> (Debian packages of its runner, the runner's executables)
