@@ -3,7 +3,7 @@
     .venv/bin/python -m benchmarks.native_instructions [--build-dir build] [--other DIR]
                                                        [--top 15]
 
-Runs ``benchmarks/cmaster.c`` (:mod:`benchmarks.cmaster`) under ``valgrind --tool=callgrind``
+Runs ``hosm/cmaster/cmaster.c`` (:mod:`hosm.cmaster`) under ``valgrind --tool=callgrind``
 on car3 (scenario ``car3``, tau = 1e-3, the native FMUs of ``<build-dir>/native``) and on the
 floor (two TrivialFloor FMUs), each for 10 000 and 30 000 steps; the instructions per step
 are the difference of the two totals over the 20 000 steps between them (what a run costs
@@ -19,7 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from benchmarks import cmaster
+from hosm import cmaster
 
 SHORT, LONG = 10_000, 30_000
 

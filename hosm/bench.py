@@ -15,8 +15,8 @@ Rows (the table :data:`ROWS`, row name -> function; add a row by adding an entry
 - with ``--backend native`` also ``car3-fmu-native`` and ``floor-native``: the same two
   loops through the native (C) FMUs of ``<build-dir>/native``, in the same run, with the
   goals of :data:`NATIVE_GOALS` (all goals: :data:`GOALS`);
-- and, in a checkout with gcc, ``car3-cmaster-native`` and ``floor-cmaster-native``: the
-  same native FMUs under the C master ``benchmarks/cmaster.c`` (no Python in the loop; the
+- and, on a POSIX host, ``car3-cmaster-native`` and ``floor-cmaster-native``: the
+  same native FMUs under the C master ``hosm/cmaster/cmaster.c`` (no Python in the loop; the
   two systems take turns in one process, :func:`cmaster_rows`), the goal
   :data:`CMASTER_GOALS`.
 
@@ -282,7 +282,7 @@ ROWS.update(FMI3_ROWS)
 RATIOS += (("car3-fmu-native3", "floor-native3"), ("car3-fmu-native3", "car3-fmu-native"))
 
 
-#: the C master's rows (``benchmarks/cmaster.py``): name -> description
+#: the C master's rows (:mod:`hosm.cmaster`): name -> description
 CMASTER_ROWS = {
     "car3-cmaster-native": "car3, native FMUs under the C master",
     "floor-cmaster-native": "two trivial native FMUs under the C master",
@@ -296,31 +296,14 @@ GOALS.update(CMASTER_GOALS)
 CMASTER_STEPS = 200_000
 
 
-def checkout_cmaster():
-    """The module ``benchmarks.cmaster`` of this checkout (the C master lives in the
-    checkout's ``benchmarks/``, which an installed package does not carry), or None."""
-    try:
-        from benchmarks import cmaster
-        return cmaster
-    except ImportError:
-        pass
-    root = Path(__file__).resolve().parent.parent
-    if not (root / "benchmarks" / "cmaster.py").is_file():
-        return None
-    import sys
-    sys.path.insert(0, str(root))
-    from benchmarks import cmaster
-    return cmaster
-
-
 def cmaster_rows(build_dir=None, repeats=5, steps=CMASTER_STEPS):
     """{row: (us per step, setup ms)} of :data:`CMASTER_ROWS`, or {} where the C master is
-    not available (an installed package: it lives in the checkout's ``benchmarks/``; no gcc).
+    not available (:func:`hosm.cmaster.available`: not a POSIX host).
 
     The cost per step is the C master's own timing of its stepping loop (instantiation and
     initialization timed apart, as setup), best of ``repeats``."""
-    cmaster = checkout_cmaster()
-    if cmaster is None or not cmaster.available():
+    from . import cmaster
+    if not cmaster.available():
         return {}
     return cmaster.rows(build_dir, steps=steps, repeats=repeats)
 
@@ -357,7 +340,7 @@ def core_update_us(r, n=20_000, repeats=3):
     for label, kw in (("arbitrary-order", dict(differentiator=1, discretization=1,
                                                differentiator_gain=2.0)),
                       ("cascade", dict(differentiator=0))):
-        def run():
+        def run(kw=kw):
             c = ControllerCore(r=r, alpha=2.0, **kw)
             inp = {"sigma": 0.0}
             for i in range(n):

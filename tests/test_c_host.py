@@ -29,6 +29,9 @@ from pathlib import Path
 
 import pytest
 
+from hosm import cmaster
+from hosm.builder import native
+
 pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc
 
 HERE = Path(__file__).resolve().parent
@@ -45,7 +48,8 @@ LINE = re.compile(r"ok (\w+) steps=(\d+) outputs=(\d+) sum=(\S+)")
 def compile_host(dest):
     """``tests/chost/host.c`` compiled with the project's C flags into ``dest/host``."""
     exe = Path(dest) / "host"
-    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", str(SOURCE),
+    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I",
+           str(cmaster.HOST_LIBRARY.parent), "-I", str(native.fmi_headers_dir()), str(SOURCE),
            "-ldl", "-lm", "-o", str(exe)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr

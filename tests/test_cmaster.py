@@ -1,17 +1,15 @@
-"""The C master of the benchmarks (benchmarks/cmaster.c) couples the native FMUs as
-hosm.master does: car3 under it ends on the doubles of the in-process loop, and its study
-mode's sups over a window are those of the recorded in-process run."""
-import shutil
-
+"""The C master (hosm/cmaster/cmaster.c, what hosm bench and the gain search's native backend
+run) couples the native FMUs as hosm.master does: car3 under it ends on the doubles of the
+in-process loop, and its study mode's sups over a window are those of the recorded
+in-process run."""
 import numpy as np
 import pytest
 
-from benchmarks import cmaster
+from hosm import cmaster
 from hosm import scenario as sc
 from hosm_core.closed_loop import simulate
 
-pytestmark = [pytest.mark.integration,
-              pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")]
+pytestmark = pytest.mark.fmus
 
 STEPS = 2000
 

@@ -1,14 +1,11 @@
-"""The gain search's native backend (the native FMUs under benchmarks/cmaster.c) gives the
+"""The gain search's native backend (the native FMUs under hosm/cmaster/cmaster.c) gives the
 figures of its Python loop: the same dict, bit for bit, for converging, non-converging and
 diverging cases of both laws."""
-import shutil
-
 import pytest
 
 from hosm.studies.gain_search import run_case
 
-pytestmark = [pytest.mark.integration,
-              pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")]
+pytestmark = pytest.mark.fmus
 
 CASES = [
     # r, law, beta, alpha, x0, disturbance, tau, horizon

@@ -85,7 +85,8 @@ def _gcc(args, cwd=None):
 def _driver(tmp_path, flags):
     exe = tmp_path / "threads"
     _gcc(["-std=c99", *flags, "-Wall", "-Wextra", "-Werror", "-pedantic", "-I",
-          str(native.fmi_headers_dir()), "-o", str(exe), str(cross.THREADS), "-ldl",
+          str(cross.HOST_LIBRARY), "-I", str(native.fmi_headers_dir()), "-o", str(exe),
+          str(cross.THREADS), "-ldl",
           "-lpthread", "-lm"])
     return exe
 

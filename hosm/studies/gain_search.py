@@ -195,8 +195,8 @@ def run_case(r, law, beta, alpha, x0, disturbance=(1.0, 1.0), tau=1e-3, horizon=
     backend : {"python", "native"}
         "python": the loop below on :mod:`hosm_core`; "native": the same loop through the
         native HosmController and IntegratorChain FMUs (exact derivatives as inputs,
-        ``derivative_source = 1``) under the C master of ``benchmarks/cmaster.c`` (a checkout
-        only), about 30 times faster and the same doubles (held equal by
+        ``derivative_source = 1``) under the C master (:mod:`hosm.cmaster`, a POSIX host),
+        about 30 times faster and the same doubles (held equal by
         ``tests/test_gain_search_native.py``).
 
     Returns
@@ -262,11 +262,10 @@ def _native_setup():
         import atexit
         import shutil
         import tempfile
-        from hosm.bench import checkout_cmaster
-        cmaster = checkout_cmaster()
-        if cmaster is None:
-            raise ParameterError("backend = 'native': expected a checkout of hosm (the C "
-                                 "master is benchmarks/cmaster.c)")
+        from hosm import cmaster
+        if not cmaster.available():
+            raise ParameterError("backend = 'native': expected a POSIX host (the C master "
+                                 "dlopens the native FMUs)")
         from hosm.backends import ensure
         work = tempfile.mkdtemp(prefix="hosm_gain_search_")
         atexit.register(shutil.rmtree, work, True)

@@ -13,55 +13,25 @@
    last step) and returns 0, or prints "error ..." and returns 2. Whatever the FMU's library
    does after that happens in exit(): a crash there shows as the process's status.
 
-   Built by tests/test_c_host.py with gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic. */
+   Loading, callbacks and status checks are the project's host library (hosm/cmaster/
+   fmi2_load.h). Built by tests/test_c_host.py with gcc -std=c99 -O2 -Wall -Wextra -Werror
+   -pedantic. */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* the FMI 2.0 types this host uses (FMI 2.0.4, section 2.1) */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef const char *fmi2String;
-typedef int fmi2Boolean;
-typedef double fmi2Real;
-typedef unsigned int fmi2ValueReference;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef struct {
-    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-typedef fmi2Component (*InstantiateFn)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                       const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-typedef fmi2Status (*SetupFn)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean,
-                              fmi2Real);
-typedef fmi2Status (*ModeFn)(fmi2Component);
-typedef fmi2Status (*RealsFn)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
-typedef fmi2Status (*SetRealsFn)(fmi2Component, const fmi2ValueReference *, size_t,
-                                 const fmi2Real *);
-typedef fmi2Status (*DoStepFn)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-typedef void (*FreeFn)(fmi2Component);
+#include "fmi2_load.h"
 
 #define MAX_VARS 256
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    va_list args;
-    (void)env;
+/* every line the FMU logs goes to stderr */
+static void log_to_stderr(void *context, fmi2String name, fmi2Status status,
+                          fmi2String category, const char *text) {
+    (void)context;
     (void)category;
-    fprintf(stderr, "[%d] %s: ", (int)status, name ? name : "?");
-    va_start(args, message);
-    vfprintf(stderr, message, args);
-    va_end(args);
-    fputc('\n', stderr);
+    fprintf(stderr, "[%d] %s: %s\n", (int)status, name, text);
 }
 
 static char *read_file(const char *path) {
@@ -125,47 +95,27 @@ static void real_variables(const char *xml, fmi2ValueReference *in, size_t *n_in
     }
 }
 
-static void *symbol(void *lib, const char *name) {
-    void *sym = dlsym(lib, name);
-    if (sym == NULL) fprintf(stderr, "error: %s not exported\n", name);
-    return sym;
-}
-
-/* a function pointer from dlsym's object pointer, without a cast ISO C forbids */
-#define LOAD(var, lib, name)                                                 \
-    do {                                                                     \
-        void *sym_ = symbol(lib, name);                                      \
-        if (sym_ == NULL) return 2;                                          \
-        memcpy(&(var), &sym_, sizeof(var));                                  \
-    } while (0)
-
 #define CHECK(call, what)                                                    \
     do {                                                                     \
         fmi2Status st_ = (call);                                             \
-        if (st_ > fmi2Warning) {                                             \
+        if (FMI2_FAILED(st_)) {                                              \
             printf("error %s returned status %d\n", what, (int)st_);         \
             return 2;                                                        \
         }                                                                    \
     } while (0)
 
 int main(int argc, char **argv) {
-    static char path[4096], uri[4096], guid[128], id[256];
+    static char path[4096], uri[4096], guid[128], id[256], error[4400];
     static fmi2ValueReference in[MAX_VARS], out[MAX_VARS];
     static fmi2Real u[MAX_VARS], y[MAX_VARS];
-    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
-    InstantiateFn instantiate;
-    SetupFn setup;
-    ModeFn enter, exit_init, terminate;
-    SetRealsFn set_real;
-    RealsFn get_real;
-    DoStepFn do_step;
-    FreeFn free_instance;
+    fmi2_log_target log = {log_to_stderr, NULL};
+    fmi2CallbackFunctions callbacks = fmi2_callbacks(&log);
+    fmi2_api fmi;
     size_t n_in, n_out, i;
     long k, steps;
     int free_it;
     const char *cs, *md;
     char *xml;
-    void *lib;
     fmi2Component c;
     double t = 0.0, h = 1e-3, sum = 0.0;
 
@@ -191,41 +141,32 @@ int main(int argc, char **argv) {
     free(xml);
 
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[2], id);
-    if ((lib = dlopen(path, RTLD_NOW | RTLD_LOCAL)) == NULL) {
-        printf("error dlopen: %s\n", dlerror());
+    if (!fmi2_load(&fmi, path, error, sizeof error)) {
+        printf("error %s\n", error);
         return 2;
     }
-    LOAD(instantiate, lib, "fmi2Instantiate");
-    LOAD(setup, lib, "fmi2SetupExperiment");
-    LOAD(enter, lib, "fmi2EnterInitializationMode");
-    LOAD(exit_init, lib, "fmi2ExitInitializationMode");
-    LOAD(set_real, lib, "fmi2SetReal");
-    LOAD(get_real, lib, "fmi2GetReal");
-    LOAD(do_step, lib, "fmi2DoStep");
-    LOAD(terminate, lib, "fmi2Terminate");
-    LOAD(free_instance, lib, "fmi2FreeInstance");
 
     snprintf(uri, sizeof uri, "file://%s/resources", argv[2]);
-    c = instantiate("host", fmi2CoSimulation, guid, uri, &callbacks, 0, 0);
+    c = fmi.instantiate("host", fmi2CoSimulation, guid, uri, &callbacks, 0, 0);
     if (c == NULL) {
         printf("error fmi2Instantiate returned NULL\n");
         return 2;
     }
-    CHECK(setup(c, 0, 0.0, 0.0, 1, (double)steps * h), "fmi2SetupExperiment");
-    CHECK(enter(c), "fmi2EnterInitializationMode");
-    CHECK(exit_init(c), "fmi2ExitInitializationMode");
+    CHECK(fmi.setup_experiment(c, 0, 0.0, 0.0, 1, (double)steps * h), "fmi2SetupExperiment");
+    CHECK(fmi.enter_initialization_mode(c), "fmi2EnterInitializationMode");
+    CHECK(fmi.exit_initialization_mode(c), "fmi2ExitInitializationMode");
     for (k = 0; k < steps; k++) {
         t = (double)k * h;
         for (i = 0; i < n_in; i++) u[i] = 0.1 * sin(t);
-        if (n_in > 0) CHECK(set_real(c, in, n_in, u), "fmi2SetReal");
-        CHECK(do_step(c, t, h, 1), "fmi2DoStep");
-        if (n_out > 0) CHECK(get_real(c, out, n_out, y), "fmi2GetReal");
+        if (n_in > 0) CHECK(fmi.set_real(c, in, n_in, u), "fmi2SetReal");
+        CHECK(fmi.do_step(c, t, h, 1), "fmi2DoStep");
+        if (n_out > 0) CHECK(fmi.get_real(c, out, n_out, y), "fmi2GetReal");
     }
     for (i = 0; i < n_out; i++) sum += fabs(y[i]);
-    CHECK(terminate(c), "fmi2Terminate");
+    CHECK(fmi.terminate(c), "fmi2Terminate");
     if (free_it) {
-        free_instance(c);
-        dlclose(lib);
+        fmi.free_instance(c);
+        fmi2_unload(&fmi);
     }
     printf("ok %s steps=%ld outputs=%lu sum=%.17g\n", id, steps, (unsigned long)n_out, sum);
     fflush(stdout);

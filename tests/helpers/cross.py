@@ -17,10 +17,12 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
+from hosm import cmaster
 from hosm.builder import native, platforms
 
-#: the C hosts' sources
+#: the C hosts' sources, and the folder of the host library they include (fmi2_load.h)
 NATIVE = Path(__file__).resolve().parent.parent / "native"
+HOST_LIBRARY = cmaster.HOST_LIBRARY.parent
 MASTER = NATIVE / "master.c"
 THREADS = NATIVE / "threads.c"
 INSTALL = "tools/install_cross_runners.sh (as root), or: apt-get install --no-install-recommends"
@@ -80,8 +82,8 @@ def build_master(key, out_dir):
     # flag of its own, such as dropping -fvisibility=hidden, costs minutes of mingw-w64
     # runtime on the first win64 build)
     flags = [f for f in platforms.CFLAGS if f != "-shared"]
-    cmd = [str(platforms.zig()), "cc", "-target", p.zig_target, *flags, "-I",
-           str(native.fmi_headers_dir()), "-o", str(exe), str(MASTER)]
+    cmd = [str(platforms.zig()), "cc", "-target", p.zig_target, *flags, "-I", str(HOST_LIBRARY),
+           "-I", str(native.fmi_headers_dir()), "-o", str(exe), str(MASTER)]
     if p.suffix == ".so":
         cmd += ["-lm", "-ldl"]
     proc = subprocess.run(cmd, env=platforms.zig_env(), capture_output=True, text=True)

@@ -4,7 +4,7 @@
 
 1. Through fmpy's FMU2Slave: setReal (one input) + doStep + getReal (one output) per step,
    default parameters, 20000 steps of 1e-3 s, best of 3, FMUs from build/ and build/native/.
-2. Under the C master (benchmarks/cmaster.c, which dlopens the FMU's binary): the same
+2. Under the C master (hosm/cmaster/cmaster.c, which dlopens the FMU's binary): the same
    three calls, 2e6 steps: what a C master (libcosim, Ecos) pays per FMU.
 """
 import math
@@ -14,14 +14,14 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
-sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))  # a script: the tests' helpers package
 sys.path.insert(0, str(REPO))
 
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
-from harness import NativeComponent  # noqa: E402
+from helpers.harness import NativeComponent  # noqa: E402
 
-from benchmarks import cmaster  # noqa: E402
+from hosm import cmaster  # noqa: E402
 
 CASES = [("TrivialFloor", "u", "y"), ("HosmController", "sigma", "u"),
          ("KinematicCar", "u", "sigma"), ("IntegratorChain", "u", "sigma"),

@@ -1,6 +1,7 @@
 /* A small FMI 2.0 co-simulation host for the tests, generic over the FMI 2 C API: it loads
-   each binary with dlopen (POSIX) or LoadLibrary (Windows), takes every function by name, and
-   runs a script of FMI calls. Included by master.c (one script, any platform zig builds for)
+   each binary and takes its functions with the project's host library (hosm/cmaster/
+   fmi2_load.h: dlopen or LoadLibrary, the callbacks, the status checks), and runs a script
+   of FMI calls. Included by master.c (one script, any platform zig builds for)
    and threads.c (several scripts at once on pthreads).
 
    A script has one command per line (tokens separated by blanks; '#' starts a comment).
@@ -35,29 +36,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2FunctionTypes.h"
-
-#ifdef _WIN32
-#include <windows.h>
-typedef HMODULE host_lib;
-static host_lib host_open(const char *path) { return LoadLibraryA(path); }
-static void host_close(host_lib lib) { FreeLibrary(lib); }
-static void host_sym(host_lib lib, const char *name, void *fn)
-{
-    FARPROC p = GetProcAddress(lib, name);
-    memcpy(fn, &p, sizeof p);
-}
-#else
-#include <dlfcn.h>
-typedef void *host_lib;
-static host_lib host_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void host_close(host_lib lib) { dlclose(lib); }
-static void host_sym(host_lib lib, const char *name, void *fn)
-{
-    void *p = dlsym(lib, name);
-    memcpy(fn, &p, sizeof p);
-}
-#endif
+#include "fmi2_load.h"
 
 #define HOST_MAX_INST 8
 #define HOST_MAX_LINKS 32
@@ -65,20 +44,8 @@ static void host_sym(host_lib lib, const char *name, void *fn)
 
 typedef struct {
     char name[64];
-    host_lib lib;
+    fmi2_api api;
     fmi2Component c;
-    fmi2InstantiateTYPE *instantiate;
-    fmi2FreeInstanceTYPE *free_instance;
-    fmi2SetupExperimentTYPE *setup;
-    fmi2EnterInitializationModeTYPE *enter;
-    fmi2ExitInitializationModeTYPE *exit_init;
-    fmi2TerminateTYPE *terminate;
-    fmi2ResetTYPE *reset;
-    fmi2SetRealTYPE *set_real;
-    fmi2SetIntegerTYPE *set_integer;
-    fmi2SetBooleanTYPE *set_boolean;
-    fmi2GetRealTYPE *get_real;
-    fmi2DoStepTYPE *do_step;
 } host_inst;
 
 typedef struct { int src, dst; fmi2ValueReference svr, dvr; } host_link;
@@ -93,11 +60,9 @@ typedef struct {
     host_link links[HOST_MAX_LINKS];
     host_drive drives[HOST_MAX_LINKS];
     host_col cols[HOST_MAX_RECORD];
+    fmi2_log_target log;             /* the FMUs' lines go to this run's output */
     fmi2CallbackFunctions callbacks;
 } host_run;
-
-static const char *const HOST_STATUS[] = {"OK", "Warning", "Discard", "Error", "Fatal",
-                                          "Pending"};
 
 static void host_print(host_run *r, const char *fmt, ...)
 {
@@ -119,25 +84,15 @@ static void host_print(host_run *r, const char *fmt, ...)
     }
 }
 
-static const char *host_status(fmi2Status s)
-{
-    return s >= 0 && s <= 5 ? HOST_STATUS[s] : "?";
-}
+static const char *host_status(fmi2Status s) { return fmi2_status_name(s); }
 
-static void host_logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                        fmi2String category, fmi2String message, ...)
+/* the log sink: a line of the run's output (the run is the sink's context) */
+static void host_log(void *context, fmi2String instance, fmi2Status status,
+                     fmi2String category, const char *text)
 {
-    char text[4096];
-    va_list ap;
-    va_start(ap, message);
-    vsnprintf(text, sizeof text, message, ap);
-    va_end(ap);
-    host_print((host_run *)env, "log %s %s %s: %s\n", instance ? instance : "(null)",
-               host_status(status), category ? category : "(null)", text);
+    host_print((host_run *)context, "log %s %s %s: %s\n", instance, host_status(status),
+               category, text);
 }
-
-static void *host_alloc(size_t n, size_t size) { return calloc(n, size); }
-static void host_free(void *p) { free(p); }
 
 static double host_double(const char *hex)
 {
@@ -172,11 +127,12 @@ static int host_find(host_run *r, const char *name)
 static int host_load(host_run *r, const char *name, const char *path, const char *guid)
 {
     host_inst *h;
+    char error[1200];
     int i = host_find(r, name);
     if (i >= 0) {
         h = &r->inst[i];
-        if (h->c != NULL) h->free_instance(h->c);
-        if (h->lib != NULL) host_close(h->lib);
+        if (h->c != NULL) h->api.free_instance(h->c);
+        fmi2_unload(&h->api);
     } else {
         if (r->n_inst == HOST_MAX_INST) return 0;
         i = r->n_inst++;
@@ -184,32 +140,13 @@ static int host_load(host_run *r, const char *name, const char *path, const char
     }
     memset(h, 0, sizeof *h);
     snprintf(h->name, sizeof h->name, "%s", name);
-    h->lib = host_open(path);
-    if (h->lib == NULL) {
-        host_print(r, "load %s cannot open %s\n", name, path);
-        return 0;
-    }
-    host_sym(h->lib, "fmi2Instantiate", &h->instantiate);
-    host_sym(h->lib, "fmi2FreeInstance", &h->free_instance);
-    host_sym(h->lib, "fmi2SetupExperiment", &h->setup);
-    host_sym(h->lib, "fmi2EnterInitializationMode", &h->enter);
-    host_sym(h->lib, "fmi2ExitInitializationMode", &h->exit_init);
-    host_sym(h->lib, "fmi2Terminate", &h->terminate);
-    host_sym(h->lib, "fmi2Reset", &h->reset);
-    host_sym(h->lib, "fmi2SetReal", &h->set_real);
-    host_sym(h->lib, "fmi2SetInteger", &h->set_integer);
-    host_sym(h->lib, "fmi2SetBoolean", &h->set_boolean);
-    host_sym(h->lib, "fmi2GetReal", &h->get_real);
-    host_sym(h->lib, "fmi2DoStep", &h->do_step);
-    if (!h->instantiate || !h->free_instance || !h->setup || !h->enter || !h->exit_init ||
-        !h->terminate || !h->reset || !h->set_real || !h->set_integer || !h->set_boolean ||
-        !h->get_real || !h->do_step) {
-        host_print(r, "load %s missing fmi2 functions in %s\n", name, path);
+    if (!fmi2_load(&h->api, path, error, sizeof error)) {
+        host_print(r, "load %s %s\n", name, error);
         return 0;
     }
     host_print(r, "load %s\n", name);  /* before: fmi2Instantiate may log */
-    h->c = h->instantiate(h->name, fmi2CoSimulation, guid, "", &r->callbacks, fmi2False,
-                          fmi2True);
+    h->c = h->api.instantiate(h->name, fmi2CoSimulation, guid, "", &r->callbacks, fmi2False,
+                              fmi2True);
     host_print(r, "fmi2Instantiate %s %s\n", name, h->c ? "OK" : "NULL");
     return 1;
 }
@@ -224,19 +161,19 @@ static fmi2Status host_pull(host_run *r, int i, double t, const char **call)
         double v;
         if (l->dst != i) continue;
         *call = "fmi2GetReal";
-        s = r->inst[l->src].get_real(r->inst[l->src].c, &l->svr, 1, &v);
-        if (s > fmi2Warning) return s;
+        s = r->inst[l->src].api.get_real(r->inst[l->src].c, &l->svr, 1, &v);
+        if (FMI2_FAILED(s)) return s;
         *call = "fmi2SetReal";
-        s = r->inst[i].set_real(r->inst[i].c, &l->dvr, 1, &v);
-        if (s > fmi2Warning) return s;
+        s = r->inst[i].api.set_real(r->inst[i].c, &l->dvr, 1, &v);
+        if (FMI2_FAILED(s)) return s;
     }
     for (k = 0; k < r->n_drives; k++) {
         host_drive *d = &r->drives[k];
         double v = d->a * sin(d->w * t);
         if (d->inst != i) continue;
         *call = "fmi2SetReal";
-        s = r->inst[i].set_real(r->inst[i].c, &d->vr, 1, &v);
-        if (s > fmi2Warning) return s;
+        s = r->inst[i].api.set_real(r->inst[i].c, &d->vr, 1, &v);
+        if (FMI2_FAILED(s)) return s;
     }
     return fmi2OK;
 }
@@ -248,7 +185,7 @@ static int host_row(host_run *r, long k)
     for (j = 0; j < r->n_cols; j++) {
         double v = NAN;
         host_inst *h = &r->inst[r->cols[j].inst];
-        if (h->get_real(h->c, &r->cols[j].vr, 1, &v) > fmi2Warning) {
+        if (FMI2_FAILED(h->api.get_real(h->c, &r->cols[j].vr, 1, &v))) {
             host_print(r, "\nloop failed at step %ld: fmi2GetReal %s\n", k, h->name);
             return 0;
         }
@@ -268,11 +205,11 @@ static void host_loop(host_run *r, double tau, long steps)
         double t = (double)k * tau;
         for (i = 0; i < r->n_inst; i++) {
             fmi2Status s = host_pull(r, i, t, &call);
-            if (s <= fmi2Warning) {
+            if (!FMI2_FAILED(s)) {
                 call = "fmi2DoStep";
-                s = r->inst[i].do_step(r->inst[i].c, t, tau, fmi2True);
+                s = r->inst[i].api.do_step(r->inst[i].c, t, tau, fmi2True);
             }
-            if (s > fmi2Warning) {
+            if (FMI2_FAILED(s)) {
                 host_print(r, "loop failed at step %ld: %s %s %s\n", k, call, r->inst[i].name,
                            host_status(s));
                 return;
@@ -337,7 +274,7 @@ static int host_command(host_run *r, char **tok, int n)
     if (i < 0) return 0;
     h = &r->inst[i];
     if (strcmp(cmd, "free") == 0) {
-        h->free_instance(h->c);
+        h->api.free_instance(h->c);
         h->c = NULL;
         host_print(r, "free %s\n", h->name);
         return 1;
@@ -346,34 +283,34 @@ static int host_command(host_run *r, char **tok, int n)
         const char *call = "";
         s = host_pull(r, i, 0.0, &call);
     } else if (strcmp(cmd, "setup") == 0) {
-        s = h->setup(h->c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+        s = h->api.setup_experiment(h->c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
     } else if (strcmp(cmd, "enter") == 0) {
-        s = h->enter(h->c);
+        s = h->api.enter_initialization_mode(h->c);
     } else if (strcmp(cmd, "exit") == 0) {
-        s = h->exit_init(h->c);
+        s = h->api.exit_initialization_mode(h->c);
     } else if (strcmp(cmd, "terminate") == 0) {
-        s = h->terminate(h->c);
+        s = h->api.terminate(h->c);
     } else if (strcmp(cmd, "reset") == 0) {
-        s = h->reset(h->c);
+        s = h->api.reset(h->c);
     } else if (strcmp(cmd, "step") == 0 && n == 4) {
-        s = h->do_step(h->c, host_double(tok[2]), host_double(tok[3]), fmi2True);
+        s = h->api.do_step(h->c, host_double(tok[2]), host_double(tok[3]), fmi2True);
     } else if (n == 4 && (strcmp(cmd, "setr") == 0 || strcmp(cmd, "seti") == 0 ||
                           strcmp(cmd, "setb") == 0)) {
         fmi2ValueReference vr = (fmi2ValueReference)strtoul(tok[2], NULL, 10);
         if (cmd[3] == 'r') {
             fmi2Real v = host_double(tok[3]);
-            s = h->set_real(h->c, &vr, 1, &v);
+            s = h->api.set_real(h->c, &vr, 1, &v);
         } else if (cmd[3] == 'i') {
             fmi2Integer v = (fmi2Integer)strtol(tok[3], NULL, 10);
-            s = h->set_integer(h->c, &vr, 1, &v);
+            s = h->api.set_integer(h->c, &vr, 1, &v);
         } else {
             fmi2Boolean v = strcmp(tok[3], "0") != 0;
-            s = h->set_boolean(h->c, &vr, 1, &v);
+            s = h->api.set_boolean(h->c, &vr, 1, &v);
         }
     } else if (strcmp(cmd, "getr") == 0 && n == 3) {
         fmi2ValueReference vr = (fmi2ValueReference)strtoul(tok[2], NULL, 10);
         fmi2Real v = NAN;
-        s = h->get_real(h->c, &vr, 1, &v);
+        s = h->api.get_real(h->c, &vr, 1, &v);
         host_print(r, "getr %s %s", h->name, host_status(s));
         host_bits(r, v);
         host_print(r, "\n");
@@ -410,10 +347,9 @@ static int host_run_script(host_run *r, const char *path)
     r->out = (char *)malloc(r->cap);
     if (r->out == NULL) abort();
     r->out[0] = '\0';
-    r->callbacks.logger = host_logger;
-    r->callbacks.allocateMemory = host_alloc;
-    r->callbacks.freeMemory = host_free;
-    r->callbacks.componentEnvironment = r;
+    r->log.sink = host_log;
+    r->log.context = r;
+    r->callbacks = fmi2_callbacks(&r->log);
     if (f == NULL) {
         host_print(r, "cannot open script %s\n", path);
         return 0;
@@ -430,8 +366,8 @@ static int host_run_script(host_run *r, const char *path)
     }
     fclose(f);
     for (i = 0; i < r->n_inst; i++) {
-        if (r->inst[i].c != NULL) r->inst[i].free_instance(r->inst[i].c);
-        if (r->inst[i].lib != NULL) host_close(r->inst[i].lib);
+        if (r->inst[i].c != NULL) r->inst[i].api.free_instance(r->inst[i].c);
+        fmi2_unload(&r->inst[i].api);
     }
     return ok;
 }

@@ -34,7 +34,7 @@ static void keep_libraries(const char *script)
     if (f == NULL) return;
     while (fgets(line, sizeof line, f) != NULL)
         if (host_split(line, tok, 8) == 4 && strcmp(tok[0], "load") == 0)
-            (void)host_open(tok[2]);
+            (void)fmi2_open_library(tok[2]);
     fclose(f);
 }
 

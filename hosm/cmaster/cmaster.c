@@ -6,8 +6,9 @@
    count), and times the stepping loop of one or more systems, the systems taking turns
    over the repeats so that a passing load touches all of them alike.
 
-   The system description is read from stdin, one directive per line (written by
-   benchmarks/cmaster.py from the FMUs' model descriptions):
+   Loading, callbacks and status checks are the host library's (fmi2_load.h, beside this
+   file). The system description is read from stdin, one directive per line (written by
+   hosm/cmaster/__init__.py from the FMUs' model descriptions):
 
        system NAME                     start a system (the following lines belong to it)
        fmu INST SO_PATH GUID RESOURCE_URI
@@ -39,7 +40,6 @@
    and an FMI failure there ends that run (FAILED 1, the message on stderr); elsewhere any
    FMI failure exits with status 1, the FMU's logged message on stderr. */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -47,7 +47,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "fmi2FunctionTypes.h"
+#include "fmi2_load.h"
 
 #define MAX_SYSTEMS 8
 #define MAX_FMUS 8
@@ -57,19 +57,8 @@
 
 typedef struct {
     char name[NAME_SIZE], so[PATH_SIZE], guid[NAME_SIZE], resources[PATH_SIZE];
-    void *lib;
+    fmi2_api api;
     fmi2Component c;
-    fmi2InstantiateTYPE *instantiate;
-    fmi2FreeInstanceTYPE *free_instance;
-    fmi2SetupExperimentTYPE *setup_experiment;
-    fmi2EnterInitializationModeTYPE *enter_init;
-    fmi2ExitInitializationModeTYPE *exit_init;
-    fmi2TerminateTYPE *terminate;
-    fmi2SetRealTYPE *set_real;
-    fmi2GetRealTYPE *get_real;
-    fmi2SetIntegerTYPE *set_integer;
-    fmi2SetBooleanTYPE *set_boolean;
-    fmi2DoStepTYPE *do_step;
 } fmu_t;
 
 typedef struct {
@@ -135,44 +124,22 @@ static void die(const char *fmt, ...)
     exit(1);
 }
 
-static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
+/* the FMUs' error lines go to stderr */
+static void log_errors(void *context, fmi2String instance, fmi2Status status,
+                       fmi2String category, const char *text)
 {
-    (void)env;
+    (void)context;
     (void)category;
-    if (status >= fmi2Error) fprintf(stderr, "cmaster: %s: %s\n", instance, message);
+    if (status >= fmi2Error) fprintf(stderr, "cmaster: %s: %s\n", instance, text);
 }
 
-static void *allocate(size_t n, size_t size) { return calloc(n, size); }
-
-static const fmi2CallbackFunctions CALLBACKS = {logger, allocate, free, NULL, NULL};
-
-static void *symbol(fmu_t *f, const char *name)
-{
-    void *p = dlsym(f->lib, name);
-    if (!p) die("%s: no symbol %s in %s", f->name, name, f->so);
-    return p;
-}
-
-/* dlsym gives an object pointer; copy its bits into a function pointer (ISO C has no cast) */
-#define BIND(f, field, name) do { void *p_ = symbol(f, name); \
-    memcpy(&(f)->field, &p_, sizeof (f)->field); } while (0)
+static fmi2_log_target log_target = {log_errors, NULL};
+static fmi2CallbackFunctions callbacks; /* fmi2_callbacks(&log_target), set in main */
 
 static void load(fmu_t *f)
 {
-    f->lib = dlopen(f->so, RTLD_NOW | RTLD_LOCAL);
-    if (!f->lib) die("dlopen %s: %s", f->so, dlerror());
-    BIND(f, instantiate, "fmi2Instantiate");
-    BIND(f, free_instance, "fmi2FreeInstance");
-    BIND(f, setup_experiment, "fmi2SetupExperiment");
-    BIND(f, enter_init, "fmi2EnterInitializationMode");
-    BIND(f, exit_init, "fmi2ExitInitializationMode");
-    BIND(f, terminate, "fmi2Terminate");
-    BIND(f, set_real, "fmi2SetReal");
-    BIND(f, get_real, "fmi2GetReal");
-    BIND(f, set_integer, "fmi2SetInteger");
-    BIND(f, set_boolean, "fmi2SetBoolean");
-    BIND(f, do_step, "fmi2DoStep");
+    char error[PATH_SIZE + 128];
+    if (!fmi2_load(&f->api, f->so, error, sizeof error)) die("%s: %s", f->name, error);
 }
 
 static system_t *running; /* the system being stepped: a study run keeps going after a failure */
@@ -190,7 +157,7 @@ static void failed_call(fmi2Status st, const fmu_t *f, const char *call)
 
 static inline void check(fmi2Status st, const fmu_t *f, const char *call)
 {
-    if (st > fmi2Warning) failed_call(st, f, call);
+    if (FMI2_FAILED(st)) failed_call(st, f, call);
 }
 
 static double now(void)
@@ -208,9 +175,9 @@ static inline void pull(system_t *s, int k)
         link_t *l = &s->links[j];
         fmi2Real x;
         if (l->dst != k) continue;
-        check(s->fmus[l->src].get_real(s->fmus[l->src].c, &l->src_vr, 1, &x),
+        check(s->fmus[l->src].api.get_real(s->fmus[l->src].c, &l->src_vr, 1, &x),
               &s->fmus[l->src], "fmi2GetReal");
-        check(s->fmus[k].set_real(s->fmus[k].c, &l->dst_vr, 1, &x), &s->fmus[k],
+        check(s->fmus[k].api.set_real(s->fmus[k].c, &l->dst_vr, 1, &x), &s->fmus[k],
               "fmi2SetReal");
     }
 }
@@ -223,7 +190,7 @@ static void drive(system_t *s, int k, double t)
         fmi2Real x;
         if (d->fmu != k) continue;
         x = d->amplitude * sin(t);
-        check(s->fmus[k].set_real(s->fmus[k].c, &d->vr, 1, &x), &s->fmus[k], "fmi2SetReal");
+        check(s->fmus[k].api.set_real(s->fmus[k].c, &d->vr, 1, &x), &s->fmus[k], "fmi2SetReal");
     }
 }
 
@@ -232,10 +199,10 @@ static void initialize(system_t *s)
     int k, j;
     for (k = 0; k < s->n_fmus; k++) {
         fmu_t *f = &s->fmus[k];
-        f->c = f->instantiate(f->name, fmi2CoSimulation, f->guid, f->resources, &CALLBACKS,
-                              fmi2False, fmi2False);
+        f->c = f->api.instantiate(f->name, fmi2CoSimulation, f->guid, f->resources,
+                                  &callbacks, fmi2False, fmi2False);
         if (!f->c) die("%s: fmi2Instantiate failed", f->name);
-        check(f->setup_experiment(f->c, fmi2False, 0.0, 0.0, fmi2False, 0.0), f,
+        check(f->api.setup_experiment(f->c, fmi2False, 0.0, 0.0, fmi2False, 0.0), f,
               "fmi2SetupExperiment");
     }
     for (j = 0; j < s->n_starts; j++) {
@@ -243,20 +210,22 @@ static void initialize(system_t *s)
         fmu_t *f = &s->fmus[v->fmu];
         if (v->kind == 0) {
             fmi2Real x = v->value;
-            check(f->set_real(f->c, &v->vr, 1, &x), f, "fmi2SetReal");
+            check(f->api.set_real(f->c, &v->vr, 1, &x), f, "fmi2SetReal");
         } else if (v->kind == 1) {
             fmi2Integer x = (fmi2Integer)v->value;
-            check(f->set_integer(f->c, &v->vr, 1, &x), f, "fmi2SetInteger");
+            check(f->api.set_integer(f->c, &v->vr, 1, &x), f, "fmi2SetInteger");
         } else {
             fmi2Boolean x = v->value != 0.0;
-            check(f->set_boolean(f->c, &v->vr, 1, &x), f, "fmi2SetBoolean");
+            check(f->api.set_boolean(f->c, &v->vr, 1, &x), f, "fmi2SetBoolean");
         }
     }
-    for (k = 0; k < s->n_fmus; k++) check(s->fmus[k].enter_init(s->fmus[k].c), &s->fmus[k],
-                                          "fmi2EnterInitializationMode");
+    for (k = 0; k < s->n_fmus; k++)
+        check(s->fmus[k].api.enter_initialization_mode(s->fmus[k].c), &s->fmus[k],
+              "fmi2EnterInitializationMode");
     for (k = 0; k < s->n_fmus; k++) pull(s, k);
-    for (k = 0; k < s->n_fmus; k++) check(s->fmus[k].exit_init(s->fmus[k].c), &s->fmus[k],
-                                          "fmi2ExitInitializationMode");
+    for (k = 0; k < s->n_fmus; k++)
+        check(s->fmus[k].api.exit_initialization_mode(s->fmus[k].c), &s->fmus[k],
+              "fmi2ExitInitializationMode");
 }
 
 /* a study run's point i (t_i = i tau): the sups over the window, the record, the stop test */
@@ -267,7 +236,7 @@ static void monitor(system_t *s, long i, long steps, double tau)
     for (j = 0; j < s->n_reads; j++) {
         fmu_t *f = &s->fmus[s->reads[j].fmu];
         x[j] = 0.0;
-        check(f->get_real(f->c, &s->reads[j].vr, 1, &x[j]), f, "fmi2GetReal");
+        check(f->api.get_real(f->c, &s->reads[j].vr, 1, &x[j]), f, "fmi2GetReal");
         if (s->window[0] <= t && t <= s->window[1] && fabs(x[j]) > s->sup[j])
             s->sup[j] = fabs(x[j]);
     }
@@ -292,7 +261,7 @@ static void study(system_t *s, double tau, long steps)
             fmu_t *f = &s->fmus[k];
             pull(s, k);
             if (s->n_drives) drive(s, k, t);
-            check(f->do_step(f->c, t, tau, fmi2True), f, "fmi2DoStep");
+            check(f->api.do_step(f->c, t, tau, fmi2True), f, "fmi2DoStep");
         }
         if (s->failed) break;
         s->steps_done = i + 1;
@@ -323,12 +292,12 @@ static void run_once(system_t *s, double tau, long steps)
                 fmu_t *f = &s->fmus[k];
                 pull(s, k);
                 if (s->n_drives) drive(s, k, t);
-                check(f->do_step(f->c, t, tau, fmi2True), f, "fmi2DoStep");
+                check(f->api.do_step(f->c, t, tau, fmi2True), f, "fmi2DoStep");
             }
             for (j = 0; j < s->n_reads; j++) {
                 fmu_t *f = &s->fmus[s->reads[j].fmu];
                 fmi2Real x;
-                check(f->get_real(f->c, &s->reads[j].vr, 1, &x), f, "fmi2GetReal");
+                check(f->api.get_real(f->c, &s->reads[j].vr, 1, &x), f, "fmi2GetReal");
             }
         }
         s->steps_done = steps;
@@ -342,12 +311,12 @@ static void run_once(system_t *s, double tau, long steps)
         fmu_t *f = &s->fmus[s->results[j][0]];
         fmi2ValueReference vr = (fmi2ValueReference)s->results[j][1];
         fmi2Real x;
-        check(f->get_real(f->c, &vr, 1, &x), f, "fmi2GetReal");
+        check(f->api.get_real(f->c, &vr, 1, &x), f, "fmi2GetReal");
         s->result[j] = x;
     }
     for (k = 0; k < s->n_fmus; k++) {
-        check(s->fmus[k].terminate(s->fmus[k].c), &s->fmus[k], "fmi2Terminate");
-        s->fmus[k].free_instance(s->fmus[k].c);
+        check(s->fmus[k].api.terminate(s->fmus[k].c), &s->fmus[k], "fmi2Terminate");
+        s->fmus[k].api.free_instance(s->fmus[k].c);
     }
     running = NULL;
     us = (t2 - t1) / (double)(s->steps_done ? s->steps_done : 1) * 1e6;
@@ -499,6 +468,7 @@ static void parse_and_run(FILE *in)
 
 int main(void)
 {
+    callbacks = fmi2_callbacks(&log_target);
     parse_and_run(stdin);
     return 0;
 }

@@ -1,9 +1,10 @@
 """car3 and the floor under a C master: the native FMUs with no Python in the loop.
 
-    .venv/bin/python -m benchmarks.cmaster [--build-dir build] [--steps 200000] [--repeats 5]
+    .venv/bin/python -m hosm.cmaster [--build-dir build] [--steps 200000] [--repeats 5]
 
-``benchmarks/cmaster.c`` (compiled here with gcc, ``-std=c99 -O2 -Wall -Wextra -Werror
--pedantic``) dlopens the native FMUs of ``<build-dir>/native`` and couples them as
+``cmaster.c`` (beside this module, on the FMI host library ``fmi2_load.h``; compiled here by
+the native build's compiler, zig, for this machine, :data:`CFLAGS`; a POSIX host) dlopens
+the native FMUs of ``<build-dir>/native`` and couples them as
 :mod:`hosm.master` does: Gauss-Seidel in the scenario's order, the controller first, each FMU
 getting its inputs by ``fmi2GetReal`` + ``fmi2SetReal`` just before its ``fmi2DoStep``,
 t_i = i tau. Two systems in one process, taking turns over the repeats:
@@ -18,19 +19,22 @@ initialization are timed apart and reported as setup), best of the repeats. ``ho
 --backend native`` shows the same two rows (:func:`rows`) with the ratio and its goal
 (:data:`GOAL`: car3 at most 3x the floor). The same program runs one FMU driven by an input
 ``a sin(t)`` for ``tests/native/bench_native.py`` (:func:`single_fmu_us`), and
-``python -m benchmarks.native_instructions`` runs it under callgrind.
+``python -m benchmarks.native_instructions`` runs it under callgrind. The product uses it:
+``hosm bench --backend native`` (its C master rows) and the gain search's native backend
+(:mod:`hosm.studies.gain_search`), so it ships in the package.
 """
 import argparse
-import shutil
+import os
 import subprocess
-import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
-SOURCE = Path(__file__).resolve().with_name("cmaster.c")
-CC = "gcc"
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE / "cmaster.c"
+#: the FMI 2.0 host library under the project's C hosts (this master and the tests' hosts)
+HOST_LIBRARY = HERE / "fmi2_load.h"
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 TAU = 1e-3
 
@@ -67,14 +71,26 @@ class Result(NamedTuple):
 
 
 def compile_master(out_dir):
-    """Compile ``cmaster.c`` into ``out_dir``; return the executable's path."""
+    """Compile ``cmaster.c`` into ``out_dir`` with zig for this machine (the native FMUs'
+    compiler: no system compiler needed); return the executable's path.
+
+    Raises
+    ------
+    hosm.builder.platforms.PlatformError
+        zig missing, this machine not a POSIX host, or the compile failed (zig's output).
+    """
+    from hosm.builder import platforms
     from hosm.builder.native import fmi_headers_dir
+    host = platforms.host()
+    if not available():
+        raise platforms.PlatformError(f"the C master dlopens the FMUs: expected a POSIX host "
+                                      f"(Linux or macOS), got {host.description}")
     exe = Path(out_dir) / "cmaster"
-    cmd = [CC, *CFLAGS, "-I", str(fmi_headers_dir()), "-o", str(exe), str(SOURCE), "-ldl",
-           "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    cmd = [str(platforms.zig()), "cc", "-target", host.zig_target, *CFLAGS, "-I", str(HERE),
+           "-I", str(fmi_headers_dir()), "-o", str(exe), str(SOURCE), "-ldl", "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=platforms.zig_env())
     if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+        raise platforms.PlatformError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
     return exe
 
 
@@ -187,8 +203,9 @@ def floor_system(build_dir=None, name="floor-cmaster-native", build=True):
 
 
 def available():
-    """The C master needs gcc and the FMI headers (fmpy's)."""
-    return shutil.which(CC) is not None and SOURCE.is_file()
+    """The C master runs on a POSIX host (dlopen); zig, the FMI headers (fmpy's) and the
+    sources come with the package."""
+    return os.name == "posix"
 
 
 def rows(build_dir=None, steps=200_000, repeats=5):
@@ -206,7 +223,7 @@ def single_fmu_us(fmu_path, inp, out, steps=2_000_000, repeats=1):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.cmaster", description=__doc__
+    ap = argparse.ArgumentParser(prog="python -m hosm.cmaster", description=__doc__
                                  .split("\n")[0])
     ap.add_argument("--build-dir")
     ap.add_argument("--steps", type=int, default=200_000)
@@ -234,6 +251,3 @@ def main(argv=None):
               f"(goal <= {GOAL:g}: {'met' if ratio <= GOAL else 'NOT met'})")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())
