@@ -57,6 +57,21 @@ def fmu_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def docs_site(fmu_dir, tmp_path_factory):
+    """The documentation site built once (``tools/build_docs.py`` on :func:`fmu_dir`):
+    (Sphinx's exit status, the output folder with ``html/``, ``src/`` and ``work/``). Its
+    gallery runs every example once: tests/test_examples.py checks what the gallery printed
+    and wrote (:mod:`helpers.gallery`), tests/test_docs_site.py the pages. Both take
+    ``xdist_group("docs")``: one worker builds it."""
+    import runpy
+    site = runpy.run_path(str(builder.REPO / "tools" / "build_docs.py"))
+    out = tmp_path_factory.mktemp("docs")
+    status, seconds = site["build"](out, fmu_dir, fmus=False, quiet=True)
+    print(f"site built in {seconds:.0f} s")
+    return status, out
+
+
+@pytest.fixture(scope="session")
 def all_platforms_dir(tmp_path_factory):
     """A folder holding the native FMUs as ``hosm build`` makes them by default: a binary
     for every platform of :data:`hosm.builder.platforms.PLATFORMS` (built once per session)."""

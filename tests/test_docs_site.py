@@ -1,6 +1,7 @@
 """The documentation site is built, linked and rendered (integration): ``tools/build_docs.py``
 builds it from the tree into a temporary folder with Sphinx's warnings as errors (the examples
-of the gallery run on the session's FMUs), no internal link or anchor of the result is broken,
+of the gallery run on the session's FMUs: the session's one run of them, which
+tests/test_examples.py checks), no internal link or anchor of the result is broken,
 and headless chromium (Debian's, driven by Playwright; never a browser of its own) renders the
 index, a model page, an API page and a gallery page with their figures. Screenshots of each go
 to ``build/docs/screenshots/`` for a person to look at.
@@ -25,11 +26,12 @@ PAGES = {
 }
 
 
+pytestmark = pytest.mark.xdist_group("docs")  # one worker builds the site (conftest)
+
+
 @pytest.fixture(scope="module")
-def site(fmu_dir, tmp_path_factory):
-    out = tmp_path_factory.mktemp("docs")
-    status, seconds = SITE["build"](out, fmu_dir, fmus=False, quiet=True)
-    print(f"site built in {seconds:.0f} s")
+def site(docs_site):
+    status, out = docs_site
     return status, out / "html"
 
 

@@ -1,7 +1,9 @@
-"""Every script in examples/ runs, from a fresh build, and prints what it claims.
+"""Every script in examples/ runs, on the session's FMUs, and prints what it claims.
 
-Each example is run as a user runs it (a subprocess, in a scratch folder, on the FMUs of the
-session's build), and the figure it prints is parsed and asserted.
+The examples run once per session: in the documentation site's gallery (the ``docs_site``
+fixture, tests/conftest.py; the command line of each is ``docs/_ext/hosm_docs.py``'s). What
+the gallery printed and wrote is parsed and asserted here (:mod:`helpers.gallery`); only the
+linear-plant example runs again, through the native FMUs, to compare its text.
 """
 import re
 import subprocess
@@ -10,11 +12,12 @@ from pathlib import Path
 
 import pytest
 
+from helpers.gallery import printed, work
 from hosm import scenario as sc
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-pytestmark = pytest.mark.fmus
+pytestmark = [pytest.mark.fmus, pytest.mark.xdist_group("docs")]  # one worker: one site
 
 
 def run_example(name, *args, cwd):
@@ -24,13 +27,21 @@ def run_example(name, *args, cwd):
     return proc.stdout
 
 
+def figure(folder, name=None):
+    """The one figure (or ``name``) the example wrote into ``folder``; its size in bytes."""
+    found = [folder / name] if name else sorted(folder.glob("*.png"))
+    assert len(found) == 1 and found[0].is_file(), (folder, list(folder.iterdir()))
+    return found[0].stat().st_size
+
+
 def figures(stdout, label):
     """The floats printed after ``label`` on each line that has it."""
     return [float(m.group(1)) for m in re.finditer(rf"{re.escape(label)}\s*([-+0-9.eE]+)", stdout)]
 
 
-def test_car3_in_plain_fmpy_reproduces_the_paper_row(fmu_dir, tmp_path):
-    out = run_example("car3_plain_fmpy.py", "--build-dir", str(fmu_dir), cwd=tmp_path)
+def test_car3_in_plain_fmpy_reproduces_the_paper_row(docs_site, fmu_dir):
+    _, site = docs_site
+    out = printed(site, "car3_plain_fmpy.py")
     ours = [float(m) for m in re.findall(r"\|sigma\^\(\d\)\|: ([-+0-9.eE]+)", out)]
     s = sc.load("car3")
     paper = s.paper_values()
@@ -40,13 +51,14 @@ def test_car3_in_plain_fmpy_reproduces_the_paper_row(fmu_dir, tmp_path):
     # the same loop as the project's master: the same figures, to the 3 digits printed
     master = sc.accuracy(sc.run_fmus(s, fmu_dir), s)
     assert [float(f"{m:.3g}") for m in master] == ours
-    assert (tmp_path / "out" / "car3_plain_fmpy" / "car3_sigma.png").stat().st_size > 10_000
+    assert figure(work(site, "car3_plain_fmpy.py")) > 10_000
 
 
-def test_own_plant_is_tracked_from_sigma_alone_at_two_taus(fmu_dir, tmp_path):
+def test_own_plant_is_tracked_from_sigma_alone_at_two_taus(docs_site):
+    """The gallery's run: --stop 4, the default taus 1e-3 and 1e-4."""
     from hosm.studies.gain_search import suggested_alpha
-    out = run_example("own_plant_dc_motor.py", "--build-dir", str(fmu_dir), "--stop", "4",
-                      "--taus", "1e-3,1e-4", cwd=tmp_path)
+    _, site = docs_site
+    out = printed(site, "own_plant_dc_motor.py")
     # the tuning printed is the project's rule on the printed bounds
     C, Km, KM = (float(x) for x in re.search(
         r"\|h\| <= C = ([-+0-9.eE]+), ([-+0-9.eE]+) <= g <= ([-+0-9.eE]+)", out).groups())
@@ -65,15 +77,15 @@ def test_own_plant_is_tracked_from_sigma_alone_at_two_taus(fmu_dir, tmp_path):
     assert abs(s0 - 2) < 0.3 and abs(s1 - 1) < 0.3, (s0, s1)
     # the run stayed in the operating region the bounds were computed for (|theta'| <= 2)
     assert all(w <= 2.0 for w in figures(out, "over the run"))
-    assert (tmp_path / "out" / "own_plant" / "DcMotorArm.fmu").is_file()
-    assert (tmp_path / "out" / "own_plant" / "own_plant.png").stat().st_size > 10_000
-    assert not list(tmp_path.glob("*.png"))     # every figure under out/
+    folder = work(site, "own_plant_dc_motor.py")
+    assert (folder / "DcMotorArm.fmu").is_file()
+    assert figure(folder, "own_plant.png") > 10_000     # the one figure, under --out
 
 
-def test_differentiator_on_a_noisy_signal(fmu_dir, tmp_path):
-    out = run_example("differentiator_on_a_signal.py", "--fmu",
-                      str(fmu_dir / "RobustDifferentiator.fmu"), "--stop", "10",
-                      "--eps", "0,1e-3", cwd=tmp_path)
+def test_differentiator_on_a_noisy_signal(docs_site):
+    """The gallery's run: --stop 10, the default eps 0 and 1e-3."""
+    _, site = docs_site
+    out = printed(site, "differentiator_on_a_signal.py")
     err = {}
     for m in re.finditer(r"(\w+)\s+\(discretization (\d)\), eps ([-+0-9.eE]+): (.*)", out):
         err[m.group(1), float(m.group(3))] = [float(x) for x in re.findall(
@@ -90,31 +102,33 @@ def test_differentiator_on_a_noisy_signal(fmu_dir, tmp_path):
     for name in ("Euler", "Taylor", "implicit"):
         for e, s in zip(err[name, 1e-3], scale):
             assert 0.5 * s < e < 4 * s, (name, e, s)
-    assert (tmp_path / "out" / "differentiator" / "differentiator_signal.png").stat().st_size > 10_000
+    assert figure(work(site, "differentiator_on_a_signal.py")) > 10_000
 
 
-def test_sweep_from_a_script_gives_levants_slopes(fmu_dir, tmp_path):
+def test_sweep_from_a_script_gives_levants_slopes(docs_site):
+    """The gallery's run: two Dask workers, the default taus."""
     import numpy as np
-    out = run_example("sweep_to_numpy.py", "--build-dir", str(fmu_dir), "--workers", "2",
-                      "--out", str(tmp_path / "sw"), cwd=tmp_path)
+    _, site = docs_site
+    out = printed(site, "sweep_to_numpy.py")
+    folder = work(site, "sweep_to_numpy.py")
     fits = re.findall(r"sigma\^\((\d)\): slope ([-+0-9.eE]+)\s+tau_slopes ([-+0-9.eE]+)\s+"
                       r"Levant r - j = (\d)", out)
     assert [int(j) for j, *_ in fits] == [0, 1, 2, 3]
     for j, numpy_slope, project_slope, expected in fits:
         assert numpy_slope == project_slope       # the array holds the sweep's figures
         assert abs(float(numpy_slope) - int(expected)) <= 0.5, (j, numpy_slope)
-    table = np.loadtxt(tmp_path / "sw" / "table.csv", delimiter=",")
+    table = np.loadtxt(folder / "table.csv", delimiter=",")
     assert table.shape == (3, 5) and list(table[:, 0]) == [2.5e-3, 5e-3, 1e-2]
-    assert (tmp_path / "sw" / "slopes.png").stat().st_size > 10_000
+    assert figure(folder, "slopes.png") > 10_000
 
 
-def test_linear_plant_from_a_transfer_function(fmu_dir, tmp_path):
+def test_linear_plant_from_a_transfer_function(docs_site, fmu_dir, tmp_path):
     """G(s) = (s + 2) / ((s - 0.5)(s^2 + 0.2 s + 4)) through LinearPlant.fmu: r = 2 from the
     FMU, the tuning rule on the printed bound, sigma and sigma' at tau = 1e-3 and 5e-4 with
     Levant's slopes; the native FMUs print the same figures."""
     from hosm.studies.gain_search import suggested_alpha
-    out = run_example("linear_plant.py", "--build-dir", str(fmu_dir), "--out",
-                      str(tmp_path / "lp"), cwd=tmp_path)
+    _, site = docs_site
+    out = printed(site, "linear_plant.py")
     assert re.search(r"^relative degree r = 2 \(from the FMU\); g = C A\^\(r-1\) B = 1$", out,
                      re.M), out
     # |h| <= |g| (|d| + |y_ref| / |G(j)|) on the sliding set, d = 0.5 sin 3t, y_ref = sin t
@@ -131,7 +145,7 @@ def test_linear_plant_from_a_transfer_function(fmu_dir, tmp_path):
     s0, s1 = (float(x) for x in re.search(r"sigma\^\(0\) ([-+0-9.eE]+) \(r - j = 2\), "
                                           r"sigma\^\(1\) ([-+0-9.eE]+)", out).groups())
     assert abs(s0 - 2) < 0.5 and abs(s1 - 1) < 0.5, (s0, s1)
-    assert (tmp_path / "lp" / "linear_plant.png").stat().st_size > 10_000
+    assert figure(work(site, "linear_plant.py"), "linear_plant.png") > 10_000
     native = run_example("linear_plant.py", "--build-dir", str(fmu_dir), "--native", "--out",
                          str(tmp_path / "lpn"), cwd=tmp_path)
     assert [line for line in native.splitlines() if "wrote" not in line] == \

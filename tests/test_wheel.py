@@ -11,6 +11,21 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
+pytestmark = pytest.mark.xdist_group("wheel")  # one worker, one wheel
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    """(the wheel, pip's output): ``pip wheel`` of the checkout once (build isolation, as a
+    user builds it; default verbosity, so that its warnings show)."""
+    out = tmp_path_factory.mktemp("wheels")
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", out, REPO],
+                          cwd=out, capture_output=True, text=True, timeout=900)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text[-3000:]
+    (path,) = out.glob("hosm-*.whl")
+    return path, text
+
 
 def _run(cmd, cwd, env=None):
     proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True,
@@ -20,23 +35,21 @@ def _run(cmd, cwd, env=None):
 
 
 @pytest.mark.fmus
-def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_path):
+def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(wheel, tmp_path):
     """pip wheel (with build isolation, as a user builds it), then a new venv whose own
     site-packages holds only the wheel; its dependencies (numpy, fmpy, pythonfmu, ...) come
     from this test's environment through a .pth line (a --system-site-packages of this
     venv: nothing of the checkout is on the path, and the checkout's editable hook is not
     loaded). In an empty folder, `hosm build` writes ./build and `hosm run chain4` runs."""
-    wheels = tmp_path / "wheels"
-    _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", wheels, REPO],
-         cwd=tmp_path)
-    (wheel,) = wheels.glob("hosm-*.whl")
+    wheel, _ = wheel
     names = zipfile.ZipFile(wheel).namelist()
     for needed in ("fmu_src/hosm_fmu_adapter.py", "fmu_src/hosm_fmu_loader.py",
                    "fmu_src/HosmController/interface.csv",
                    "fmu_src/HosmController/model.toml", "fmu_src/HosmController/model.c",
                    "fmu_src/TrivialFloor/trivial_floor_fmu.py",
                    "fmu_src/KinematicCar/README.md", "hosm_core/components.py",
-                   "hosm/scenarios/car3.toml", "hosm/builder/pythonfmu.py"):
+                   "hosm/scenarios/car3.toml", "hosm/builder/pythonfmu.py",
+                   "hosm/cmaster/cmaster.c", "hosm/cmaster/fmi2_load.h"):
         assert needed in names, needed
 
     venv = tmp_path / "venv"
@@ -64,22 +77,24 @@ def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_pa
                env=env)
     assert "chain4: tau = 0.01 s" in out and "through the FMUs" in out, out
     assert (empty / "out" / "chain4" / "summary.json").is_file()
+    # the C master that hosm bench and the gain search run, from site-packages: car3's
+    # native FMUs under it for 100 steps
+    out = _run([py, "-c", "import sys, hosm.cmaster as m; "
+                "assert m.SOURCE.is_relative_to(sys.argv[1]); "
+                "r = m.run([m.car3_system('build', build=False)], 100, repeats=1); "
+                "print(r['car3-cmaster-native'].results)", site], cwd=empty, env=env)
+    assert out.startswith("[") and "nan" not in out, out
 
 
 @pytest.mark.integration  # pip wheel
-def test_building_the_wheel_prints_no_package_would_be_ignored(tmp_path):
+def test_building_the_wheel_prints_no_package_would_be_ignored(wheel):
     """The model folders are declared as packages of their data files (pyproject.toml), so
     setuptools has nothing to guess: pip wheel (build isolation, default verbosity) prints no
     "Package would be ignored" and no other setuptools warning about our packages, and the
     wheel still carries every model folder's files."""
-    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-w",
-                           tmp_path / "w", REPO], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=900)
-    out = proc.stdout + proc.stderr
-    assert proc.returncode == 0, out[-3000:]
+    wheel, out = wheel
     assert "would be ignored" not in out, out[-3000:]
     assert "fmu_src." not in out, out[-3000:]   # no warning naming one of our folders
-    (wheel,) = (tmp_path / "w").glob("hosm-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     from hosm import models
     for model in models.names():
