@@ -4,8 +4,8 @@ This module runs a system of FMUs under two masters that share no code with fmpy
 `libcosim <https://github.com/open-simulation-platform/libcosim>`_ (Open Simulation
 Platform, through ``libcosimpy``) and `Ecos <https://github.com/Ecos-platform/ecos>`_
 (through ``ecospy``, both its Python API and its C++ command-line tool on an SSP file).
-It also writes SSP 1.0 files and FMI cross-check trees, and validates those trees with
-``fmpy.cross_check``.
+The SSP files come from :mod:`hosm.toolchains.ssp`; the FMI cross-check trees and their
+validation are :mod:`hosm.toolchains.crosscheck`'s.
 
 ``libcosimpy`` and ``ecospy`` are optional: they are imported lazily inside the functions
 that need them, and :class:`ExternalMasterUnavailable` names the missing package and
