@@ -3,6 +3,7 @@ car3-in-process / car3-lean compares the same work), and --json writes the rows.
 import json
 
 import numpy as np
+import pytest
 
 from hosm import bench
 from hosm_core.closed_loop import simulate
@@ -44,16 +45,18 @@ def test_car3_pure_functions_equal_the_lean_loop_bit_for_bit():
 
 
 def test_measure_separates_the_cost_per_step_from_the_setup(monkeypatch):
-    """A row that sleeps 20 ms once and 50 us per step: measure() gives 50 us per step and
-    20 ms of setup (to the sleep's resolution), not (20 ms + n 50 us) / n."""
-    import time
+    """A row that costs 20 ms once and 50 us per step: measure() gives 50 us per step and
+    20 ms of setup, not (20 ms + n 50 us) / n. The row advances a clock of its own (the one
+    measure() reads), so the figures are exact whatever the machine's load."""
+    clock = [0.0]
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
 
     def factory(steps, build_dir):
         def run():
-            time.sleep(0.02 + steps * 50e-6)
+            clock[0] += 0.02 + steps * 50e-6
         return run
     monkeypatch.setitem(bench.ROWS, "sleepy", ("test row", factory))
     monkeypatch.setattr("hosm.builder.ensure", lambda *a, **k: None)
     (us, setup_ms), = bench.measure(steps=1000, repeats=2, rows=["sleepy"]).values()
-    assert abs(us - 50.0) < 5.0
-    assert abs(setup_ms - 20.0) < 3.0
+    assert us == pytest.approx(50.0, rel=1e-9)
+    assert setup_ms == pytest.approx(20.0, rel=1e-9)
