@@ -61,6 +61,18 @@ def _loop(make, config):
                 c.close()
 
 
+#: config's repr -> the hosm_core loop's (result, error): the FMI 3.0 test compares the first
+#: configurations of the FMI 2.0 test with the same reference, run once per process
+_PY_LOOPS = {}
+
+
+def _python_loop(config):
+    key = repr(config)
+    if key not in _PY_LOOPS:
+        _PY_LOOPS[key] = _loop(PyComponent, config)
+    return _PY_LOOPS[key]
+
+
 def _compare_loops(native_dir, configs):
     """Each config through hosm_core and through the native FMUs: (bit-equal count, count
     failed with the same line, problems)."""
@@ -70,7 +82,7 @@ def _compare_loops(native_dir, configs):
     fmi3 = native_dir.name == "fmi3"
     equal, failed_alike, problems = 0, 0, []
     for seed, config in configs:
-        py, py_err = _loop(PyComponent, config)
+        py, py_err = _python_loop(config)
         nat, nat_err = _loop(native, config)
         if fmi3 and nat_err:  # the same line in FMI 3.0's names
             nat_err = nat_err.replace("fmi3DoStep", "fmi2DoStep").replace(
@@ -91,6 +103,7 @@ def _compare_loops(native_dir, configs):
     return equal, failed_alike, problems
 
 
+@pytest.mark.xdist_group("random_loops")  # one worker: the FMI 3.0 test reuses the references
 def test_random_closed_loops_bit_equal(native_dir):
     """200 random configurations: native u and sigma equal the hosm_core loop's bit for bit
     (or both fail with the same line)."""
@@ -115,6 +128,7 @@ def test_random_closed_loops_bit_equal(native_dir):
     assert {d for k, nf, d in kinds if k == 2 and nf} == {0, 1, 2}
 
 
+@pytest.mark.xdist_group("random_loops")
 def test_random_closed_loops_bit_equal_fmi3(native_dir):
     """The first 60 random configurations through the FMI 3.0 FMUs: as FMI 2.0 (the messages
     but for the calls' names)."""
