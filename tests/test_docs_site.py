@@ -1,6 +1,7 @@
 """The documentation site is built, linked and rendered (integration): ``tools/build_docs.py``
 builds it from the tree into a temporary folder with Sphinx's warnings as errors (the examples
-of the gallery run on the session's FMUs), no internal link or anchor of the result is broken,
+of the gallery run on the session's FMUs: the session's one run of them, which
+tests/test_examples.py checks), no internal link or anchor of the result is broken,
 and headless chromium (Debian's, driven by Playwright; never a browser of its own) renders the
 index, a model page, an API page and a gallery page with their figures. Screenshots of each go
 to ``build/docs/screenshots/`` for a person to look at.
@@ -25,15 +26,16 @@ PAGES = {
 }
 
 
+pytestmark = pytest.mark.xdist_group("docs")  # one worker builds the site (conftest)
+
+
 @pytest.fixture(scope="module")
-def site(fmu_dir, tmp_path_factory):
-    out = tmp_path_factory.mktemp("docs")
-    status, seconds = SITE["build"](out, fmu_dir, fmus=False, quiet=True)
-    print(f"site built in {seconds:.0f} s")
+def site(docs_site):
+    status, out = docs_site
     return status, out / "html"
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_the_site_builds_without_a_warning_and_no_internal_link_is_broken(site):
     status, html = site
     assert status == 0
@@ -48,7 +50,7 @@ def test_the_site_builds_without_a_warning_and_no_internal_link_is_broken(site):
     assert {f"gallery/{p.stem}.html" for p in (REPO / "examples").glob("*.py")} <= pages
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_the_api_reference_lists_every_public_function_of_hosm_core(site):
     import importlib
     import inspect
@@ -63,7 +65,8 @@ def test_the_api_reference_lists_every_public_function_of_hosm_core(site):
         assert missing == [], name
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
+@pytest.mark.tools  # Chromium
 def test_the_pages_render_in_a_real_browser_with_their_figures(site):
     status, html = site
     if not Path(CHROMIUM).is_file():
