@@ -167,10 +167,12 @@ def surface_coefficients(r, zero=DEFAULT_ZERO):
     target = _poly_pow([-zero, Fraction(1)], r - 1)
     # unknowns a_0..a_{r-2}, lam: sum_{j<r-1} a_j N_j - lam target = -N_{r-1}, per power of z
     rows, rhs = [], []
+    def coef(poly, k):
+        return poly[k] if k < len(poly) else Fraction(0)
+
     for k in range(r):
-        coef = lambda p: p[k] if k < len(p) else Fraction(0)  # noqa: E731
-        rows.append([coef(nums[j]) for j in range(r - 1)] + [-coef(target)])
-        rhs.append(-coef(nums[r - 1]))
+        rows.append([coef(nums[j], k) for j in range(r - 1)] + [-coef(target, k)])
+        rhs.append(-coef(nums[r - 1], k))
     sol = _solve_exact(rows, rhs)
     return tuple(sol[:r - 1]) + (Fraction(1),)
 

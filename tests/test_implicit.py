@@ -138,8 +138,7 @@ def test_quasi_continuous_fixed_point(case):
 @pytest.mark.parametrize("r", range(2, 9))
 def test_reach_puts_the_linear_poles_at_one_half(r):
     """With every clamp inside, psi_{r-1} = sum_j a_j x_j / tau^(r-1-j); landing it on zero
-    from the exact ZOH chain gives the closed loop z (z - 1/2)^(r-1)."""
-    tau = 1.0
+    from the exact ZOH chain gives the closed loop z (z - 1/2)^(r-1) (tau = 1)."""
     c = implicit.default_reach(r)
     a = [math.prod(c[j:]) for j in range(r)]  # a_j = c_{j+1} ... c_{r-1}
     assert a[-1] == 1.0
@@ -245,8 +244,7 @@ def test_implicit_law_on_a_disturbed_chain(r, alpha, law):
     assert im_ch["tv_per_s"] <= ex_ch["tv_per_s"] / 100
 
 
-@pytest.mark.integration
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_implicit_accuracy_slope():
     """sup |sigma| of the implicit nested law on x''' = u + 0.5 cos t falls as tau^3 (the
     steady offset h tau^r C of the linear regime): slope within 0.15 of 3 over tau = 2e-2 ..

@@ -14,7 +14,6 @@ and every double it prints (u, phi, the evaluation count, the chain's final stat
 Python's exactly (``==`` on the doubles read back from C99 hex).
 """
 import random
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -30,8 +29,7 @@ FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=
 SANITIZE = ["-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer"]
 
-pytestmark = [pytest.mark.integration,
-              pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")]
+pytestmark = pytest.mark.tools  # gcc
 
 
 @pytest.fixture(scope="module", params=["O2", "sanitizers"])

@@ -48,7 +48,6 @@ V. Acary, B. Brogliato, Systems & Control Letters 59(5):284-293, 2010.
 import argparse
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -63,8 +62,7 @@ from hosm_core.closed_loop import simulate
 from hosm_core.controller import SlidingController
 from hosm_core.errors import ParameterError
 from hosm_core.metrics import chattering, loglog_slope, sup_abs
-from hosm_core.plants import IntegratorChain, car_sigma
-from hosm_core.zoh import chain_step
+from hosm_core.plants import IntegratorChain
 
 #: g_n of the car: the largest d sigma'''/du = (v/l)(1 + tan^2 theta)(v cos phi + g'(x) v
 #: sin phi) over car3's window [25, 30] with the exact-derivative explicit loop at tau = 1e-3
