@@ -76,8 +76,9 @@ class SlidingController:
         0 / "explicit": the law at the sample (eq. (3), (4), [L05]); 1 / "implicit": the law
         solved at the predicted state (:mod:`hosm_core.implicit`).
     input_gain : float
-        g_n > 0, the nominal |d sigma^(r) / du| of the implicit law's prediction (its sign
-        is that of alpha). Unused by the explicit law.
+        g_n, the nominal |d sigma^(r) / du| of the implicit law's prediction (its sign is
+        that of alpha): > 0 with the implicit law; 0 (the default, not given) or more with
+        the explicit law, which does not use it.
     reach : sequence of float, optional
         c_1..c_{r-1} > 0 of the implicit inner layers (default
         :func:`hosm_core.implicit.default_reach`).
@@ -87,7 +88,7 @@ class SlidingController:
 
     def __init__(self, r, alpha, law=laws.NESTED, beta=None, p=None, time_scale=1.0,
                  discrete=False, control_integrators=0, law_discretization=implicit.EXPLICIT,
-                 input_gain=1.0, reach=None, relaxation=1.0):
+                 input_gain=0.0, reach=None, relaxation=1.0):
         self.r = laws.check_order(r)
         self.law = laws.check_law(law)
         self.alpha = laws.check_alpha(alpha)
@@ -103,7 +104,7 @@ class SlidingController:
         self.control_integrators = as_int("control_integrators", control_integrators,
                                           0, self.r - 1)
         self.law_discretization = implicit.check_discretization(law_discretization)
-        self.input_gain = implicit.check_input_gain(input_gain)
+        self.input_gain = implicit.check_input_gain(input_gain, self.law_discretization)
         self.reach = implicit.check_reach(reach, self.r)
         self.relaxation = implicit.check_relaxation(relaxation)
         self._implicit = self.law_discretization == implicit.IMPLICIT

@@ -61,7 +61,7 @@ from functools import lru_cache
 from . import laws
 from .errors import ParameterError
 from .powers import ipow
-from .validation import as_positive, as_real, positive_vector
+from .validation import as_real, positive_vector
 
 EXPLICIT = 0
 IMPLICIT = 1
@@ -231,14 +231,23 @@ def check_discretization(value):
     return int(value)
 
 
-def check_input_gain(gain):
-    """g_n, the nominal |d sigma^(r) / du| of the prediction: finite and > 0.
+def check_input_gain(gain, discretization=IMPLICIT):
+    """g_n, the nominal |d sigma^(r) / du| of the prediction: finite and >= 0, and > 0 for
+    the implicit law (0 means "not given", which only the explicit law accepts).
 
     Parameters
     ----------
     gain : float
+    discretization : int
+        The law's discretization (:func:`check_discretization`).
     """
-    return as_positive("input_gain", gain)
+    gain = as_real("input_gain", gain)
+    if discretization == IMPLICIT and not gain > 0.0:
+        raise ParameterError(f"input_gain = {gain!r}: the implicit law (law_discretization = 1) "
+                             "needs the nominal gain g_n > 0")
+    if gain < 0.0:
+        raise ParameterError(f"input_gain = {gain!r}: expected g_n >= 0 (0: not given)")
+    return gain
 
 
 def check_reach(reach, r):

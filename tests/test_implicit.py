@@ -164,8 +164,10 @@ def test_r_1_is_the_implicit_first_order_law_and_r_2_reach():
 
 
 @pytest.mark.parametrize("bad, match", [
-    (dict(input_gain=0.0), r"input_gain = 0\.0: expected"),
-    (dict(input_gain=-1.0), r"input_gain = -1\.0: expected"),
+    (dict(input_gain=0.0), r"^input_gain = 0\.0: the implicit law \(law_discretization = 1\) "
+                           r"needs the nominal gain g_n > 0$"),
+    (dict(input_gain=-1.0), r"input_gain = -1\.0: the implicit law"),
+    (dict(input_gain=float("nan")), r"input_gain = nan"),
     (dict(law_discretization=2), r"law_discretization = 2: expected 0 \(explicit\) or 1"),
     (dict(law_discretization="backward"), r"law_discretization = 'backward'"),
     (dict(relaxation=0.0), r"relaxation = 0\.0: expected a number in \(0, 1\]"),
@@ -175,7 +177,15 @@ def test_r_1_is_the_implicit_first_order_law_and_r_2_reach():
 ])
 def test_controller_checks_implicit_parameters(bad, match):
     with pytest.raises(ParameterError, match=match):
-        SlidingController(4, 40.0, **{"law_discretization": 1, **bad})
+        SlidingController(4, 40.0, **{"law_discretization": 1, "input_gain": 1.0, **bad})
+
+
+def test_explicit_law_takes_input_gain_zero_or_more():
+    assert SlidingController(4, 40.0).input_gain == 0.0
+    assert SlidingController(4, 40.0, input_gain=2.5).input_gain == 2.5
+    with pytest.raises(ParameterError, match=r"^input_gain = -1\.0: expected g_n >= 0 "
+                                             r"\(0: not given\)$"):
+        SlidingController(4, 40.0, input_gain=-1.0)
 
 
 def test_explicit_path_unchanged_and_state_shape():
@@ -189,11 +199,13 @@ def test_explicit_path_unchanged_and_state_shape():
         x = [v * (k + 1) for v in d]
         assert c.step(x, 1e-2) == c0.step(x, 1e-2)
     assert c0.state.shape == (2,)
-    ci = SlidingController(4, 40.0, discrete=True, control_integrators=1, law_discretization=1)
+    ci = SlidingController(4, 40.0, discrete=True, control_integrators=1, law_discretization=1,
+                           input_gain=1.0)
     ci.step(d, 1e-2)
     s = ci.state
     assert s.shape == (3,) and s[-1] == ci._prev_w
-    cj = SlidingController(4, 40.0, discrete=True, control_integrators=1, law_discretization=1)
+    cj = SlidingController(4, 40.0, discrete=True, control_integrators=1, law_discretization=1,
+                           input_gain=1.0)
     cj.set_state(s)
     assert cj.step(d, 1e-2) == ci.step(d, 1e-2)
     with pytest.raises(ParameterError, match=r"expected \(3,\)"):
@@ -213,7 +225,8 @@ def test_reconstructed_top_is_exact_on_the_nominal_chain():
 
 def _chain_run(r, alpha, tau, discretization, law=laws.NESTED, stop=20.0, window=(16.0, 20.0)):
     chain = IntegratorChain(r, [1.0] * r, disturbance_amplitude=0.5, disturbance_frequency=1.0)
-    ctrl = SlidingController(r, alpha, law=law, law_discretization=discretization)
+    ctrl = SlidingController(r, alpha, law=law, law_discretization=discretization,
+                             input_gain=1.0)
     n = round(stop / tau)
     t = np.arange(1, n + 1) * tau
     us, sig = np.empty(n), np.empty((n, r))
