@@ -46,3 +46,23 @@ def test_inner_layers_make_u_continuous(law, r, probe_tv):
     assert probe["tv"] > probe_tv
     assert shipped["tv"] == pytest.approx(1 / math.pi, rel=0.03)
     assert shipped["sigma"] < ex["sigma"] / 25 and shipped["top"] < probe["top"] / 100
+
+
+def test_probe_phi_is_not_monotone_but_the_shipped_psi_is():
+    """At sigma = sigma' = 0, sigma'' = -2.13e-4 (r = 3, tau = 5.07e-3, alpha = 1.26), eq. (3)'s
+    phi at the predicted state falls by 2.7e-6 between two neighbouring u of a 2001-point
+    grid (its N shrinks faster than sigma'' grows); the shipped psi (the gains at the sample)
+    increases at every step of the same grid."""
+    import numpy as np
+
+    d, tau, mag = (0.0, 0.0, -0.0002128791244835735), 0.005066387624605035, 1.2622336009994735
+    beta, p = laws.default_beta(3), float(laws.default_p(3))
+    base, slope = implicit.prediction(d, tau, 1.0)
+    grid = np.linspace(-mag, mag, 2001)
+    phi = np.array([laws.nested_phi([b + s * v for b, s in zip(base, slope)], beta, p)
+                    for v in grid])
+    assert np.diff(phi).min() == pytest.approx(-2.676e-6, rel=1e-3)
+    bounds = implicit.nested_bounds(d, beta, p)
+    gains = [c / tau for c in implicit.default_reach(3)]
+    psi = np.array([implicit.nested_value(base, slope, v, bounds, gains) for v in grid])
+    assert np.diff(psi).min() > 0.0

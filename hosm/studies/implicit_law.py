@@ -29,8 +29,12 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    :class:`PlantGain`, for both laws), chain4 and car3 with exact derivatives at the first
    tau, explicit and implicit.
 
+7. **The probe's monotonicity** (:func:`probe_monotonicity`): on random states, whether
+   eq. (3)'s phi at the predicted state increases with u (the shipped psi does by
+   construction).
+
 ``--quick`` keeps the tau = 1e-2 rows of 1 and 3, chain4 at 1e-2 and car3 at 1e-3 in 4, and
-skips 5.
+skips 5; 7 draws 1000 states instead of 6000.
 
 Figure: ``<out>/implicit_law_u.png``, u over 0.05 s at the end of the window, explicit and
 implicit, chain4 and car3 (exact derivatives).
@@ -396,6 +400,40 @@ def inner_layer_table(cases):
                   "TV(u) / s", "steps at |u| = alpha"), out)
 
 
+def probe_monotonicity(cases=6000, seed=1, grid=2001):
+    """Whether the probe's phi(x^(u)) (eq. (3) at the predicted state, :func:`probe_law`)
+    increases with u: random states (r = 2..5, tau in [1e-4, 1e-1], alpha in [1, 100],
+    g_n = 1, each sigma^(j) 1e-3 .. 1e3 times the sampling scale alpha tau^(r-j), or 0, with
+    probability 0.15), phi on a ``grid``-point grid of u in [-alpha, alpha]. A case is
+    non-monotone where phi falls by more than 1e-9 of its largest |phi| between neighbours.
+    Returns rows ``(r, cases, non-monotone, with more than one sign change)``."""
+    rng = np.random.default_rng(seed)
+    counts = {}
+    for _ in range(cases):
+        r = int(rng.integers(2, 6))
+        tau, mag = 10.0 ** rng.uniform(-4, -1), 10.0 ** rng.uniform(0, 2)
+        d = [0.0 if rng.random() < 0.15 else
+             rng.uniform(-1, 1) * mag * tau ** (r - j) * 10.0 ** rng.uniform(-3, 3)
+             for j in range(r)]
+        beta, p = laws.default_beta(r), float(laws.default_p(r))
+        base, slope = implicit.prediction(d, tau, 1.0)
+        phi = np.array([laws.nested_phi([b + s * v for b, s in zip(base, slope)], beta, p)
+                        for v in np.linspace(-mag, mag, grid)])
+        row = counts.setdefault(r, [0, 0, 0])
+        row[0] += 1
+        if np.any(np.diff(phi) < -1e-9 * np.max(np.abs(phi))):
+            row[1] += 1
+            signs = np.sign(phi[phi != 0.0])
+            row[2] += int(np.sum(signs[1:] != signs[:-1]) > 1)
+    return [(r, *counts[r]) for r in sorted(counts)]
+
+
+def monotonicity_table(rows):
+    """:func:`probe_monotonicity`'s rows as a table."""
+    return table(("r", "random states", "phi(x^(u)) not monotone", "more than one sign change"),
+                 rows)
+
+
 # --- the scenarios: chain4 and car3 ------------------------------------------------------------
 
 def done_when(quick=False):
@@ -487,6 +525,9 @@ def main(argv=None):
         cases.insert(2, (laws.NESTED, 4, 1e-3))
     say("The inner layers (docs/design/implicit-law.md)", inner_layer_table(cases),
         f"Same chain, IC, horizon and window; the probe bisects {PROBE_HALVINGS} times.")
+    say("The probe's monotonicity: eq. (3)'s phi at the predicted state, against u",
+        monotonicity_table(probe_monotonicity(1000 if a.quick else 6000)),
+        "Random states (probe_monotonicity); the shipped law is monotone by construction.")
     say("chain4 and car3 (the paper's cases, their scenarios' IC, horizon and window)",
         done_when(a.quick),
         f"Implicit g_n: chain4 1, car3 {CAR3_INPUT_GAIN:g}; output feedback: the scenarios' "
