@@ -5,6 +5,8 @@
        nested R P ALPHA TAU GAIN RELAX beta_1..beta_{R-1} reach_1..reach_{R-1} d_0..d_{R-1}
        qc     R P ALPHA TAU GAIN RELAX beta.. reach.. d..
    and prints "u phi evaluations" (qc: "u phi"), with %a, or "ERROR <message>";
+       repeat N nested|qc ...
+   computes that case N times and prints it once (benchmarks/implicit_instructions.py);
        loop R LAW DISCRETE K LAMBDA ALPHA GAIN RELAX P TAU STEPS beta.. reach.. x_0..x_{R-K-1}
    runs STEPS steps of the chain x^(R-K) = u (hosm_chain_step) under hosm_implicit_output
    and K control integrators (hosm_chain_mean, hosm_chain_step), the law fed the chain's
@@ -26,7 +28,7 @@ static int read_doubles(char **cursor, double *out, int n)
     return 1;
 }
 
-static void law_case(const char *op, char *rest)
+static void law_case(const char *op, char *rest, long repeat)
 {
     double head[6], beta[8], reach[8], d[8], u, phi;
     int r, evaluations = 0;
@@ -44,11 +46,13 @@ static void law_case(const char *op, char *rest)
         return;
     }
     hosm_implicit_setup(&law, r, head[1], beta, reach);
-    if (!strcmp(op, "nested"))
-        u = hosm_implicit_nested(&e, &law, d, head[3], head[2], head[4], head[5], &phi,
-                                 &evaluations);
-    else
-        u = hosm_implicit_qc(&e, &law, d, head[3], head[2], head[4], head[5], &phi);
+    do {
+        if (!strcmp(op, "nested"))
+            u = hosm_implicit_nested(&e, &law, d, head[3], head[2], head[4], head[5], &phi,
+                                     &evaluations);
+        else
+            u = hosm_implicit_qc(&e, &law, d, head[3], head[2], head[4], head[5], &phi);
+    } while (--repeat > 0);
     if (e.failed)
         printf("ERROR %s\n", e.message);
     else if (!strcmp(op, "nested"))
@@ -118,8 +122,17 @@ int main(void)
     int used;
     while (fgets(line, sizeof line, stdin)) {
         if (sscanf(line, "%15s%n", op, &used) != 1) continue;
-        if (!strcmp(op, "nested") || !strcmp(op, "qc"))
-            law_case(op, line + used);
+        if (!strcmp(op, "nested") || !strcmp(op, "qc")) {
+            law_case(op, line + used, 1);
+        } else if (!strcmp(op, "repeat")) { /* repeat N nested|qc ...: the case N times */
+            long n;
+            int more;
+            if (sscanf(line + used, "%ld %15s%n", &n, op, &more) != 2 || n < 1) {
+                printf("BAD %s", line);
+                continue;
+            }
+            law_case(op, line + used + more, n);
+        }
         else if (!strcmp(op, "loop"))
             loop_case(line + used);
         else
