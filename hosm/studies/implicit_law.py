@@ -520,9 +520,10 @@ def main(argv=None):
         "relaxation 1).")
     say("The plant's gain off from g_n = 1 (nested, r = 4, tau = 1e-2, alpha = 40)",
         gain_table(), "Same chain, IC, horizon and window.")
-    cases = [(laws.NESTED, 3, 1e-2), (laws.NESTED, 4, 1e-2), (laws.QUASI_CONTINUOUS, 4, 1e-2)]
+    cases = [(laws.NESTED, 2, 1e-2), (laws.NESTED, 3, 1e-2), (laws.NESTED, 4, 1e-2),
+             (laws.QUASI_CONTINUOUS, 4, 1e-2)]
     if not a.quick:
-        cases.insert(2, (laws.NESTED, 4, 1e-3))
+        cases.insert(3, (laws.NESTED, 4, 1e-3))
     say("The inner layers (docs/design/implicit-law.md)", inner_layer_table(cases),
         f"Same chain, IC, horizon and window; the probe bisects {PROBE_HALVINGS} times.")
     say("The probe's monotonicity: eq. (3)'s phi at the predicted state, against u",
