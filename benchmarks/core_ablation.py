@@ -26,7 +26,7 @@ import time
 from unittest import mock
 
 from hosm import scenario as sc
-from hosm_core import components, differentiators, laws, plants
+from hosm_core import differentiators, laws, plants
 
 TAU = 1e-3
 
@@ -36,7 +36,7 @@ VARIANTS = {
     "nested_law": ((laws, "nested_law", lambda d, alpha, beta, p: (-alpha, 0.1)),),
     "cascade": ((differentiators.CascadeDifferentiator, "advance",
                  lambda self, f, tau: (f, 0.1, 0.2)),),
-    "car_sigma": ((components, "car_sigma",
+    "car_sigma": ((plants, "car_sigma",
                    lambda state, v, l, a, w, o, u: (0.1, 0.2, 0.3, 0.4)),),
     "car_step": ((plants, "car_step",
                   lambda state, u, tau, v, l, solver=0, substeps=1: state),),

@@ -18,9 +18,8 @@ import time
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from hosm_core.components import COMPONENTS
 
-from hosm import builder
+from hosm import builder, models
 
 TAU = 1e-3
 
@@ -89,10 +88,8 @@ def fmu_us_per_step(path, parameters, input_name, signal, steps, repeats):
 
 
 def core_us_per_step(model, parameters, input_name, signal, steps, repeats):
-    """us per ``do_step`` of the hosm_core component in process (None for TrivialFloor)."""
-    cls = COMPONENTS.get(model)
-    if cls is None:
-        return None
+    """us per ``do_step`` of the model's component in process."""
+    cls = models.component(model)
     values = [signal(k * TAU) for k in range(steps)]
 
     def run():

@@ -3,7 +3,8 @@
 ``python -m benchmarks.fmu_core_share [--steps N] [--repeats R]``
 
 Builds a second set of pythonfmu FMUs from a copy of ``fmu_src/`` and ``hosm_core/`` in
-which ``ControllerCore.do_step`` and ``CarCore.do_step`` return their output dict at once
+which the ``do_step`` of the HosmController and KinematicCar components returns their output
+dict at once
 (the adapter, the FMI calls and the master are unchanged; only the equations are gone), then
 measures in one run, the rows taking turns, best of R, with the cost per step of
 ``hosm bench`` (the difference of a run of N and one of N // 10 steps, tau = 1e-3, car3 from
@@ -35,17 +36,10 @@ from hosm.builder import CORE, FMU_SRC, ROOT
 from .core_ablation import TAU, car3_inputs, time_components
 
 
-#: appended to the copied hosm_core/components.py: the components keep their variables and
-#: their outputs' start values, and a step computes nothing
-STUB = '''
-
-def _stubbed_do_step(self, t, tau, inputs):
-    return self._out
-
-
-ControllerCore.do_step = _stubbed_do_step
-CarCore.do_step = _stubbed_do_step
-'''
+#: appended to each stubbed model's copied model.py: the component keeps its variables and
+#: its outputs' start values, and a step computes nothing
+STUB = "\n\n{model}.do_step = lambda self, t, tau, inputs: self._out\n"
+STUBBED = ("HosmController", "KinematicCar")
 
 
 def build_stubbed(dest):
@@ -55,11 +49,12 @@ def build_stubbed(dest):
     src = Path(dest) / "src"
     for pkg in (CORE, FMU_SRC, ROOT / "hosm"):
         shutil.copytree(pkg, src / pkg.name, ignore=shutil.ignore_patterns("__pycache__"))
-    with open(src / "hosm_core" / "components.py", "a", encoding="utf-8") as f:
-        f.write(STUB)
+    for model in STUBBED:
+        with open(src / "fmu_src" / model / "model.py", "a", encoding="utf-8") as f:
+            f.write(STUB.format(model=model))
     build = Path(dest) / "build"
     code = ("from hosm import builder; "
-            f"builder.build({str(build)!r}, names=['HosmController', 'KinematicCar'], "
+            f"builder.build({str(build)!r}, names={list(STUBBED)!r}, "
             "backends=('python',), quiet=True)")
     env = dict(os.environ, PYTHONPATH=str(src))
     subprocess.run([sys.executable, "-c", code], check=True, env=env, cwd=dest)

@@ -1,14 +1,17 @@
-"""FMI plumbing shared by the project's FMUs, written once: FMI variables <-> a hosm_core component.
+"""FMI plumbing shared by the project's FMUs, written once: FMI variables <-> a model's component.
 
-A :class:`CoreSlave` subclass names one component of :mod:`hosm_core.components` (which holds all
-the equations). :class:`CoreSlave` registers one FMI variable per row of the model's interface
-table (``fmu_src/<Model>/interface.csv``, read by :mod:`hosm_core.interface`: name, causality,
-variability, type, start and description), builds the component in ``exit_initialization_mode``
-and calls ``component.do_step(t, tau, inputs)`` in ``do_step``. Its jobs are split over the
-files next to this one, each bundled into every FMU that runs this adapter:
+A :class:`CoreSlave` subclass names one model; its component is the class of the model's
+``model.py`` (a :class:`hosm_core.component.Component`, which maps its parameters onto the
+equations of ``hosm_core``). :class:`CoreSlave` registers one FMI variable per row of the
+component's interface table (``fmu_src/<Model>/interface.csv``: name, causality, variability,
+type, start and description), builds the component in ``exit_initialization_mode`` (which
+checks every parameter) and calls ``component.do_step(t, tau, inputs)`` in ``do_step``. Its
+jobs are split over the files next to this one, each bundled into every FMU that runs this
+adapter:
 
 ==========================  ===================================================================
-``hosm_fmu_core.py``        the FMU's own bundled ``hosm_core``, under a private module name
+``hosm_fmu_core.py``        the FMU's own bundled ``hosm_core`` and ``model.py``, under private
+                            module names
 ``hosm_fmu_variables.py``   the variables, where their values live, fmi2Get/Set* (fast paths)
 ``hosm_fmu_machine.py``     the FMI 2.0 state machine, the time check, how a call fails
 ``hosm_fmu_states.py``      FMU states: get, set, free, (de)serialize
@@ -38,7 +41,7 @@ import weakref
 from pythonfmu import Fmi2Slave
 
 from . import pythonfmu_workarounds as workarounds  # noqa: F401 (the adapter's copy)
-from .hosm_fmu_core import components, errors, hosm_core, interface, load_private  # noqa: F401
+from .hosm_fmu_core import errors, hosm_core, load_private, model_class  # noqa: F401
 from .hosm_fmu_machine import (ERROR, INITIALIZATION_MODE, INSTANTIATED, STEP_COMPLETE,  # noqa
                                TERMINATED, TIME_RTOL, FmiCallFailed, StateMachine,
                                communication_point_ok)
@@ -50,12 +53,12 @@ _INF = math.inf
 
 
 class CoreSlave(StateMachine, Variables, FmuStates, Fmi2Slave):
-    """An FMI 2.0 co-simulation slave that delegates to one hosm_core component.
+    """An FMI 2.0 co-simulation slave that delegates to one model's component.
 
-    Subclasses set :attr:`component`, a key of ``hosm_core.components.COMPONENTS``. The
-    variables are the rows of that model's interface table (``interface.csv``), registered in
-    table order: parameters with the table's start value, inputs, then outputs with the
-    component's output at the parameter defaults as their start.
+    Subclasses set :attr:`component`, the model's name (:func:`hosm_fmu_core.model_class`).
+    The variables are the rows of that component's interface table (``interface.csv``),
+    registered in table order: parameters with the table's start value, inputs, then outputs
+    with the component's output at the parameter defaults as their start.
     """
 
     component = None
@@ -77,11 +80,11 @@ class CoreSlave(StateMachine, Variables, FmuStates, Fmi2Slave):
         # drops references (pythonfmu_workarounds.repair_failed_call).
         self._wrapped = "logger" in kwargs
         self._failure = None
-        self._core_class = cls = components.COMPONENTS[self.component]
+        self._core_class = cls = model_class(self.component)
         self._nan_outputs = dict.fromkeys(cls.OUTPUTS, math.nan)
         self.core = cls()  # the defaults give the outputs' start values
         self._out = self.core.outputs()
-        self._register_variables(self.component)
+        self._register_variables(cls.TABLE)
         self._setup = False
         self._start_time = 0.0
         self._t_prev = 0.0

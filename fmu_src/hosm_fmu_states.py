@@ -3,7 +3,8 @@
 pythonfmu 0.7.0's ``fmi2GetFMUstate`` keeps the object returned by ``_get_fmu_state`` by
 reference and ``fmi2FreeFMUstate`` only drops that reference; its default saves the registered
 variables only and serializes them as JSON. Here a state is a :class:`FmuState` holding a deep
-copy of the variables *and* the component (differentiator, held samples, integrators),
+copy of the variables *and* the component's state (:meth:`hosm_core.component.Component.get_state`:
+differentiator, held samples, integrators),
 serialized by :func:`encode_state` (a header with magic, format version, model name, length
 and SHA-256, then a pickle restricted to hosm_core's classes and numpy arrays). A state freed
 by the host is kept (marked freed) among the last :data:`FREED_STATES_KEPT` ones, so that
@@ -18,7 +19,6 @@ so every FMU instance (C++ component) has a class of its own, and a class-level 
 instance (``_fmi_instance``) to log on and give back to.
 """
 import collections
-import copy
 import hashlib
 import importlib
 import io
@@ -26,7 +26,7 @@ import pickle
 import struct
 import types
 
-from .hosm_fmu_core import hosm_core, interface
+from .hosm_fmu_core import hosm_core, model_class
 from .hosm_fmu_machine import FmiCallFailed
 
 #: How many freed FMU states are kept (marked freed) so that setting one is rejected.
@@ -178,17 +178,18 @@ class FmuStates:
         return type(self) if self._wrapped and type(self)._fmi_unique else self
 
     def _snapshot(self):
-        return copy.deepcopy({
+        # the values are plain numbers and the names strings; the component copies its own
+        return {
             "names": self._names,
             "values": {name: self._value(name) for name in self._names},
-            "core": self.core,
+            "core": self.core.get_state(),
             "state": self._state,
             "failure": self._failure,
             "setup": self._setup,
             "start_time": self._start_time,
             "t_prev": self._t_prev,
             "h_prev": self._h_prev,
-        })
+        }
 
     def _get_fmu_state(self):
         try:
@@ -217,7 +218,7 @@ class FmuStates:
                 f"FMU state of another instance: expected a state of {self.instance_name!r} "
                 "(fmi2GetFMUstate or fmi2DeSerializeFMUstate on this instance)"))
         try:
-            data = copy.deepcopy(state.data)
+            data = state.data
             if tuple(data["names"]) != self._names:
                 raise FmiCallFailed(f"FMU state with variables {data['names']}: expected "
                                     f"{self._names}")
@@ -226,7 +227,7 @@ class FmuStates:
                 for name in where:
                     where[name] = values[name]
             self._out = {name: values[name] for name in self._nan_outputs}
-            self.core = data["core"]
+            self.core.set_state(data["core"])
             self._failure = data["failure"]
             self._setup = data["setup"]
             self._start_time = data["start_time"]
@@ -283,4 +284,4 @@ def instance_names(instance, cls):
     """The variable names of ``instance`` (or, without one, of a fresh ``cls()``)."""
     if instance is not None:
         return instance._names
-    return tuple(row.name for row in interface.variables(cls.component))
+    return tuple(row.name for row in model_class(cls.component).TABLE)

@@ -20,7 +20,6 @@ import functools
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 
-from .hosm_fmu_core import interface
 from .hosm_fmu_machine import (GETTABLE, INITIALIZATION_MODE, INSTANTIATED, SETTABLE, STATES,
                                STEP_COMPLETE, TERMINATED, ERROR, FmiCallFailed)
 
@@ -59,14 +58,14 @@ def access_tables(variables, params, inputs):
 class Variables:
     """Registration and access of the variables; mixed into ``CoreSlave``."""
 
-    def _register_variables(self, component):
-        """Register one pythonfmu variable per row of ``component``'s interface table, in
+    def _register_variables(self, table):
+        """Register one pythonfmu variable per row of the component's interface ``table``, in
         table order: parameters with the table's start value, inputs, then outputs with the
         component's output at the parameter defaults as their start (``self._out``)."""
         self._params = {}
         self._inputs = {}
         variables = {}  # value reference -> interface row
-        for row in interface.variables(component):
+        for row in table:
             if row.causality == "output":
                 var = Real(row.name, causality=Fmi2Causality.output,
                            variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
@@ -205,7 +204,7 @@ class Variables:
                 self._fail(call, FmiCallFailed(reason))
             where, name = self._access[fmi_type]["set"][INSTANTIATED][vr]
             where[name] = bool(value) if fmi_type == "Boolean" else value
-        if tuned:  # checked by the component before anything changes (ControllerCore.retune)
+        if tuned:  # checked by the component before anything changes (Component.retune)
             try:
                 self.core.retune(**tuned)
             except Exception as exc:

@@ -38,7 +38,8 @@ from pathlib import Path
 
 from hosm_core import differentiators, laws, plants
 from hosm_core.closed_loop import simulate
-from hosm_core.components import ControllerCore
+
+from . import models
 
 TAU = 1e-3
 
@@ -351,14 +352,16 @@ def goal_lines(ratios):
 
 
 def core_update_us(r, n=20_000, repeats=3):
-    """us per ControllerCore.do_step with the internal differentiator (arbitrary order,
-    Taylor) for relative degree r, and with the paper's cascade."""
+    """us per HosmController.do_step (the component, in process) with the internal
+    differentiator (arbitrary order, Taylor) for relative degree r, and with the paper's
+    cascade."""
+    controller = models.component("HosmController")
     res = {}
     for label, kw in (("arbitrary-order", dict(differentiator=1, discretization=1,
                                                differentiator_gain=2.0)),
                       ("cascade", dict(differentiator=0))):
         def run():
-            c = ControllerCore(r=r, alpha=2.0, **kw)
+            c = controller(r=r, alpha=2.0, **kw)
             inp = {"sigma": 0.0}
             for i in range(n):
                 inp["sigma"] = math.sin(i * 1e-3)

@@ -11,10 +11,10 @@ component's outputs at the parameter defaults, as in the built FMUs.
 import argparse
 import sys
 
-from hosm_core import interface
-from hosm_core.components import COMPONENTS
+from hosm_core.interface import expected
 
 from . import models as _models
+
 BEGIN = "<!-- variables: generated from interface.csv by `python -m hosm.modeldocs`; do not edit -->"
 END = "<!-- end of generated variables -->"
 
@@ -27,25 +27,23 @@ def _cell(value):
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def _range(row):
-    if row.min is None and row.max is None:
-        return ""
-    lo = "" if row.min is None else _cell(row.min)
-    hi = "" if row.max is None else _cell(row.max)
-    return f"{lo}..{hi}"
+def _allowed(row):
+    """What a parameter or input allows, in the words of its check's message (outputs:
+    nothing)."""
+    return "" if row.causality == "output" else expected(row)
 
 
 def variable_table(model):
     """The Markdown table of ``model``'s variables (name, causality, variability, type, start,
-    unit, range, meaning)."""
-    rows = interface.variables(model)
-    outputs = COMPONENTS[model]().outputs() if model in COMPONENTS else {}
-    lines = ["| name | causality | variability | type | start | unit | range | meaning |",
+    unit, what a value must be, meaning)."""
+    rows = _models.variables(model)
+    outputs = _models.component(model)().outputs()
+    lines = ["| name | causality | variability | type | start | unit | allowed | meaning |",
              "|---|---|---|---|---|---|---|---|"]
     for v in rows:
         start = outputs.get(v.name) if v.causality == "output" else v.start
         lines.append(f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | "
-                     f"{_cell(start)} | {v.unit} | {_range(v)} | {v.description} |")
+                     f"{_cell(start)} | {v.unit} | {_allowed(v)} | {v.description} |")
     return "\n".join(lines)
 
 

@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hosm_core import components as core_components
 from hosm_core.closed_loop import check_ordering, simulate, step_count
 from hosm_core.errors import ParameterError, ScenarioError
-from hosm_core.interface import parse_value
+from hosm_core.interface import check_value, parse_value
 from hosm_core.metrics import Monitor
 
+from . import models as _models
 from . import userfmu
 from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # checkout/build, or ./build installed
 from .system import check_system, model_variables
@@ -130,7 +130,7 @@ class Scenario:
         names = list(self.metrics) + [n for n in self.extra_record if n not in self.metrics]
         for inst, model in self.models.items():
             if self.is_ours(inst):
-                wanted = [v for v in core_components.COMPONENTS[model].OUTPUTS
+                wanted = [v for v in _models.component(model).OUTPUTS
                           if v in FIGURE_OUTPUTS]
             else:
                 wanted = [n for n, v in userfmu.variables(self.fmu_files[inst]).items()
@@ -183,7 +183,7 @@ class Scenario:
         """Construct the in-process components of our models (which checks every parameter
         value, one line for the first bad one) and return them; a user's FMU checks its own
         values when it runs."""
-        return {inst: core_components.COMPONENTS[model](**self.parameters[inst])
+        return {inst: _models.component(model)(**self.parameters[inst])
                 for inst, model in self.models.items() if self.is_ours(inst)}
 
     def user_fmus(self):
@@ -208,7 +208,7 @@ class Scenario:
             if inst not in self.models:
                 raise ScenarioError(f"{where}: unknown instance '{inst}' in scenario "
                                     f"{self.name}: expected one of {', '.join(self.models)}")
-            known = (core_components.COMPONENTS[self.models[inst]].PARAMETERS
+            known = (_models.component(self.models[inst]).PARAMETERS
                      if self.is_ours(inst) else userfmu.parameters(self.fmu_files[inst]))
             if par not in known:
                 raise ScenarioError(f"{where}: unknown parameter '{par}' of {inst} "
@@ -273,6 +273,7 @@ class Scenario:
         system = check_system(self.variables(), self.connections,
                               self.parameters, self.record, self.order,
                               where=f"scenario {self.name}: ", models=self.labels())
+        self._check_values(system)
         for m in self.metrics:  # in the record, so known; a figure of merit is an output
             inst, var = m.split(".", 1)
             if system.variables[inst][var].causality != "output":
@@ -280,6 +281,18 @@ class Scenario:
                                     f"{system.variables[inst][var].causality}: expected an "
                                     f"output of {self.models[inst]}")
         return self
+
+    def _check_values(self, system):
+        """Every value set on our models against its interface table's rule, before any FMU
+        is built, extracted or instantiated: ParameterError (MeasurementError for an input)
+        in one line naming ``instance.variable``, the value and what is allowed
+        (``controller.alpha = nan: expected a finite nonzero number``). The rules that relate
+        parameters are the models' own, met when the components start. A user's FMU checks
+        its values itself when it runs."""
+        for inst, values in system.start_values.items():
+            if self.is_ours(inst):
+                for name, value in values.items():
+                    check_value(system.variables[inst][name], value, f"{inst}.{name}")
 
 
 def _float(value, name):
@@ -363,11 +376,11 @@ def _component(inst, c, source, base_dir):
         return name, str(path)
     if "model" not in c:
         raise ScenarioError(f"{where}expected model = one of "
-                            f"{', '.join(core_components.COMPONENTS)}, or fmu = the path of "
+                            f"{', '.join(_models.names())}, or fmu = the path of "
                             "an FMU file")
-    if c["model"] not in core_components.COMPONENTS:
+    if c["model"] not in _models.names():
         raise ScenarioError(f"{where}model {c['model']!r}: expected one of "
-                            f"{', '.join(core_components.COMPONENTS)}, or fmu = the path of "
+                            f"{', '.join(_models.names())}, or fmu = the path of "
                             "your own FMU file (relative to the scenario file)")
     return c["model"], None
 
@@ -405,7 +418,7 @@ def loads(text, source="<scenario>", base_dir=None):
         for inst, p in params.items():
             if inst in files:   # checked against the FMU's modelDescription by validate()
                 continue
-            known = core_components.COMPONENTS[models[inst]].PARAMETERS
+            known = _models.component(models[inst]).PARAMETERS
             for key in p:
                 if key not in known:
                     raise ScenarioError(f"scenario file {source}: unknown parameter "
@@ -484,7 +497,7 @@ def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on
 
 
 def run_in_process(scenario, record_every=1, monitor=None, progress=None):
-    """The same loop with the hosm_core components, no FMUs.
+    """The same loop with the models' components (hosm_core), no FMUs.
 
     Parameters
     ----------

@@ -12,7 +12,9 @@ import copy
 from dataclasses import dataclass
 
 from hosm_core.errors import ParameterError, ScenarioError
-from hosm_core.interface import parse_value, variables as table_variables
+from hosm_core.interface import parse_value
+
+from . import models as _models
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ def model_variables(models):
     models : dict
         Instance -> model name.
     """
-    return {inst: {v.name: v for v in table_variables(model)} for inst, model in models.items()}
+    return {inst: {v.name: v for v in _models.variables(model)} for inst, model in models.items()}
 
 
 #: FMI 3.0 type -> the same type as FMI 2.0 (and the interface tables) name it

@@ -342,7 +342,7 @@ def simulate(components, connections, tau, stop, ordering="gauss-seidel", order=
     Parameters
     ----------
     components : dict
-        instance name -> component (see :mod:`hosm_core.components`).
+        instance name -> component (see :mod:`hosm_core.component`).
     connections : sequence of (src_instance, src_var, dst_instance, dst_var)
     tau, stop, start : float
         Communication step, end and start time (stop - start a multiple of tau).

@@ -600,7 +600,7 @@ class RobustExactDifferentiator:
         """:meth:`update` on trusted arguments: ``f`` a finite float, ``tau`` a float > 0.
 
         The per-sample path of a component that has checked its inputs once at its own
-        boundary (:class:`hosm_core.components.ControllerCore`). Same arithmetic as
+        boundary (:class:`hosm_core.component.Component`). Same arithmetic as
         :meth:`update`, which calls it after the checks.
 
         Parameters

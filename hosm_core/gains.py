@@ -1,5 +1,5 @@
 """The differentiators' gains as pure functions of the Lipschitz constant ``L``: what a new
-``L`` recomputes (:meth:`hosm_core.components.ControllerCore.retune`) and what the
+``L`` recomputes (the HosmController component's ``retune``) and what the
 constructors of :mod:`hosm_core.differentiators` compute from it.
 
 References

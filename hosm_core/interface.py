@@ -1,48 +1,71 @@
-"""A model's FMI interface, declared once as a table: ``fmu_src/<Model>/interface.csv``, and the
-model folder's manifest, ``fmu_src/<Model>/model.toml``.
+"""A model's FMI interface, declared once as a table: ``interface.csv`` in the model's folder.
 
 Every variable of every FMU is one row of its model's table, with the columns of
-:data:`COLUMNS`. Everything else is derived from it: the components' ``PARAMETERS`` /
-``INPUTS`` / ``OUTPUTS`` (:mod:`hosm_core.components`), the pythonfmu FMU's variables (the
-adapter), the native FMU's modelDescription.xml and C variable table (the native build), and
-the variable tables in each model's README.
+:data:`COLUMNS`. Everything else is derived from it: the component's ``PARAMETERS`` /
+``INPUTS`` / ``OUTPUTS`` / ``TUNABLE`` and its single-variable checks
+(:class:`hosm_core.component.Component`), the pythonfmu FMU's variables (the adapter), the
+native FMU's modelDescription.xml and C variable and check tables (the native build), and the
+variable tables in each model's README.
 
 Output rows leave ``start`` empty: an output's start value is what the model computes from
 its parameter defaults, so it is derived, never written by hand.
 
-The tables sit in ``fmu_src/<Model>/`` beside the FMU's script and readme. ``hosm_core`` finds
-them in the folder that holds it: in the source tree and in an installed wheel
-``hosm_core/`` and ``fmu_src/`` are siblings, and inside a pythonfmu FMU the build puts
-``fmu_src/<Model>/interface.csv`` next to the bundled ``hosm_core/`` in ``resources/``.
+The checks of one variable
+--------------------------
+A parameter's or an input's rule is declared by its row, and nowhere else:
+
+- ``type``: a Real is a float, an Integer an integer, a Boolean true or false;
+- ``min`` and ``max`` of an Integer: its range, both bounds allowed;
+- ``check`` of a Real: words joined by ``|``, each a condition on the value, all of which
+  must hold: ``finite`` (not NaN nor infinite), ``positive`` (> 0), ``nonnegative`` (>= 0),
+  ``nonzero`` (!= 0). For example ``finite | nonzero``. A Real's ``min`` (FMI's bound, in
+  the modelDescription) says the same as its words: 0 exactly when the check has
+  ``positive`` or ``nonnegative``; a Real has no ``max``.
+
+:func:`expected` states a row's rule in words ("a finite nonzero number", "an integer in
+1..8"), the one text both backends print after ``<name> = <value>: expected``;
+:func:`check_value` applies it in Python, and the native build writes the same rule into the
+FMU's C check table (:func:`check_flags`). Rules that relate two variables (an order no
+larger than another, an entry that must be 0 beyond a length) are the model's own, written
+in its setup.
 
 :func:`parse_value` is the one parser of typed values (table cells, ``--set``, ``--grid``,
 external masters' parameter files).
 
-The manifest (:func:`manifest`) says what the folder is: the model's name (the folder's), a
-one-line description, the class of :mod:`hosm_core.components` that holds its equations, how
-its pythonfmu FMU is made, and its cross-check experiment. :func:`model_names` lists the
-folders that have one: that list is the project's one registry of models (inside a pythonfmu
-FMU, where the build bundles the model's own folder, it holds that model alone).
+This module reads a table it is given; which folders hold the models is
+:mod:`hosm.models`'s business.
 """
 import csv
 import math
-import tomllib
+import numbers
 from pathlib import Path
 from typing import NamedTuple
 
-from .errors import ModelError, ParameterError
+from .errors import MeasurementError, ParameterError
 
 COLUMNS = ("name", "causality", "variability", "type", "start", "unit", "min", "max",
-           "description")
+           "check", "description")
 CAUSALITIES = ("parameter", "input", "output")
 TYPES = ("Real", "Integer", "Boolean")
+#: the words of the ``check`` column, in the order :func:`expected` says them, with the
+#: condition each puts on a float (NaN fails every one but ``nonzero``)
+CHECKS = {
+    "finite": lambda x: x - x == 0.0,
+    "positive": lambda x: x > 0.0,
+    "nonnegative": lambda x: x >= 0.0,
+    "nonzero": lambda x: x != 0.0,
+}
+#: the bit of each word (and of an Integer's bounds) in the native FMU's check table
+#: (``hosm_check`` in fmu_src/native/hosm_model.h)
+CHECK_BITS = {"finite": 1, "positive": 2, "nonnegative": 4, "nonzero": 8, "min": 16, "max": 32}
 
 _TRUE = ("true", "1", "yes", "on")
 _FALSE = ("false", "0", "no", "off")
 
 
 class Variable(NamedTuple):
-    """One row of an interface table, with ``start``, ``min`` and ``max`` typed (None: empty)."""
+    """One row of an interface table, with ``start``, ``min`` and ``max`` typed (None: empty)
+    and ``check`` the tuple of its words (in :data:`CHECKS` order)."""
 
     name: str
     causality: str
@@ -52,6 +75,7 @@ class Variable(NamedTuple):
     unit: str
     min: object
     max: object
+    check: tuple
     description: str
 
 
@@ -100,33 +124,139 @@ def parse_value(text, kind, name="value"):
     raise ParameterError(f"type of {name} = {kind!r}: expected one of {', '.join(TYPES)}")
 
 
-def tables_root():
-    """The ``fmu_src`` folder next to the folder that holds ``hosm_core``."""
-    return Path(__file__).resolve().parent.parent / "fmu_src"
+# --- the rule of one variable -----------------------------------------------------------------
 
-
-def table_path(model, root=None):
-    """The path of ``model``'s variable table ``interface.csv``.
+def expected(row):
+    """What ``row`` allows, in the words of the messages: "a finite nonzero number", "a
+    finite measurement" (an input), "an integer in 1..8", "true or false".
 
     Parameters
     ----------
-    model : str
-        A model name.
-    root : str or Path, optional
-        The folder of the model folders (default :func:`tables_root`).
-
-    Returns
-    -------
-    pathlib.Path
+    row : Variable
+        A parameter or input row.
     """
-    return Path(root or tables_root()) / model / "interface.csv"
+    if row.type == "Boolean":
+        return "true or false"
+    if row.type == "Integer":
+        if row.min is not None and row.max is not None:
+            return f"an integer in {row.min}..{row.max}"
+        if row.min is not None:
+            return f"an integer >= {row.min}"
+        if row.max is not None:
+            return f"an integer <= {row.max}"
+        return "an integer"
+    noun = "measurement" if row.causality == "input" else "number"
+    words = " ".join(row.check) if row.check else "real"
+    return f"a {words} {noun}"
+
+
+def check_value(row, value, name=None, t=None):
+    """``value`` as the Python value of ``row``'s type, if ``row``'s rule allows it.
+
+    Raises :class:`ParameterError` (:class:`MeasurementError` for an input) with the one
+    message of every single-variable check: ``"<name> = <value>: expected <rule>"``
+    (:func:`expected`), ``"<name> = <value> at t = <t>: expected <rule>"`` for a sample.
+
+    Parameters
+    ----------
+    row : Variable
+        A parameter or input row.
+    value : object
+        The value (a number, or a bool for a Boolean).
+    name : str, optional
+        How the message names the variable (default ``row.name``; a scenario prefixes the
+        instance: ``controller.alpha``).
+    t : float, optional
+        The sampling instant of an input's value, for the message.
+    """
+    if row.type == "Real":
+        if value.__class__ is not float:
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                _refuse(row, value, name, t)
+            value = float(value)
+        for word in row.check:
+            if not CHECKS[word](value):
+                _refuse(row, value, name, t)
+        return value
+    if row.type == "Integer":
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            _refuse(row, value, name, t)
+        if not isinstance(value, numbers.Integral):
+            if not (math.isfinite(value) and value == int(value)):
+                _refuse(row, value, name, t)
+        value = int(value)
+        if (row.min is not None and value < row.min) or (row.max is not None and value > row.max):
+            _refuse(row, value, name, t)
+        return value
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, numbers.Real) and value in (0, 1):
+        return bool(value)
+    _refuse(row, value, name, t)
+
+
+def _refuse(row, value, name, t):
+    error = MeasurementError if row.causality == "input" else ParameterError
+    at = "" if t is None else f" at t = {t!r}"
+    raise error(f"{name or row.name} = {value!r}{at}: expected {expected(row)}")
+
+
+def check_flags(row):
+    """The bits of :data:`CHECK_BITS` that ``row``'s rule sets (the native check table's
+    column): its words, and ``min`` / ``max`` for an Integer's bounds (0: nothing to check).
+
+    Parameters
+    ----------
+    row : Variable
+        A parameter or input row.
+    """
+    bits = sum(CHECK_BITS[w] for w in row.check)
+    if row.type == "Integer":
+        bits |= (CHECK_BITS["min"] if row.min is not None else 0)
+        bits |= (CHECK_BITS["max"] if row.max is not None else 0)
+    return bits
+
+
+# --- reading a table --------------------------------------------------------------------------
+
+def _check_words(where, row):
+    """The ``check`` cell of ``row`` as a tuple of words in :data:`CHECKS` order."""
+    text = row["check"].strip()
+    words = tuple(w.strip() for w in text.split("|")) if text else ()
+    unknown = [w for w in words if w not in CHECKS]
+    if unknown:
+        raise ParameterError(f"{where}: check {text!r}: expected words among "
+                             f"{', '.join(CHECKS)}, joined by |")
+    if len(set(words)) != len(words) or {"positive", "nonnegative"} <= set(words):
+        raise ParameterError(f"{where}: check {text!r}: expected each word once, and "
+                             "positive or nonnegative, not both")
+    if words and (row["type"] != "Real" or row["causality"] == "output"):
+        raise ParameterError(f"{where}: check {text!r} on a {row['type']} "
+                             f"{row['causality']}: expected the check words on Real "
+                             "parameters and inputs only (an Integer's rule is its min..max)")
+    return tuple(w for w in CHECKS if w in words)
+
+
+def _check_real_bounds(where, name, kind, typed, words):
+    """A Real's min says what its words say: 0 exactly with positive or nonnegative."""
+    if kind != "Real":
+        return
+    signed = "positive" in words or "nonnegative" in words
+    if typed["max"] is not None or (typed["min"] is not None) != signed or \
+            (signed and typed["min"] != 0.0):
+        raise ParameterError(f"{where}: {name}: min = {typed['min']!r}, max = "
+                             f"{typed['max']!r} with check {' | '.join(words)!r}: expected "
+                             "min = 0 exactly when the check is positive or nonnegative, "
+                             "and no max")
 
 
 def read_table(path):
     """Read an interface table: a tuple of :class:`Variable`, in file order.
 
     Raises :class:`ParameterError` on a missing file, wrong columns, an unknown causality or
-    type, a duplicate name, or a start value that does not parse as its type.
+    type, a duplicate name, a start value that does not parse as its type, a check word that
+    is unknown or on a row that takes none, or a Real's ``min`` that says other than its
+    check.
 
     Parameters
     ----------
@@ -161,185 +291,26 @@ def read_table(path):
         if caus == "output" and typed["start"] is not None:
             raise ParameterError(f"{where}: output {name} has a start value; an output's "
                                  "start is computed from the parameter defaults")
+        words = _check_words(where, row)
+        _check_real_bounds(where, name, kind, typed, words)
         out.append(Variable(name, caus, row["variability"], kind, typed["start"], row["unit"],
-                            typed["min"], typed["max"], row["description"]))
+                            typed["min"], typed["max"], words, row["description"]))
     return tuple(out)
 
 
-_CACHE = {}
-
-
-def variables(model, root=None):
-    """The variables of ``model`` (cached per table file).
+def table_beside(module_file):
+    """The table ``interface.csv`` in the folder of ``module_file`` (a model's ``model.py``
+    passes its ``__file__``): read once per path.
 
     Parameters
     ----------
-    model : str
-        A model name.
-    root : str or Path, optional
-        The folder of the model folders (default :func:`tables_root`).
+    module_file : str or Path
+        A file in the model's folder.
     """
-    path = table_path(model, root)
-    if path not in _CACHE:
-        _CACHE[path] = read_table(path)
-    return _CACHE[path]
+    path = Path(module_file).resolve().with_name("interface.csv")
+    if path not in _TABLES:
+        _TABLES[path] = read_table(path)
+    return _TABLES[path]
 
 
-class Interface:
-    """Class attribute that reads the variables of the class's model (its ``MODEL``) from the
-    model's table, once per model.
-
-    ``PARAMETERS = Interface("parameter")`` gives the dict name -> default; with ``"input"``
-    or ``"output"`` it gives the tuple of names. A subclass that sets another ``MODEL`` (a
-    copy of a model folder under a new name, see :func:`hosm_core.components.component_class`)
-    reads that model's table.
-
-    Parameters
-    ----------
-    causality : str
-        ``"parameter"``, ``"input"`` or ``"output"``.
-    """
-
-    def __init__(self, causality):
-        self.causality = causality
-        self.values = {}  # model -> the value
-
-    def __get__(self, obj, owner=None):
-        model = (owner if owner is not None else type(obj)).MODEL
-        value = self.values.get(model)
-        if value is None:
-            rows = [v for v in variables(model) if v.causality == self.causality]
-            if self.causality == "parameter":
-                value = {v.name: v.start for v in rows}
-            else:
-                value = tuple(v.name for v in rows)
-            self.values[model] = value
-        return value
-
-
-# --- the model folder's manifest ------------------------------------------------------------
-
-MANIFEST = "model.toml"
-#: how a model's pythonfmu FMU is made: "adapter", a script generated by the build over the
-#: shared adapter (bundles hosm_core and the folder's tables); "bare", the folder's own
-#: pythonfmu script, built as it is (bundles only the workarounds)
-PYTHONFMU_KINDS = ("adapter", "bare")
-_MANIFEST_KEYS = {"name": str, "description": str, "component": str, "pythonfmu": str,
-                  "script": str, "crosscheck": dict}
-_CROSSCHECK_KEYS = {"stop": (int, float), "step": (int, float), "inputs": dict,
-                    "outputs": list, "text": str}
-
-
-def manifest_path(model, root=None):
-    """The path of ``model``'s manifest ``model.toml``.
-
-    Parameters
-    ----------
-    model : str
-        A model name.
-    root : str or Path, optional
-        The folder of the model folders (default :func:`tables_root`).
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    return Path(root or tables_root()) / model / MANIFEST
-
-
-_MODEL_NAMES = {}
-
-
-def model_names(root=None):
-    """The models: the folders of ``fmu_src`` (or ``root``) that hold a ``model.toml``, sorted.
-
-    Found once per root and kept: inside an FMU the folder it was found in may be gone later
-    (fmpy removes an extraction after its run, while the process keeps the loaded code).
-
-    Parameters
-    ----------
-    root : str or Path, optional
-        The folder of the model folders (default :func:`tables_root`).
-    """
-    root = Path(root or tables_root())
-    if root not in _MODEL_NAMES:
-        _MODEL_NAMES[root] = tuple(sorted(p.parent.name for p in root.glob(f"*/{MANIFEST}")))
-    return _MODEL_NAMES[root]
-
-
-def _check_keys(where, table, allowed, required):
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ModelError(f"{where}: unknown key(s) {unknown}: expected names among "
-                         f"{sorted(allowed)}")
-    missing = [k for k in required if k not in table]
-    if missing:
-        raise ModelError(f"{where}: missing key(s) {missing}")
-    for key, kind in allowed.items():
-        if key in table and not isinstance(table[key], kind):
-            names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
-            raise ModelError(f"{where}: {key} = {table[key]!r}: expected a {names}")
-
-
-def read_manifest(path):
-    """Read and check a model folder's ``model.toml``; return its dict.
-
-    Keys: ``name`` (must be the folder's name), ``description``, ``component`` (a class name
-    of :mod:`hosm_core.components`), ``pythonfmu`` (one of :data:`PYTHONFMU_KINDS`),
-    ``script`` (the folder's pythonfmu script, for ``pythonfmu = "bare"`` only) and an
-    optional ``[crosscheck]`` table (``stop``, ``step``, ``inputs``: input name -> numpy
-    expression of ``t``, ``outputs``, ``text``). Raises :class:`ModelError` naming the file,
-    the key, the value and what is allowed.
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``model.toml`` file.
-    """
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ModelError(f"model manifest {path}: cannot be read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"model manifest {path}: {exc}") from None
-    where = f"model manifest {path}"
-    _check_keys(where, data, _MANIFEST_KEYS, ("name", "description", "component", "pythonfmu"))
-    if data["name"] != path.parent.name:
-        raise ModelError(f"{where}: name = {data['name']!r}: expected the folder's name "
-                         f"{path.parent.name!r}")
-    if data["pythonfmu"] not in PYTHONFMU_KINDS:
-        raise ModelError(f"{where}: pythonfmu = {data['pythonfmu']!r}: expected one of "
-                         f"{', '.join(PYTHONFMU_KINDS)}")
-    if (data["pythonfmu"] == "bare") != ("script" in data):
-        raise ModelError(f"{where}: a script is named exactly when pythonfmu = \"bare\" "
-                         f"(here pythonfmu = {data['pythonfmu']!r})")
-    if "crosscheck" in data:
-        case = data["crosscheck"]
-        _check_keys(f"{where} [crosscheck]", case, _CROSSCHECK_KEYS, tuple(_CROSSCHECK_KEYS))
-        if not all(isinstance(v, str) for v in case["inputs"].values()):
-            raise ModelError(f"{where} [crosscheck]: inputs = {case['inputs']!r}: expected "
-                             "input name = \"expression of t\"")
-    return data
-
-
-_MANIFESTS = {}
-
-
-def manifest(model, root=None):
-    """The manifest of ``model`` (cached); :class:`ModelError` for a folder without one.
-
-    Parameters
-    ----------
-    model : str
-        A model name.
-    root : str or Path, optional
-        The folder of the model folders (default :func:`tables_root`).
-    """
-    path = manifest_path(model, root)
-    if path not in _MANIFESTS:
-        if not path.is_file():
-            raise ModelError(f"unknown model {model!r}: expected one of "
-                             f"{', '.join(model_names(root))}")
-        _MANIFESTS[path] = read_manifest(path)
-    return _MANIFESTS[path]
+_TABLES = {}

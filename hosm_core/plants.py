@@ -201,7 +201,7 @@ class KinematicCar:
 
     def advance(self, u, tau):
         """:meth:`step` on trusted arguments (``u`` a finite float, ``tau`` a float > 0): the
-        per-step path of :class:`hosm_core.components.CarCore`, which checks them once.
+        per-step path of the KinematicCar component, which checks them once.
         Returns the new state; raises if it is not finite.
 
         Parameters
@@ -327,7 +327,7 @@ class IntegratorChain:
 
     def advance(self, u, tau, t=None):
         """:meth:`step` on trusted arguments (``u`` a finite float, ``tau`` a float > 0): the
-        per-step path of :class:`hosm_core.components.ChainCore`, which checks them once.
+        per-step path of the IntegratorChain component, which checks them once.
 
         Parameters
         ----------

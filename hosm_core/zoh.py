@@ -1,7 +1,8 @@
 """The integrator chain y^(n) = u under a zero-order hold, solved exactly.
 
-Used twice: by the integrator-chain plant and by the controller's relative-degree
-augmentation (k integrators between the law and the applied control).
+Used three times: by the integrator-chain plant, by the controller's relative-degree
+augmentation (k integrators between the law and the applied control), and, without an
+input, to carry a differentiator's estimates one step ahead (:func:`predict`).
 """
 import math
 
@@ -48,3 +49,36 @@ def chain_mean(y, u, tau):
     for m in range(n):
         mean += y[m] * ipow(tau, m) / math.factorial(m + 1)
     return mean
+
+
+def predict(y, tau):
+    """The estimates at ``t + tau`` from those at ``t``: ``sum_{j>=i} y_j tau^(j-i)/(j-i)!``.
+
+    The derivatives at ``t + tau`` of the Taylor polynomial of degree ``n`` with the
+    derivatives ``y_0..y_n`` at ``t`` (pure function; the chain of n + 1 integrators without
+    input): what the implicit differentiator's outputs
+    (:func:`hosm_core.differentiators.implicit_outputs`) at ``t_k`` give at the next sample
+    (on the sliding set, the polynomial through the last ``n + 1`` samples, exact on
+    polynomials of degree ``<= n``).
+
+    Parameters
+    ----------
+    y : sequence of float
+        ``y_0..y_n``, estimates of ``f^(i)(t)``.
+    tau : float
+        The step (s).
+
+    Returns
+    -------
+    list of float
+        The estimates of ``f^(i)(t + tau)``, ``i = 0..n``.
+    """
+    n = len(y) - 1
+    c = [ipow(tau, m) / math.factorial(m) for m in range(n + 1)]
+    out = []
+    for i in range(n + 1):
+        acc = y[n] * c[n - i]
+        for j in range(n - 1, i - 1, -1):
+            acc += y[j] * c[j - i]
+        out.append(acc)
+    return out

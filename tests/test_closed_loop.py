@@ -4,7 +4,9 @@ import pytest
 
 from hosm import scenario as sc
 from hosm_core.closed_loop import simulate, step_count
-from hosm_core.components import ChainCore, ControllerCore
+from hosm import models
+IntegratorChain = models.component('IntegratorChain')
+HosmController = models.component('HosmController')
 from hosm_core.errors import MeasurementError, ParameterError
 
 @pytest.mark.parametrize("tau", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow_loop)])
@@ -48,7 +50,7 @@ def test_step_count_is_integer_and_checked():
 
 
 def test_non_finite_measurement_stops_the_loop_with_a_clear_error():
-    ctrl = ControllerCore(r=2, alpha=1.0, derivative_source=1)
+    ctrl = HosmController(r=2, alpha=1.0, derivative_source=1)
     with pytest.raises(MeasurementError, match=r"sigma_d1 = nan at t = 0\.5"):
         ctrl.do_step(0.5, 1e-3, {"sigma": 1.0, "sigma_d1": float("nan")})
 
@@ -56,31 +58,31 @@ def test_non_finite_measurement_stops_the_loop_with_a_clear_error():
 @pytest.mark.parametrize("params, match", [
     (dict(r=0), r"r = 0: expected an integer in 1\.\.8"),
     (dict(alpha=0.0), r"alpha = 0\.0"),
-    (dict(r=3, beta_2=-1.0), r"beta_2 = -1\.0: expected a finite number >= 0"),
+    (dict(r=3, beta_2=-1.0), r"beta_2 = -1\.0: expected a finite nonnegative number"),
     (dict(differentiator_gain=-2.0), r"differentiator_gain = -2\.0"),
     (dict(cascade_mu_1=-1.0), r"cascade_mu_1 = -1\.0"),
     (dict(r=2, cascade_mu_5=-1.0), r"cascade_mu_5 = -1\.0"),
     (dict(r=2, beta_6=-1.0), r"beta_6 = -1\.0"),
     (dict(r=4, differentiator_order=2), r"differentiator_order = 2: expected 0 \(automatic\) or at least 3"),
     (dict(derivative_source=2), r"derivative_source = 2"),
-    (dict(gain=1.0), r"unknown controller parameter\(s\) \['gain'\]"),
+    (dict(gain=1.0), r"unknown parameter\(s\) \['gain'\] of HosmController"),
 ])
 def test_controller_component_bad_parameters(params, match):
     with pytest.raises(ParameterError, match=match):
-        ControllerCore(**params)
+        HosmController(**params)
 
 
 def test_chain_component_rejects_extra_initial_values():
     with pytest.raises(ParameterError, match=r"x0_3 = 1\.0: expected 0 for a chain of length n = 2"):
-        ChainCore(n=2, x0_3=1.0)
+        IntegratorChain(n=2, x0_3=1.0)
 
 
 def test_internal_differentiator_drives_the_chain():
     """r = 3 nested law on x''' = u + 0.5 cos t, derivatives from the internal arbitrary-order
     differentiator (n = 2, Taylor, L = 30): converges; tau = 1e-3, horizon 20 s, window [15, 20]."""
-    comps = {"controller": ControllerCore(r=3, alpha=30.0, differentiator=1, discretization=1,
+    comps = {"controller": HosmController(r=3, alpha=30.0, differentiator=1, discretization=1,
                                           differentiator_gain=30.0),
-             "plant": ChainCore(n=3, x0_0=1.0, disturbance_amplitude=0.5)}
+             "plant": IntegratorChain(n=3, x0_0=1.0, disturbance_amplitude=0.5)}
     res = simulate(comps, [("plant", "sigma", "controller", "sigma"),
                            ("controller", "u", "plant", "u")], 1e-3, 20.0,
                    order=["controller", "plant"], record=[("plant", "sigma")])

@@ -13,7 +13,9 @@ import pytest
 
 from hosm.studies import filtering as study
 from hosm_core import filtering as flt
-from hosm_core.components import ControllerCore, DifferentiatorCore
+from hosm import models
+HosmController = models.component('HosmController')
+RobustDifferentiator = models.component('RobustDifferentiator')
 from hosm_core.differentiators import DEFAULT_GAINS, RobustExactDifferentiator
 from hosm_core.errors import ParameterError
 from hosm_core.metrics import loglog_slope
@@ -156,8 +158,8 @@ def test_the_implicit_filtering_and_standard_schemes_agree_without_noise():
 def test_filtering_order_zero_is_the_standard_differentiator():
     d = flt.make_differentiator(3, 2.0, 0, 1)
     assert isinstance(d, RobustExactDifferentiator) and d.order == 3
-    a = DifferentiatorCore(order=3, L=2.0, discretization=1, filtering_order=0)
-    b = DifferentiatorCore(order=3, L=2.0, discretization=1)
+    a = RobustDifferentiator(order=3, L=2.0, discretization=1, filtering_order=0)
+    b = RobustDifferentiator(order=3, L=2.0, discretization=1)
     for k in range(200):
         x = {"f": math.sin(0.01 * k)}
         assert a.do_step(0.01 * k, 0.01, x) == b.do_step(0.01 * k, 0.01, x)
@@ -203,7 +205,7 @@ def test_implicit_step_size_check_names_the_total_order():
 
 
 def test_components_take_the_filtering_differentiator():
-    c = ControllerCore(r=3, alpha=20.0, differentiator=2, filtering_order=2,
+    c = HosmController(r=3, alpha=20.0, differentiator=2, filtering_order=2,
                        differentiator_gain=50.0, discretization=1)
     assert isinstance(c.differentiator, flt.FilteringDifferentiator)
     assert (c.differentiator.order, c.differentiator.filtering_order) == (2, 2)
@@ -212,14 +214,14 @@ def test_components_take_the_filtering_differentiator():
     assert outs[-1]["sigma_hat_0"] != 1.0 + 0.05 * (-1) ** 49
     assert abs(outs[-1]["sigma_hat_0"] - 1.0) < 0.05
     # filtering_order = 0 with differentiator = 2: the arbitrary-order differentiator
-    c0 = ControllerCore(r=3, alpha=20.0, differentiator=2, filtering_order=0)
+    c0 = HosmController(r=3, alpha=20.0, differentiator=2, filtering_order=0)
     assert isinstance(c0.differentiator, RobustExactDifferentiator)
     with pytest.raises(ParameterError, match="filtering_order = 4: expected an integer in 0..3"):
-        ControllerCore(r=3, differentiator=2, filtering_order=4)
-    with pytest.raises(ParameterError, match="differentiator = 3: expected one of 0, 1, 2"):
-        ControllerCore(r=3, differentiator=3)
+        HosmController(r=3, differentiator=2, filtering_order=4)
+    with pytest.raises(ParameterError, match="differentiator = 3: expected an integer in 0..2"):
+        HosmController(r=3, differentiator=3)
     with pytest.raises(ParameterError, match="filtering_order = -1: expected an integer in 0..3"):
-        DifferentiatorCore(order=2, filtering_order=-1)
+        RobustDifferentiator(order=2, filtering_order=-1)
 
 
 def test_square_wave_and_telegraph_noise():

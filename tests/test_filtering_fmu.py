@@ -1,6 +1,6 @@
 """The filtering differentiator through the built RobustDifferentiator FMUs (pythonfmu and native,
 run by fmpy's FMU2Slave) on the study's square-wave case: the outputs equal the in-process
-DifferentiatorCore bit for bit, and they reject the noise (hosm.studies.filtering)."""
+RobustDifferentiator bit for bit, and they reject the noise (hosm.studies.filtering)."""
 import math
 
 import numpy as np
@@ -9,7 +9,8 @@ import pytest
 import test_fmu_integration as fmi
 from hosm import builder
 from hosm.studies import filtering as study
-from hosm_core.components import DifferentiatorCore
+from hosm import models
+RobustDifferentiator = models.component('RobustDifferentiator')
 
 pytestmark = pytest.mark.integration
 
@@ -25,7 +26,7 @@ def samples():
 
 
 def core_rows(params, values):
-    core = DifferentiatorCore(**params)
+    core = RobustDifferentiator(**params)
     rows = []
     for k, v in enumerate(values):
         out = core.do_step(k * TAU, TAU, {"f": v})

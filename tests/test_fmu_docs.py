@@ -8,7 +8,6 @@ import pytest
 
 from hosm import models
 from hosm.builder import fmu_docs, native, pythonfmu
-from hosm_core import interface
 
 MODELS = models.names()
 
@@ -18,7 +17,7 @@ MODELS = models.names()
 def test_the_page_holds_the_variables_the_version_and_the_host(model, backend):
     page = fmu_docs.page(model, backend).decode("utf-8")
     assert page.startswith("<!DOCTYPE html>")
-    for v in interface.variables(model):
+    for v in models.variables(model):
         assert f"<code>{html.escape(v.name)}</code>" in page, v.name
     assert "<table>" in page
     assert f"hosm {fmu_docs.project_version()}" in page

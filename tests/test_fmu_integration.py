@@ -26,7 +26,6 @@ from fmpy.validation import validate_fmu
 
 import hosm_core
 from hosm import builder, models
-from hosm_core.components import COMPONENTS
 
 pytestmark = pytest.mark.integration
 
@@ -61,7 +60,7 @@ class Log:
 
 def reference(model, params, input_name, values):
     """Outputs after initialization and after each step, from the in-process component."""
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     core = cls(**params)
     rows = [core.outputs()]
     inputs = dict.fromkeys(cls.INPUTS, 0.0)
@@ -77,7 +76,7 @@ def stepwise_input(model, input_name, values):
     fmpy interpolates Real inputs linearly; at a time listed twice it takes the value after the
     jump (``after_event=True`` in co-simulation), so the sample at t_k is exactly values[k].
     """
-    inputs = COMPONENTS[model].INPUTS
+    inputs = models.component(model).INPUTS
     rows = []
     for k, v in enumerate(values):
         row = [v if name == input_name else 0.0 for name in inputs]
@@ -124,7 +123,7 @@ def setup(fmu, params):
 
 
 def read_outputs(fmu, model):
-    names = COMPONENTS[model].OUTPUTS
+    names = models.component(model).OUTPUTS
     return dict(zip(names, fmu.getReal([fmu.variables[n].valueReference for n in names])))
 
 
@@ -164,10 +163,10 @@ def test_build_is_reproducible(fmus, tmp_path):
     assert path.read_bytes() == fmus["IntegratorChain"].read_bytes()
     with zipfile.ZipFile(path) as z:
         names = z.namelist()
-    assert "resources/hosm_core/components.py" in names
+    assert "resources/hosm_core/component.py" in names
     assert "resources/hosm_fmu_adapter.py" in names
     assert "resources/fmu_src/IntegratorChain/interface.csv" in names
-    assert "resources/fmu_src/IntegratorChain/model.toml" in names
+    assert "resources/fmu_src/IntegratorChain/model.py" in names
 
 
 def _relative_imports(path):
@@ -210,7 +209,10 @@ def test_pythonfmu_failure_raises_build_error_with_its_output(tmp_path, monkeypa
         f.write_text(f.read_text().replace("TrivialFloor", "Broken"))
     (src / "Broken" / "trivial_floor_fmu.py").write_text(
         "raise RuntimeError('this script is broken on purpose')\n")
-    monkeypatch.setattr(hosm_core.interface, "tables_root", lambda: src)
+    # the registry's folders: this one (hosm.models is the one module that knows where)
+    monkeypatch.setattr(models, "_ROOT", src)
+    monkeypatch.setattr(models, "_NAMES", [])
+    monkeypatch.setattr(models, "_MODELS", {})
     with pytest.raises(builder.BuildError, match="(?s)pythonfmu failed to build Broken.*broken on purpose"):
         builder.build(tmp_path / "out", backends=("python",), quiet=True)
     with pytest.raises(builder.BuildError, match="unknown model name"):
@@ -227,12 +229,12 @@ def test_simulate_fmu_equals_the_core(fmus, model):
     log = Log()
     result = simulate_fmu(str(fmus[model]), start_time=0.0, stop_time=n * H, output_interval=H,
                           start_values=params, input=stepwise_input(model, input_name, values),
-                          output=list(COMPONENTS[model].OUTPUTS), debug_logging=True, logger=log)
+                          output=list(models.component(model).OUTPUTS), debug_logging=True, logger=log)
     assert log.errors() == []
     expected = reference(model, params, input_name, values)
     assert len(result) == n + 1
     assert np.array_equal(result["time"], np.arange(n + 1) * H)
-    for name in COMPONENTS[model].OUTPUTS:
+    for name in models.component(model).OUTPUTS:
         want = np.array([row[name] for row in expected])
         assert np.max(np.abs(result[name] - want)) <= 1e-12, name
 
@@ -313,10 +315,10 @@ BAD_PARAMETERS = [
     ("HosmController", dict(r=0), "r = 0: expected an integer in 1..8"),
     ("HosmController", dict(alpha=0.0), "alpha = 0.0: expected a finite nonzero number"),
     ("HosmController", dict(differentiator_gain=-1.0),
-     "differentiator_gain = -1.0: expected a finite number > 0"),
+     "differentiator_gain = -1.0: expected a finite positive number"),
     ("IntegratorChain", dict(n=0), "n = 0: expected an integer in 1..8"),
     ("IntegratorChain", dict(n=9), "n = 9: expected an integer in 1..8"),
-    ("KinematicCar", dict(l=-1.0), "l = -1.0: expected a finite number > 0"),
+    ("KinematicCar", dict(l=-1.0), "l = -1.0: expected a finite positive number"),
     ("LinearPlant", dict(n=0), "n = 0: expected an integer in 1..8"),
     ("LinearPlant", dict(A_1_2=0.0), "C A^(j-1) B = 0 for j = 1..2: u does not reach y"),
 ]
@@ -351,12 +353,12 @@ def test_bad_parameter_fails_exit_initialization(fmus, model, params, expected):
 
 BAD_STEPS = [
     ("HosmController", "sigma", math.nan, H, "sigma = nan at t = 0.0078125: expected a finite measurement"),
-    ("KinematicCar", "u", math.inf, H, "u = inf: expected a finite measurement"),
-    ("IntegratorChain", "u", -math.inf, H, "u = -inf: expected a finite measurement"),
+    ("KinematicCar", "u", math.inf, H, "u = inf at t = 0.0078125: expected a finite measurement"),
+    ("IntegratorChain", "u", -math.inf, H, "u = -inf at t = 0.0078125: expected a finite measurement"),
     ("HosmController", "sigma", 0.1, 0.0, "communicationStepSize = 0.0: expected a finite number > 0"),
     ("KinematicCar", "u", 0.1, -H, "communicationStepSize = -0.0078125: expected a finite number > 0"),
     ("IntegratorChain", "u", 0.1, 0.0, "communicationStepSize = 0.0: expected a finite number > 0"),
-    ("LinearPlant", "u", math.nan, H, "u = nan: expected a finite measurement"),
+    ("LinearPlant", "u", math.nan, H, "u = nan at t = 0.0078125: expected a finite measurement"),
 ]
 
 
@@ -461,8 +463,8 @@ def test_two_builds_of_one_model_in_one_process_each_run_their_own_code(fmus, tm
     src = tmp_path / "src"
     for pkg in (builder.CORE, builder.FMU_SRC, builder.ROOT / "hosm"):
         shutil.copytree(pkg, src / pkg.name, ignore=shutil.ignore_patterns("__pycache__"))
-    with open(src / "hosm_core" / "components.py", "a", encoding="utf-8") as f:
-        f.write("\n\nControllerCore.do_step = lambda self, t, tau, inputs: self._out\n")
+    with open(src / "fmu_src" / "HosmController" / "model.py", "a", encoding="utf-8") as f:
+        f.write("\n\nHosmController.do_step = lambda self, t, tau, inputs: self._out\n")
     code = ("from hosm import builder; builder.build(%r, names=['HosmController'], "
             "backends=('python',), quiet=True)" % str(tmp_path / "b"))
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path,

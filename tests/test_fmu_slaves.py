@@ -17,7 +17,7 @@ from pythonfmu.enums import Fmi2Status
 
 import hosm_core
 from hosm.builder import pythonfmu
-from hosm_core.components import COMPONENTS
+from hosm import models
 
 from fmu_cases import ADAPTER_MODELS as MODELS  # every model over the shared adapter
 
@@ -62,7 +62,7 @@ def set_var(s, name, value):
 
 
 def outputs(s):
-    cls = COMPONENTS[type(s).__name__]
+    cls = models.component(type(s).__name__)
     vrs = [var(s, n).value_reference for n in cls.OUTPUTS]
     return dict(zip(cls.OUTPUTS, s.get_real(vrs)))
 
@@ -85,7 +85,7 @@ def error_lines(s):
 @pytest.mark.parametrize("model", MODELS)
 def test_variables_mirror_the_core_tables(model):
     s = slave_class(model)(instance_name="x", resources=str(FMU_SRC))
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     variables = list(s.vars.values())
     assert [v.name for v in variables] == list(cls.PARAMETERS) + list(cls.INPUTS) + list(cls.OUTPUTS)
     assert len({v.value_reference for v in variables}) == len(variables)
@@ -113,7 +113,7 @@ def test_defaults_and_start_values(model):
     s.to_xml()  # applies the start values, as the builder does
     s.setup_experiment(0.0, None, None)
     s.enter_initialization_mode()  # FMI 2.0: values are read from initialization mode on
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     for name, default in cls.PARAMETERS.items():
         v = var(s, name)
         getter = {Real: s.get_real, Integer: s.get_integer, Boolean: s.get_boolean}[type(v)]
@@ -174,7 +174,7 @@ def test_do_step_equals_the_core_bitwise(model):
     params, input_name, signal = CASES[model]
     s = make(model, **params)
     s.exit_initialization_mode()
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     core = cls(**params)
     assert outputs(s) == core.outputs()
     inputs = dict.fromkeys(cls.INPUTS, 0.0)
@@ -222,20 +222,20 @@ BAD_PARAMETERS = [
     ("HosmController", dict(r=0), "r = 0: expected an integer in 1..8"),
     ("HosmController", dict(r=9), "r = 9: expected an integer in 1..8"),
     ("HosmController", dict(alpha=0.0), "alpha = 0.0: expected a finite nonzero number"),
-    ("HosmController", dict(alpha=math.nan), "alpha = nan: expected a finite real number"),
+    ("HosmController", dict(alpha=math.nan), "alpha = nan: expected a finite nonzero number"),
     ("HosmController", dict(differentiator_gain=-1.0),
-     "differentiator_gain = -1.0: expected a finite number > 0"),
-    ("HosmController", dict(beta_1=-1.0), "beta_1 = -1.0: expected a finite number >= 0"),
-    ("HosmController", dict(cascade_mu_1=-2.0), "cascade_mu_1 = -2.0: expected a finite number >= 0"),
-    ("HosmController", dict(lambda_time=0.0), "lambda_time = 0.0: expected a finite number > 0"),
+     "differentiator_gain = -1.0: expected a finite positive number"),
+    ("HosmController", dict(beta_1=-1.0), "beta_1 = -1.0: expected a finite nonnegative number"),
+    ("HosmController", dict(cascade_mu_1=-2.0), "cascade_mu_1 = -2.0: expected a finite nonnegative number"),
+    ("HosmController", dict(lambda_time=0.0), "lambda_time = 0.0: expected a finite positive number"),
     ("HosmController", dict(r=3, differentiator_order=1),
      "differentiator_order = 1: expected 0 (automatic) or at least 2"),
     ("IntegratorChain", dict(n=0), "n = 0: expected an integer in 1..8"),
     ("IntegratorChain", dict(n=9), "n = 9: expected an integer in 1..8"),
     ("IntegratorChain", dict(n=2, x0_3=1.0), "x0_3 = 1.0: expected 0 for a chain of length n = 2"),
-    ("KinematicCar", dict(l=0.0), "l = 0.0: expected a finite number > 0"),
+    ("KinematicCar", dict(l=0.0), "l = 0.0: expected a finite positive number"),
     ("KinematicCar", dict(substeps=0), "substeps = 0: expected an integer in 1.."),
-    ("KinematicCar", dict(solver=2), "solver = 2: expected one of 0, 1"),
+    ("KinematicCar", dict(solver=2), "solver = 2: expected an integer in 0..1"),
     ("LinearPlant", dict(n=9), "n = 9: expected an integer in 1..8"),
     ("LinearPlant", dict(C_1=0.0), "C = 0 (C_1..C_2 all zero, n = 2): expected a nonzero "
      "output row C"),
@@ -272,9 +272,9 @@ BAD_INPUTS = [
     ("HosmController", {}, dict(sigma=math.inf), "sigma = inf at t = 0.5: expected a finite measurement"),
     ("HosmController", dict(r=2, derivative_source=1), dict(sigma=0.0, sigma_d1=-math.inf),
      "sigma_d1 = -inf at t = 0.5: expected a finite measurement"),
-    ("KinematicCar", {}, dict(u=math.inf), "u = inf: expected a finite measurement"),
-    ("IntegratorChain", {}, dict(u=math.nan), "u = nan: expected a finite measurement"),
-    ("LinearPlant", {}, dict(u=-math.inf), "u = -inf: expected a finite measurement"),
+    ("KinematicCar", {}, dict(u=math.inf), "u = inf at t = 0.5: expected a finite measurement"),
+    ("IntegratorChain", {}, dict(u=math.nan), "u = nan at t = 0.5: expected a finite measurement"),
+    ("LinearPlant", {}, dict(u=-math.inf), "u = -inf at t = 0.5: expected a finite measurement"),
 ]
 
 
@@ -381,8 +381,8 @@ def test_two_instances_are_independent():
     b = make("HosmController", **{**params, "alpha": 5.0})
     a.exit_initialization_mode()
     b.exit_initialization_mode()
-    ca = COMPONENTS["HosmController"](**params)
-    cb = COMPONENTS["HosmController"](**{**params, "alpha": 5.0})
+    ca = models.component("HosmController")(**params)
+    cb = models.component("HosmController")(**{**params, "alpha": 5.0})
     inputs = dict.fromkeys(ca.INPUTS, 0.0)
     for k in range(100):
         t = k * TAU

@@ -24,7 +24,7 @@ import pytest
 
 from fmu_cases import ADAPTER_MODELS, CASES as RUN_CASES
 from fmu_src import hosm_fmu_adapter as adapter
-from hosm_core.components import COMPONENTS
+from hosm import models
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fmu_misuse  # noqa: E402
@@ -68,7 +68,7 @@ def test_misuse_fails_with_one_logged_line(unzipped, case):
         assert f"{call} failed: " in line or f"{call} at t = " in line
         assert expected in line
         # the error state: values can be read, and none looks valid
-        first_output = COMPONENTS[model].OUTPUTS[0]
+        first_output = models.component(model).OUTPUTS[0]
         assert math.isnan(u.get(first_output))
         assert len(u.errors()) == len(lines)  # reading in the error state is allowed
         with pytest.raises(Exception, match="fatal"):
@@ -188,7 +188,7 @@ def test_serialized_state_continues_bitwise(fmu_dir, unzipped, tmp_path, model):
         for k in range(k0, k1):
             unit.set(**{input_name: signal(k * h)})
             unit.fmu.doStep(k * h, h)
-            rows.append(unit.fmu.getReal([unit.vr[o] for o in COMPONENTS[model].OUTPUTS]))
+            rows.append(unit.fmu.getReal([unit.vr[o] for o in models.component(model).OUTPUTS]))
         return rows
 
     fmu_misuse.LOG.clear()

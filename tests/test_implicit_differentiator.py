@@ -23,7 +23,8 @@ from hosm.studies.differentiators import (
     steady_polynomial,
     switches,
 )
-from hosm_core.components import ControllerCore
+from hosm import models
+HosmController = models.component('HosmController')
 from hosm_core.differentiators import (
     DEFAULT_GAINS,
     EULER,
@@ -342,7 +343,7 @@ def test_repr_and_attribute():
 def test_controller_selects_it_for_the_arbitrary_order_differentiator():
     """discretization = 2 with differentiator = 1: the controller's estimates are the
     implicit differentiator's outputs at the same instant."""
-    core = ControllerCore(r=3, alpha=20.0, differentiator=1, discretization=2,
+    core = HosmController(r=3, alpha=20.0, differentiator=1, discretization=2,
                           differentiator_gain=50.0)
     ref = RobustExactDifferentiator(2, 50.0, IMPLICIT)
     inputs = dict.fromkeys(core.INPUTS, 0.0)
@@ -357,9 +358,9 @@ def test_controller_selects_it_for_the_arbitrary_order_differentiator():
 def test_controller_rejects_it_for_the_cascade():
     with pytest.raises(ParameterError, match=r"discretization = 2: expected 0 or 1 with "
                                              r"differentiator = 0 \(the cascade\)"):
-        ControllerCore(r=3, alpha=20.0, differentiator=0, discretization=2)
-    with pytest.raises(ParameterError, match=r"discretization = 3: expected one of 0, 1, 2"):
-        ControllerCore(r=3, alpha=20.0, differentiator=1, discretization=3)
+        HosmController(r=3, alpha=20.0, differentiator=0, discretization=2)
+    with pytest.raises(ParameterError, match=r"discretization = 3: expected an integer in 0\.\.2"):
+        HosmController(r=3, alpha=20.0, differentiator=1, discretization=3)
 
 
 @pytest.mark.integration
@@ -376,7 +377,7 @@ def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir
     params = dict(r=3, alpha=2.0, differentiator=1, discretization=2, differentiator_gain=30.0,
                   t_enable=0.05)
     values = [math.sin(3 * k * h) + 0.2 for k in range(count)]
-    names = ControllerCore.INPUTS
+    names = HosmController.INPUTS
     rows = []
     for k, v in enumerate(values):
         row = [v if name == "sigma" else 0.0 for name in names]
@@ -384,8 +385,8 @@ def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir
     signal = np.array(rows, dtype=[("time", float)] + [(n, float) for n in names])
     result = simulate_fmu(str(path), start_time=0.0, stop_time=count * h, output_interval=h,
                           start_values=params, input=signal,
-                          output=list(ControllerCore.OUTPUTS))
-    core = ControllerCore(**params)
+                          output=list(HosmController.OUTPUTS))
+    core = HosmController(**params)
     expected = [core.outputs()]
     inputs = dict.fromkeys(names, 0.0)
     for k, v in enumerate(values):

@@ -1,4 +1,4 @@
-"""The LinearPlant core (hosm_core/linear.py, components.LinearPlantCore), fast tier.
+"""The LinearPlant core (hosm_core/linear.py, components.LinearPlantModel), fast tier.
 
 - the exponential against scipy.linalg.expm and a 40-digit mpmath.expm, random stable,
   unstable and mixed matrices n = 1..8 and a Jordan block against its closed form;
@@ -22,7 +22,8 @@ from hosm import scenario as sc
 from hosm.studies import linear_plant as study
 from hosm.toolchains.compare import cross_check_reference
 from hosm_core import linear
-from hosm_core.components import COMPONENTS, LinearPlantCore
+from hosm import models
+LinearPlantModel = models.component('LinearPlant')
 from hosm_core.errors import MeasurementError, ParameterError, SimulationError
 from hosm_core.linear import LinearPlant, expm
 
@@ -111,7 +112,7 @@ def test_relative_degree(C, r):
     """r is the least j with C A^(j-1) B != 0, for any scale of C."""
     p = LinearPlant(PLANT3["A"], PLANT3["B"], C)
     assert p.r == r
-    assert LinearPlantCore(n=3, **{f"A_{i + 1}_{j + 1}": PLANT3["A"][i][j] for i in range(3)
+    assert LinearPlantModel(n=3, **{f"A_{i + 1}_{j + 1}": PLANT3["A"][i][j] for i in range(3)
                                    for j in range(3)}, B_1=0.0, B_2=0.0, B_3=1.0,
                            C_1=C[0], C_2=C[1], C_3=C[2]).outputs()["relative_degree"] == r
 
@@ -138,7 +139,7 @@ def test_sigma_derivatives_below_at_and_beyond_the_relative_degree():
     h, u = 1e-4, 0.7
 
     def run(steps):
-        c = LinearPlantCore(**params)
+        c = LinearPlantModel(**params)
         out = c.outputs()
         for k in range(steps):
             out = c.do_step(k * h, h, {"u": u})
@@ -175,15 +176,15 @@ def test_a_changed_step_size_gets_its_own_exact_transition():
 BAD = [
     (dict(n=0), "n = 0: expected an integer in 1..8"),
     (dict(n=9), "n = 9: expected an integer in 1..8"),
-    (dict(A_2_1=math.nan), "A_2_1 = nan: expected a finite real number"),
-    (dict(A_1_1=math.inf), "A_1_1 = inf: expected a finite real number"),
-    (dict(B_1=-math.inf), "B_1 = -inf: expected a finite real number"),
-    (dict(C_2=math.nan), "C_2 = nan: expected a finite real number"),
-    (dict(x0_2=math.inf), "x0_2 = inf: expected a finite real number"),
-    (dict(d_amplitude_2=math.nan), "d_amplitude_2 = nan: expected a finite real number"),
-    (dict(d_frequency_1=-1.0), "d_frequency_1 = -1.0: expected a finite number >= 0"),
-    (dict(ref_phase_3=math.inf), "ref_phase_3 = inf: expected a finite real number"),
-    (dict(ref_frequency_2=math.nan), "ref_frequency_2 = nan: expected a finite real number"),
+    (dict(A_2_1=math.nan), "A_2_1 = nan: expected a finite number"),
+    (dict(A_1_1=math.inf), "A_1_1 = inf: expected a finite number"),
+    (dict(B_1=-math.inf), "B_1 = -inf: expected a finite number"),
+    (dict(C_2=math.nan), "C_2 = nan: expected a finite number"),
+    (dict(x0_2=math.inf), "x0_2 = inf: expected a finite number"),
+    (dict(d_amplitude_2=math.nan), "d_amplitude_2 = nan: expected a finite number"),
+    (dict(d_frequency_1=-1.0), "d_frequency_1 = -1.0: expected a finite nonnegative number"),
+    (dict(ref_phase_3=math.inf), "ref_phase_3 = inf: expected a finite number"),
+    (dict(ref_frequency_2=math.nan), "ref_frequency_2 = nan: expected a finite nonnegative number"),
     (dict(B_2=0.0), "B = 0 (B_1..B_2 all zero, n = 2): expected a nonzero input vector B"),
     (dict(C_1=0.0), "C = 0 (C_1..C_2 all zero, n = 2): expected a nonzero output row C"),
     (dict(A_1_2=0.0), "C A^(j-1) B = 0 for j = 1..2: u does not reach y"),
@@ -198,20 +199,23 @@ BAD = [
 @pytest.mark.parametrize("params, message", BAD, ids=[m.split(":")[0] for _, m in BAD])
 def test_bad_parameters_fail_with_one_line(params, message):
     with pytest.raises((ParameterError, SimulationError)) as e:
-        LinearPlantCore(**params)
+        LinearPlantModel(**params)
     assert message in str(e.value) and "\n" not in str(e.value)
 
 
-def test_entries_beyond_n_are_ignored():
-    """n = 2 reads A_1_1..A_2_2, B_1, B_2, C_1, C_2, x0_1, x0_2 only: NaN elsewhere is unread."""
-    a = LinearPlantCore()
-    b = LinearPlantCore(A_3_3=math.nan, B_5=math.inf, C_8=math.nan, x0_3=math.nan)
+def test_entries_beyond_n_are_not_used_but_must_be_finite():
+    """n = 2 reads A_1_1..A_2_2, B_1, B_2, C_1, C_2, x0_1, x0_2 only: other values change
+    nothing; a NaN or an infinity is refused wherever it is (the table's check, finite)."""
+    a = LinearPlantModel()
+    b = LinearPlantModel(A_3_3=7.0, B_5=-2.0, C_8=1e300, x0_3=4.0)
     for k in range(5):
         assert a.do_step(k * 0.1, 0.1, {"u": 1.0}) == b.do_step(k * 0.1, 0.1, {"u": 1.0})
+    with pytest.raises(ParameterError, match=r"^A_3_3 = nan: expected a finite number$"):
+        LinearPlantModel(A_3_3=math.nan)
 
 
 @pytest.mark.parametrize("params, tau, u, error, message", [
-    ({}, 1e-3, math.nan, MeasurementError, "u = nan: expected a finite measurement"),
+    ({}, 1e-3, math.nan, MeasurementError, "u = nan at t = 0.0: expected a finite measurement"),
     ({}, 0.0, 1.0, ParameterError, "tau = 0.0: expected a finite number > 0"),
     (dict(A_2_2=0.2), 1e4, 1.0, SimulationError, "tau = 10000.0: e^(A tau) overflows (the "
      "plant grows by more than 1e308 over one step): expected a smaller step"),
@@ -221,7 +225,7 @@ def test_entries_beyond_n_are_ignored():
      "(u = 1.0): the plant left the doubles"),
 ])
 def test_bad_steps_fail_with_one_line(params, tau, u, error, message):
-    c = LinearPlantCore(**params)
+    c = LinearPlantModel(**params)
     with pytest.raises(error) as e:
         for k in range(10):
             c.do_step(k * tau, tau, {"u": u})

@@ -15,9 +15,10 @@
   differentiation order 1..7, filtering order 0..3 and discretization, on a noisy signal;
 - the FMI cross-check experiment of every native model (fmpy's step times, the inputs held):
   the native FMU gives the in-process reference bit for bit;
-- every parameter check and step failure: the native FMU's logged line is the pythonfmu
-  FMU's text, "<model> '<instance>': <call> failed: <reason>" (FMI 3.0: but for the call's
-  name).
+- every parameter check and step failure: the native FMU fails in the same call as the
+  pythonfmu FMU, and its logged line, "<model> '<instance>': <call> failed: <reason>", names
+  the same thing (:func:`harness.gist`: the parameter, the input, the error); the digits of a
+  value are each backend's own.
 """
 import math
 import sys
@@ -27,7 +28,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (Failure, NativeComponent, PyComponent, max_rel_diff,  # noqa: E402
+from harness import (Failure, NativeComponent, PyComponent, gist, max_rel_diff,  # noqa: E402
                      random_config, random_linear_config, same_bits)
 
 from hosm import models, scenario as sc  # noqa: E402
@@ -69,16 +70,12 @@ def _compare_loops(native_dir, configs):
     def native(model, params):
         return NativeComponent(native_dir / f"{model}.fmu", params)
 
-    fmi3 = native_dir.name == "fmi3"
     equal, failed_alike, problems = 0, 0, []
     for seed, config in configs:
         py, py_err = _loop(PyComponent, config)
         nat, nat_err = _loop(native, config)
-        if fmi3 and nat_err:  # the same line in FMI 3.0's names
-            nat_err = nat_err.replace("fmi3DoStep", "fmi2DoStep").replace(
-                "fmi3ExitInitializationMode", "fmi2ExitInitializationMode")
         if py_err or nat_err:
-            if py_err == nat_err:
+            if gist(py_err) == gist(nat_err):
                 failed_alike += 1
             else:
                 problems.append(f"seed {seed}: python {py_err!r} vs native {nat_err!r}")
@@ -213,8 +210,8 @@ def test_reproduce_scenarios_bit_equal(name, ordering, fmu_dir, native_dir):
 
 NAN, INF = math.nan, math.inf
 
-#: (model, parameters): every check of components.py / controller.py / laws.py / plants.py,
-#: and the Python arithmetic errors (OverflowError of x ** y) that the C code reproduces
+#: (model, parameters): the table's checks, every rule the models' setups add, and the Python
+#: arithmetic errors (OverflowError of x ** y) that the C code reproduces
 BAD_PARAMETERS = [
     ("HosmController", {"r": 0}), ("HosmController", {"r": 9}),
     ("HosmController", {"law": 2}), ("HosmController", {"law": -1}),
@@ -274,7 +271,7 @@ BAD_PARAMETERS = [
     ("LinearPlant", {"d_phase_1": INF}), ("LinearPlant", {"ref_frequency_3": -0.5}),
     ("LinearPlant", {"ref_amplitude_1": 1e300, "ref_frequency_1": 1e10}),  # output -inf
     ("LinearPlant", {"A_1_1": 1e300}),                      # C A^2 x = inf * 0: output nan
-    ("LinearPlant", {"A_4_4": NAN, "B_8": INF}),            # beyond n: ignored, runs
+    ("LinearPlant", {"A_4_4": NAN, "B_8": INF}),            # beyond n: unused, still checked
     ("RobustDifferentiator", {"filtering_order": 4}),
     ("RobustDifferentiator", {"filtering_order": -1, "discretization": 5}),
     ("HosmController", {"differentiator_gain": 1.7e308}),  # the cascade's 1.1 L overflows
@@ -285,8 +282,8 @@ BAD_PARAMETERS = [
                          ids=[f"{m}-{'-'.join(f'{k}={v}' for k, v in p.items())}"
                               for m, p in BAD_PARAMETERS])
 def test_parameter_messages_equal(model, params, native_dir):
-    """fmi2ExitInitializationMode fails (or succeeds) exactly when hosm_core does, and the
-    logged line is the pythonfmu FMU's text (FMI 3.0: but for the call's name)."""
+    """fmi2ExitInitializationMode fails (or succeeds) exactly when the Python component does,
+    and the logged line names the same parameter (FMI 2.0 and 3.0)."""
     def attempt(make):
         try:
             c = make()
@@ -299,10 +296,8 @@ def test_parameter_messages_equal(model, params, native_dir):
     py = attempt(lambda: PyComponent(model, params))
     nat = attempt(lambda: NativeComponent(native_dir / f"{model}.fmu", params))
     nat3 = attempt(lambda: NativeComponent(native_dir / "fmi3" / f"{model}.fmu", params))
-    assert nat == py
-    assert nat3 == (py and py.replace("fmi2ExitInitializationMode",
-                                      "fmi3ExitInitializationMode"))
-    if params not in ({"alpha": 1e-320}, {"A_4_4": NAN, "B_8": INF}):
+    assert gist(nat) == gist(py) and gist(nat3) == gist(py), (py, nat, nat3)
+    if params not in ({"alpha": 1e-320},):
         assert py is not None and py.startswith(f"{model} 'c': fmi2ExitInitializationMode "
                                                 "failed: ")
 
@@ -340,7 +335,7 @@ BAD_STEPS = [
                          ids=[f"{m}-{k}" for k, (m, *_) in enumerate(BAD_STEPS)])
 def test_step_failures_equal(model, params, tau, inputs, native_dir):
     """Runtime failures (non-finite inputs and estimates, a state that leaves the doubles):
-    the same step fails with the same line, and the outputs before it are the same bits."""
+    the same step fails naming the same thing, and the outputs before it are the same bits."""
     def run(c):
         seen = []
         try:
@@ -356,14 +351,14 @@ def test_step_failures_equal(model, params, tau, inputs, native_dir):
 
     py_seen, py_err = run(PyComponent(model, params))
     nat_seen, nat_err = run(NativeComponent(native_dir / f"{model}.fmu", params))
-    assert nat_err == py_err
+    assert gist(nat_err) == gist(py_err), (py_err, nat_err)
     assert py_err is not None and " fmi2DoStep at t = " in py_err
     assert same_bits(nat_seen, py_seen)
 
 
 @pytest.mark.parametrize("seed", range(60))
 def test_robust_differentiator_bit_equal(seed, native_dir):
-    """The RobustDifferentiator FMU against DifferentiatorCore: n = 1..7, every
+    """The RobustDifferentiator FMU against its Python component: n = 1..7, every
     discretization, a noisy polynomial-plus-sine signal; every output bit for bit."""
     import random
     rng = random.Random(1000 + seed)
@@ -388,7 +383,7 @@ FILTERING_CASES = [(nd, nf, disc) for nd in range(1, 8) for nf in range(4) for d
 @pytest.mark.parametrize("nd,nf,disc", FILTERING_CASES,
                          ids=[f"nd{a}-nf{b}-d{c}" for a, b, c in FILTERING_CASES])
 def test_filtering_differentiator_bit_equal(nd, nf, disc, native_dir):
-    """The RobustDifferentiator FMU against DifferentiatorCore with filtering_order = nf: a
+    """The RobustDifferentiator FMU against its Python component with filtering_order = nf: a
     sine with a square wave and uniform noise, every output bit for bit."""
     import random
     rng = random.Random(7 + 100 * nd + 10 * nf + disc)

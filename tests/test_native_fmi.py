@@ -34,7 +34,6 @@ from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # 
                      same_bits)
 
 from hosm import models  # noqa: E402
-from hosm_core import interface  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -163,8 +162,8 @@ def test_misuse_fails_with_one_logged_line(native_dir):
     }
     expected = {
         "setReal on an output": "fmi2SetReal failed: u (value reference 43) is an output",
-        "zero step": "communicationStepSize = 0.0: expected a finite number > 0",
-        "time goes back": "currentCommunicationPoint = -5.0: expected 0.001",
+        "zero step": "communicationStepSize = 0: expected a finite number > 0",
+        "time goes back": "currentCommunicationPoint = -5: expected 0.001",
         "fixed parameter changed": "r = 4: expected no change after fmi2ExitInitializationMode",
         "enter init twice": "fmi2EnterInitializationMode failed: not allowed in state step "
                             "complete",
@@ -340,7 +339,7 @@ def test_random_call_sequences(model, fmi, tmp_path):
     assert counts["errors"] > 0.1 * counts["calls"]
     assert 0.2 * counts["calls"] < counts["calls"] - counts["rejections"]
     # Discard: a rejected tunable value, and FMI 2.0's status queries
-    tunable = any(v.variability == "tunable" for v in interface.variables(model))
+    tunable = any(v.variability == "tunable" for v in models.variables(model))
     if fmi == 2 or tunable:
         assert counts["discards"] > 100
     else:

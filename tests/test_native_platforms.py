@@ -257,12 +257,11 @@ def _runs(model, params):
     """Whether the Python core accepts ``params`` and starts with finite outputs (a
     subnormal gain, entries beyond n): such a case logs nothing on any platform."""
     import math
-    from hosm_core.components import COMPONENTS
     from hosm_core.errors import HosmError
     if not isinstance(params, dict):
         return False
     try:
-        outputs = COMPONENTS[model](**params).outputs()
+        outputs = models.component(model)(**params).outputs()
     except (HosmError, ArithmeticError):  # a rejected value; an overflow at the start
         return False
     return all(math.isfinite(v) for v in outputs.values())

@@ -2,7 +2,9 @@
 and its place in the plants (sigma_measured = sigma + n_k; sigma and its derivatives exact)."""
 import pytest
 
-from hosm_core.components import COMPONENTS, CarCore, ChainCore
+from hosm import models
+KinematicCar = models.component('KinematicCar')
+IntegratorChain = models.component('IntegratorChain')
 from hosm_core.noise import UniformNoise, splitmix64, uniform
 
 
@@ -29,16 +31,16 @@ def test_uniform_noise_is_deterministic_bounded_and_centred():
 
 
 @pytest.mark.parametrize("params,expected", [
-    (dict(noise_amplitude=-1.0), "noise_amplitude = -1.0: expected a finite number >= 0"),
+    (dict(noise_amplitude=-1.0), "noise_amplitude = -1.0: expected a finite nonnegative number"),
     (dict(noise_seed=-1), "noise_seed = -1: expected an integer in 0..2147483647"),
 ])
 @pytest.mark.parametrize("model", ["KinematicCar", "IntegratorChain"])
 def test_bad_noise_parameters_are_rejected(model, params, expected):
     with pytest.raises(ValueError, match=expected):
-        COMPONENTS[model](**params)
+        models.component(model)(**params)
 
 
-@pytest.mark.parametrize("cls,params", [(CarCore, {}), (ChainCore, dict(n=4, reference=1, x0_0=1.0))])
+@pytest.mark.parametrize("cls,params", [(KinematicCar, {}), (IntegratorChain, dict(n=4, reference=1, x0_0=1.0))])
 def test_plant_adds_the_sequence_to_sigma_measured_only(cls, params):
     eps, seed = 1e-2, 42
     clean = cls(**params)

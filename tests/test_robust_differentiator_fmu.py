@@ -10,11 +10,12 @@ from fmpy.fmi1 import FMICallException
 
 import test_fmu_integration as fmi
 import test_fmu_slaves as fast
-from hosm import builder
-from hosm_core.components import COMPONENTS, DifferentiatorCore, predict
+from hosm import builder, models
 from hosm_core.differentiators import RobustExactDifferentiator
+from hosm_core.zoh import predict
 
 MODEL = "RobustDifferentiator"
+RobustDifferentiator = models.component(MODEL)
 TAU = 2.0 ** -7
 PARAMS = dict(order=3, L=2.0, discretization=1)
 
@@ -53,7 +54,7 @@ def assert_exact_on_the_cubic(rows, first):
 def test_component_is_the_differentiator_with_outputs_after_the_step(disc):
     # Euler, Taylor: the state after the step; implicit: its estimates at t_k (which use
     # f(t_k)) carried to t_k + tau by the Taylor polynomial of degree n
-    core = DifferentiatorCore(order=3, L=2.0, discretization=disc)
+    core = RobustDifferentiator(order=3, L=2.0, discretization=disc)
     ref = RobustExactDifferentiator(3, 2.0, disc)
     assert core.outputs() == {f"z_{i}": 0.0 for i in range(8)}
     for k in range(300):
@@ -75,7 +76,7 @@ def test_outputs_estimate_the_signal_at_the_end_of_the_step(disc):
     # estimate f^(i)(t_k + tau). Measured at tau = 2^-7, order 3, L = 2, t in [10, 20]: the
     # error of z_0 against f(t_k + tau) is 2e-8 (Euler), 9e-8 (Taylor), 4e-9 (implicit);
     # against f(t_k) it is 8.3e-3 (about tau |f'|) for all three
-    core = DifferentiatorCore(order=3, L=2.0, discretization=disc)
+    core = RobustDifferentiator(order=3, L=2.0, discretization=disc)
     at_end, at_start = 0.0, 0.0
     for k in range(int(20 / TAU)):
         out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
@@ -89,7 +90,7 @@ def test_implicit_outputs_are_exact_on_a_cubic_at_the_end_of_the_step():
     # order 3 on a polynomial of degree 3: once on the sliding set (measured: from step 143
     # at L = 50), the outputs are the derivatives at t_k + tau of the cubic through the last 4
     # samples, i.e. of f itself; the estimates at t_k would be off by tau f^(i+1) (9e-3 on z_2)
-    core = DifferentiatorCore(**CUBIC_PARAMS)
+    core = RobustDifferentiator(**CUBIC_PARAMS)
     rows = [core.outputs()] + [dict(core.do_step(k * TAU, TAU, {"f": cubic(0, k * TAU)}))
                                for k in range(256)]
     assert_exact_on_the_cubic(rows, 160)
@@ -97,7 +98,7 @@ def test_implicit_outputs_are_exact_on_a_cubic_at_the_end_of_the_step():
 
 def test_component_reference_result():
     # README.md, "Reference result"
-    core = DifferentiatorCore(order=1, L=1.0, discretization=0)
+    core = RobustDifferentiator(order=1, L=1.0, discretization=0)
     core.do_step(0.0, 0.25, {"f": 0.0})
     out = core.do_step(0.25, 0.25, {"f": 0.25})
     assert out["z_0"] == 0.1875
@@ -109,7 +110,7 @@ def test_component_reference_result():
 def test_estimates_converge_on_a_smooth_signal(disc):
     # |f^(4)| <= 1 + 0.5 * 0.7^4 < L = 2: after 10 s the errors are of order L tau^(4-i)
     # (Taylor and implicit; Euler keeps an O(tau) bias on z_1, z_2)
-    core = DifferentiatorCore(order=3, L=2.0, discretization=disc)
+    core = RobustDifferentiator(order=3, L=2.0, discretization=disc)
     worst = [0.0] * 4
     for k in range(int(20 / TAU)):
         out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
@@ -123,9 +124,9 @@ def test_estimates_converge_on_a_smooth_signal(disc):
 BAD = [
     (dict(order=0), "order = 0: expected an integer in 1..7"),
     (dict(order=8), "order = 8: expected an integer in 1..7"),
-    (dict(L=0.0), "L = 0.0: expected a finite number > 0"),
-    (dict(L=-1.0), "L = -1.0: expected a finite number > 0"),
-    (dict(discretization=5), "discretization = 5: expected one of 0, 1, 2"),
+    (dict(L=0.0), "L = 0.0: expected a finite positive number"),
+    (dict(L=-1.0), "L = -1.0: expected a finite positive number"),
+    (dict(discretization=5), "discretization = 5: expected an integer in 0..2"),
 ]
 
 
@@ -157,7 +158,7 @@ def test_non_finite_input_fails_the_step_with_one_line(value):
 def test_variables_mirror_the_interface_table():
     # the README's table is generated from the same table (tests/test_interface.py checks it)
     s = fast.slave_class(MODEL)(instance_name="x", resources=str(fast.FMU_SRC))
-    cls = COMPONENTS[MODEL]
+    cls = models.component(MODEL)
     assert [v.name for v in s.vars.values()] == list(cls.PARAMETERS) + list(cls.INPUTS) + list(cls.OUTPUTS)
     s.to_xml()
     assert [var.start for var in s.vars.values() if var.name in cls.OUTPUTS] == [0.0] * 8
@@ -167,7 +168,7 @@ def test_variables_mirror_the_interface_table():
 def test_slave_equals_the_core_bitwise_and_restores_its_state(params):
     s = fast.make(MODEL, **params)
     s.exit_initialization_mode()
-    core = DifferentiatorCore(**params)
+    core = RobustDifferentiator(**params)
     for k in range(100):
         assert fast.step(s, k * TAU, TAU, f=signal(k * TAU)) == core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
     saved = s._get_fmu_state()
@@ -184,7 +185,7 @@ def simulate(path, params, values):
     res = simulate_fmu(str(path), start_time=0.0, stop_time=len(values) * fmi.H,
                        output_interval=fmi.H, start_values=params,
                        input=fmi.stepwise_input(MODEL, "f", values),
-                       output=list(COMPONENTS[MODEL].OUTPUTS), debug_logging=True, logger=log)
+                       output=list(models.component(MODEL).OUTPUTS), debug_logging=True, logger=log)
     assert log.errors() == []
     return res
 
@@ -197,7 +198,7 @@ def test_built_fmu_equals_the_core_and_validates(fmu_dir, params):
     values = [signal(k * fmi.H) for k in range(256)]
     res = simulate(path, params, values)
     expected = fmi.reference(MODEL, params, "f", values)
-    for name in COMPONENTS[MODEL].OUTPUTS:
+    for name in models.component(MODEL).OUTPUTS:
         assert np.array_equal(res[name], np.array([row[name] for row in expected])), name
 
 

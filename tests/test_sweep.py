@@ -236,18 +236,24 @@ def test_native_fmi3_sweep_equals_the_python_one(client, build_dir, reference, t
 def test_children_and_workers_import_the_installed_hosm_core_not_an_fmus(build_dir, tmp_path,
                                                                           monkeypatch):
     """pythonfmu leaves each instantiated FMU's resources/ first on the host's sys.path, and
-    each holds a bundled hosm_core with its own model folder only. A sweep point's child and
-    a new LocalCluster's workers (spawned with the host's sys.path) must still import the
+    each holds a bundled hosm_core and its own model folder only. A sweep point's child and a
+    new LocalCluster's workers (spawned with the host's sys.path) must still import the
     installed hosm_core and see every model (a KinematicCar extraction left first on the path
-    gave the children one model, KinematicCar, and failed every chain4 point)."""
+    once gave the children one model, KinematicCar, and failed every chain4 point)."""
+    import inspect
+
     from fmpy import extract
 
-    from hosm import isolation
-    from hosm_core import interface
+    from hosm import isolation, models
+    from hosm_core.component import Component
     resources = Path(extract(str(build_dir / "KinematicCar.fmu"), unzipdir=tmp_path / "car"))
+    assert (resources / "resources" / "hosm_core" / "component.py").is_file()
     monkeypatch.syspath_prepend(str(resources / "resources"))
-    models = interface.model_names()
-    assert len(models) > 1
-    assert isolation.call("hosm_core.interface:model_names", cwd=tmp_path) == models
+    names = models.names()
+    assert len(names) > 1
+    installed = inspect.getfile(Component)
+    assert isolation.call("hosm.models:names", cwd=tmp_path) == names
+    assert isolation.call("inspect:getfile", (Component,), cwd=tmp_path) == installed
     with sweep.connect(workers=1) as c:
-        assert tuple(c.submit(interface.model_names, pure=False).result()) == models
+        assert c.submit(models.names, pure=False).result() == names
+        assert c.submit(inspect.getfile, Component, pure=False).result() == installed

@@ -1,5 +1,5 @@
 """Tunable alpha and L (the HosmController's ``alpha`` and ``differentiator_gain``) in the
-Python core: :meth:`hosm_core.components.ControllerCore.retune` between two steps.
+Python core: :meth:`hosm_core.components.HosmController.retune` between two steps.
 
 - a new alpha: the law's magnitude lambda^r alpha changes, nothing else; in open loop a
   retuned core continues bit for bit as one built with the new alpha from the start (the
@@ -20,7 +20,8 @@ import pytest
 
 from hosm_core import differentiators as diff
 from hosm_core import gains
-from hosm_core.components import ControllerCore
+from hosm import models
+HosmController = models.component('HosmController')
 from hosm_core.errors import ParameterError
 
 TAU = 1e-3
@@ -43,7 +44,7 @@ def _run(core, k0, n):
     {"r": 3}, {"r": 4, "law": 1, "lambda_time": 2.0}, {"r": 3, "discrete_delta": True},
     {"r": 2, "differentiator": 1, "discretization": 2}])
 def test_new_alpha_continues_as_a_core_built_with_it(params):
-    old, new = ControllerCore(**params), ControllerCore(**params, alpha=-2.5)
+    old, new = HosmController(**params), HosmController(**params, alpha=-2.5)
     _run(old, 0, 300)
     _run(new, 0, 300)
     old.retune(alpha=-2.5)
@@ -66,8 +67,8 @@ def test_new_alpha_continues_as_a_core_built_with_it(params):
     {"r": 3, "differentiator": 2, "filtering_order": 2, "discretization": 1},
     {"r": 3, "differentiator": 2, "filtering_order": 1, "discretization": 2}])
 def test_new_L_gives_the_gains_of_a_core_built_with_it(params):
-    core, fresh = ControllerCore(**params), ControllerCore(**params, differentiator_gain=7.0)
-    untouched = ControllerCore(**params)
+    core, fresh = HosmController(**params), HosmController(**params, differentiator_gain=7.0)
+    untouched = HosmController(**params)
     _run(core, 0, 200)
     _run(untouched, 0, 200)
     state = core.differentiator.state
@@ -90,7 +91,7 @@ def test_new_L_gives_the_gains_of_a_core_built_with_it(params):
 
 
 def test_L_with_measured_derivatives_is_kept_and_unused():
-    core = ControllerCore(r=3, derivative_source=1)
+    core = HosmController(r=3, derivative_source=1)
     assert core.differentiator is None
     core.retune(differentiator_gain=3.0)
     assert core.differentiator_gain == 3.0
@@ -98,17 +99,17 @@ def test_L_with_measured_derivatives_is_kept_and_unused():
 
 @pytest.mark.parametrize("values, message", [
     ({"alpha": 0.0}, "alpha = 0.0: expected a finite nonzero number"),
-    ({"alpha": math.nan}, "alpha = nan: expected a finite real number"),
-    ({"alpha": math.inf}, "alpha = inf: expected a finite real number"),
-    ({"differentiator_gain": 0.0}, "differentiator_gain = 0.0: expected a finite number > 0"),
-    ({"differentiator_gain": -1.0}, "differentiator_gain = -1.0: expected a finite number > 0"),
-    ({"differentiator_gain": math.nan}, "differentiator_gain = nan: expected a finite real"),
+    ({"alpha": math.nan}, "alpha = nan: expected a finite nonzero number"),
+    ({"alpha": math.inf}, "alpha = inf: expected a finite nonzero number"),
+    ({"differentiator_gain": 0.0}, "differentiator_gain = 0.0: expected a finite positive number"),
+    ({"differentiator_gain": -1.0}, "differentiator_gain = -1.0: expected a finite positive number"),
+    ({"differentiator_gain": math.nan}, "differentiator_gain = nan: expected a finite positive"),
     ({"alpha": 2.0, "differentiator_gain": 0.0}, "differentiator_gain = 0.0"),
     ({"r": 4}, "r: expected a tunable parameter of HosmController"),
 ])
 def test_rejected_values_change_nothing(values, message):
     params = {"r": 3, "differentiator": 1, "discretization": 1}
-    core, untouched = ControllerCore(**params), ControllerCore(**params)
+    core, untouched = HosmController(**params), HosmController(**params)
     _run(core, 0, 100)
     _run(untouched, 0, 100)
     before = copy.deepcopy(core.__dict__)
@@ -120,16 +121,16 @@ def test_rejected_values_change_nothing(values, message):
     # the constructor gives the same message for the same value
     if "r" not in values:
         with pytest.raises(ParameterError) as built:
-            ControllerCore(**params, **values)
+            HosmController(**params, **values)
         with pytest.raises(ParameterError) as tuned:
-            ControllerCore(**params).retune(**values)
+            HosmController(**params).retune(**values)
         assert str(built.value) == str(tuned.value)
 
 
 def test_implicit_scale_is_checked_at_the_held_step():
     """The implicit scheme divides by L tau^(n+1): a new L that leaves the doubles at the
     step the differentiator holds is rejected (the next sample would reuse it unchecked)."""
-    core = ControllerCore(r=3, differentiator=1, discretization=2)  # n = 2
+    core = HosmController(r=3, differentiator=1, discretization=2)  # n = 2
     core.do_step(0.0, 1e-99, {"sigma": 0.1})                     # L tau^3 = 1e-297
     with pytest.raises(ParameterError, match=r"differentiator_gain = 0\.0001: expected "
                                              r"1e-300 < L tau\^\(n\+1\) < 1e300"):

@@ -1,6 +1,6 @@
 """Tunable alpha and L through the FMUs: the pythonfmu FMU (FMI 2.0) and the native FMI 2.0
 and FMI 3.0 FMUs, each set between two steps of an open loop, against hosm_core's
-:meth:`ControllerCore.retune` at the same point.
+:meth:`HosmController.retune` at the same point.
 
 - a new alpha at step 150 and a new L at step 250 (tau = 1e-3 s, sigma = sin 3t + 0.2 cos 7t,
   400 steps, r = 3 nested law, the arbitrary-order differentiator with the Taylor scheme, the
@@ -23,9 +23,10 @@ from fmpy.fmi1 import FMICallException
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import LOG, Failure, NativeComponent, _callbacks, same_bits  # noqa: E402
+from harness import LOG, Failure, NativeComponent, _callbacks, gist, same_bits  # noqa: E402
 
-from hosm_core.components import ControllerCore  # noqa: E402
+from hosm import models  # noqa: E402
+HosmController = models.component('HosmController')
 
 pytestmark = pytest.mark.integration
 
@@ -53,10 +54,10 @@ def _sigma(k):
 
 
 class Core:
-    """ControllerCore behind the harness's component calls; set() is retune()."""
+    """HosmController behind the harness's component calls; set() is retune()."""
 
     def __init__(self, params):
-        self.core = ControllerCore(**params)
+        self.core = HosmController(**params)
 
     def set(self, values):
         self.core.retune(**values)
@@ -137,7 +138,9 @@ def test_rejected_value_is_kept_out(values, fmu_dir):
     for flavour, call in (("native", "fmi2SetReal"), ("native-fmi3", "fmi3SetFloat64")):
         status, lines, c = _line(fmu_dir, flavour, values)
         assert status == 2, flavour                     # Discard: the instance is unchanged
-        assert lines == [(2, f"HosmController 'c': {call} failed: {reason}")], (flavour, lines)
+        # the same call refused for the same parameter (each backend writes its own digits)
+        assert [s for s, _ in lines] == [2] and gist(lines[0][1]) == gist(
+            f"HosmController 'c': {call} failed: {reason}"), (flavour, lines)
         assert c.getReal([c.vars[name].valueReference]) == [1.0]   # the old value
         rows = []
         for k in range(100, STEPS):

@@ -7,7 +7,8 @@ import pytest
 
 from hosm.studies import tuning
 from hosm_core.closed_loop import simulate
-from hosm_core.components import ControllerCore
+from hosm import models
+HosmController = models.component('HosmController')
 from hosm_core.metrics import sup_abs
 from hosm_core.plants import car_sigma  # noqa: F401  (the car's bounds come from it)
 
@@ -113,7 +114,7 @@ class ThirdOrderPlant:
 
 
 def third_order_loop(L, alpha, tau=1e-3, stop=30.0):
-    comps = {"controller": ControllerCore(r=3, alpha=alpha, differentiator=1,
+    comps = {"controller": HosmController(r=3, alpha=alpha, differentiator=1,
                                           differentiator_order=2, differentiator_gain=L),
              "plant": ThirdOrderPlant()}
     conns = [("plant", "sigma", "controller", "sigma"), ("controller", "u", "plant", "u")]

@@ -35,7 +35,8 @@ def test_wheel_installs_into_a_fresh_venv_and_builds_from_an_empty_folder(tmp_pa
                    "fmu_src/HosmController/interface.csv",
                    "fmu_src/HosmController/model.toml", "fmu_src/HosmController/model.c",
                    "fmu_src/TrivialFloor/trivial_floor_fmu.py",
-                   "fmu_src/KinematicCar/README.md", "hosm_core/components.py",
+                   "fmu_src/KinematicCar/README.md", "fmu_src/KinematicCar/model.py",
+                   "hosm_core/component.py",
                    "hosm/scenarios/car3.toml", "hosm/builder/pythonfmu.py"):
         assert needed in names, needed
 

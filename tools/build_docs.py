@@ -33,10 +33,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from hosm import models as _models  # noqa: E402 (the checkout's, found through sys.path)
+
 #: the modules of the API reference (and of tests/test_docstrings.py): every module of
-#: hosm_core, and the public parts of hosm a user scripts against
+#: hosm_core, every model's component (its folder's model.py), and the public parts of hosm
+#: a user scripts against
 API_MODULES = (
     [f"hosm_core.{m.name}" for m in pkgutil.iter_modules([str(REPO / "hosm_core")])]
+    + [_models.component(name).__module__ for name in _models.names()]
     + ["hosm.master", "hosm.scenario", "hosm.system", "hosm.models", "hosm.backends",
        "hosm.builder", "hosm.builder.common", "hosm.builder.pythonfmu", "hosm.builder.native",
        "hosm.builder.model_description", "hosm.builder.fmu_docs",
@@ -45,6 +49,7 @@ API_MODULES = (
 
 #: the API reference's sections: title -> module prefix
 API_SECTIONS = {"The numerical core (hosm_core)": "hosm_core.",
+                "The models' components (fmu_src/<Model>/model.py)": "fmu_src.",
                 "Co-simulation: master, system, scenarios": ("hosm.master", "hosm.system",
                                                              "hosm.scenario", "hosm.backends"),
                 "Models and the build": ("hosm.models", "hosm.builder"),
@@ -70,14 +75,14 @@ def model_page(name, folder):
         fmus.append(f"`build/native/{name}.fmu` (native C, FMI 2.0 co-simulation, with "
                     "binaries for linux64, aarch64-linux, win64 and darwin64, and `sources/` for "
                     f"other platforms); `build/native/fmi3/{name}.fmu` (FMI 3.0)")
-    component = (f"{{py:class}}`hosm_core.components.{m.component}`" if m.component
-                 else "none (pythonfmu directly)")
+    component = (f"{{py:class}}`{m.component.__module__}.{name}` (`model.py`), over "
+                 "{doc}`hosm_core </api/index>`")
     lines = [f"(model-{name})=", f"# {title}", "", f"*{m.description}.*", "",
              f"| at a glance | {name} |", "|---|---|",
              f"| FMUs | {'; '.join(fmus)} |",
              f"| equations | {component} |",
              f"| source folder | `fmu_src/{name}/`: `model.toml`, `interface.csv`, "
-             f"`README.md`{', `model.c`' if m.native else ''} |",
+             f"`model.py`, `README.md`{', `model.c`' if m.native else ''} |",
              "| inside each FMU | `documentation/index.html`: this page's README, rendered |",
              "",
              f"```{{include}} {os.path.relpath(m.readme, folder)}",
@@ -108,7 +113,8 @@ def api_page(module):
 def api_index(modules):
     lines = [_title("API reference"),
              "Every public function and class of :mod:`hosm_core` (the numerical core every FMU "
-             "bundles) and the public parts of :mod:`hosm`, from their numpydoc docstrings. "
+             "bundles), of each model's component (``fmu_src/<Model>/model.py``) and the "
+             "public parts of :mod:`hosm`, from their numpydoc docstrings. "
              "``tests/test_docstrings.py`` fails on a public function without a docstring or "
              "with a parameter its docstring does not document.", ""]
     for section, prefix in API_SECTIONS.items():

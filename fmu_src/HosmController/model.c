@@ -5,9 +5,10 @@
    (time scaling, previous sample, control integrators and their mean over the step),
    differentiators.py (the eq. (5) cascade here; the arbitrary-order differentiator, Euler,
    Taylor and implicit, in fmu_src/native/hosm_differentiator.c), filtering.py (the filtering
-   differentiator, differentiator = 2, also in hosm_differentiator.c), components.py
-   (ControllerCore: parameter checks with the same messages, t_enable, the published
-   estimates, retune of the tunable alpha and differentiator_gain). Python's x ** y is
+   differentiator, differentiator = 2, also in hosm_differentiator.c), and the component
+   HosmController of model.py beside this file (the rules that relate parameters, t_enable,
+   the published estimates, the tune of alpha and differentiator_gain; the single-parameter
+   checks are the table's, run by the plumbing). Python's x ** y is
    py_pow, abs is fabs, math.sqrt is sqrt; the powers of the laws are those of
    hosm_core.powers (hosm_powers.c), planned once in model_setup as laws.nested_powers and
    laws.qc_powers plan them once per (r, p).
@@ -48,15 +49,6 @@ typedef char hosm_table_order_check[(VR_beta_7 - VR_beta_1 == 6 &&
 /* laws.NESTED_BETA and laws.QC_BETA, generated from hosm_core/laws.py (hosm.builder.native_tables) */
 #include "hosm_laws.h"
 
-static const char *const BETA_NAMES[] = {"beta_1", "beta_2", "beta_3", "beta_4", "beta_5",
-                                         "beta_6", "beta_7"};
-static const char *const LAMBDA_NAMES[] = {"cascade_lambda_1", "cascade_lambda_2",
-                                           "cascade_lambda_3", "cascade_lambda_4",
-                                           "cascade_lambda_5", "cascade_lambda_6",
-                                           "cascade_lambda_7"};
-static const char *const MU_NAMES[] = {"cascade_mu_1", "cascade_mu_2", "cascade_mu_3",
-                                       "cascade_mu_4", "cascade_mu_5", "cascade_mu_6",
-                                       "cascade_mu_7"};
 static const char *const MEASURED_NAMES[] = {"sigma", "sigma_d1", "sigma_d2", "sigma_d3",
                                              "sigma_d4", "sigma_d5", "sigma_d6", "sigma_d7"};
 
@@ -171,7 +163,7 @@ static void cascade_update(hosm_err *e, ModelData *m, double f, double tau, doub
     m->initialised = 1;
 }
 
-/* --- components.ControllerCore ------------------------------------------------------------ */
+/* --- model.py: HosmController ---------------------------------------------------------------- */
 
 static long lcm_1_to(int r)
 {
@@ -198,7 +190,7 @@ static void reset_outputs(double *v)
     for (j = 0; j <= MAX_DER; j++) v[VR_sigma_hat_0 + j] = 0.0;
 }
 
-/* components.cascade_gains: each stage's (lambda_j, mu_j) as set, or where 0 the paper's
+/* hosm_core.gains.cascade_gains: each stage's (lambda_j, mu_j) as set, or where 0 the paper's
    1.5 L^(1/2), 1.1 L; and CascadeDifferentiator's check that they are finite */
 static void cascade_gains(hosm_err *e, ModelData *m, const double *v, double gain)
 {
@@ -215,33 +207,22 @@ static void cascade_gains(hosm_err *e, ModelData *m, const double *v, double gai
     }
 }
 
+/* HosmController.setup; the table's checks have passed (r 1..8, alpha finite nonzero,
+   ...): what is left are the rules that relate parameters, in the order Python meets them */
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
-    int r, law, j, needed, disc;
-    double lambda, gain;
-    r = (int)v[VR_r];
-    if (!hosm_check_int(e, "r", r, 1, MAX_R)) return;
-    law = (int)v[VR_law];
-    if (!hosm_check_int(e, "law", law, 0, 1)) return;
-    for (j = 0; j < MAX_DER; j++) {
-        if (!hosm_check_nonnegative(e, BETA_NAMES[j], v[VR_beta_1 + j])) return;
-        if (!hosm_check_nonnegative(e, LAMBDA_NAMES[j], v[VR_cascade_lambda_1 + j])) return;
-        if (!hosm_check_nonnegative(e, MU_NAMES[j], v[VR_cascade_mu_1 + j])) return;
-    }
+    int r = (int)v[VR_r], law = (int)v[VR_law], j, needed, disc;
+    double lambda = v[VR_lambda_time], gain;
     for (j = 0; j < r - 1; j++) {
         double b = v[VR_beta_1 + j];
         m->beta[j] = b != 0.0 ? b : (law == NESTED ? NESTED_BETA : QC_BETA)[r][j];
     }
-    if (!hosm_check_nonnegative(e, "p", v[VR_p])) return;
     /* SlidingController */
     m->r = r;
     m->law = law;
     m->alpha = v[VR_alpha];
-    if (!hosm_check_nonzero(e, "alpha", m->alpha)) return;
     m->p = v[VR_p] != 0.0 ? v[VR_p] : (double)lcm_1_to(r);
     plan_powers(m);
-    lambda = v[VR_lambda_time];
-    if (!hosm_check_positive(e, "lambda_time", lambda)) return;
     m->time_scale = lambda;
     m->discrete = v[VR_discrete_delta] != 0.0;
     if (m->discrete && r < 2) {
@@ -254,22 +235,20 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
         return;
     }
     m->k = (int)v[VR_control_integrators];
-    if (!hosm_check_int(e, "control_integrators", m->k, 0, r - 1)) return;
+    if (m->k > r - 1) {
+        hosm_fail(e, "control_integrators = %d: expected an integer in 0..%d", m->k, r - 1);
+        return;
+    }
     m->magnitude = py_pow(e, lambda, (double)r) * m->alpha;
     for (j = 0; j < r; j++) m->weights[j] = py_pow(e, lambda, (double)(-j));
     if (e->failed) return;
-    /* the rest of ControllerCore */
+    /* the rest of HosmController.setup */
     m->source = (int)v[VR_derivative_source];
-    if (!hosm_check_choice(e, "derivative_source", m->source, 2)) return;
     m->t_enable = v[VR_t_enable];
-    if (!hosm_check_real(e, "t_enable", m->t_enable)) return;
     m->used = m->discrete ? r - 1 : r;
     m->kind = (int)v[VR_differentiator];
-    if (!hosm_check_choice(e, "differentiator", m->kind, 3)) return;
     m->filtering = (int)v[VR_filtering_order];
-    if (!hosm_check_int(e, "filtering_order", m->filtering, 0, HOSM_RFD_MAX_NF)) return;
     disc = (int)v[VR_discretization];
-    if (!hosm_check_choice(e, "discretization", disc, 3)) return;
     if (disc == HOSM_IMPLICIT && m->kind == CASCADE) {
         hosm_fail(e, "discretization = %d: expected 0 or 1 with differentiator = 0 (the "
                   "cascade); the implicit scheme (2) is for differentiator = 1 or 2", disc);
@@ -277,10 +256,8 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     }
     if (m->kind == FILTERING && m->filtering == 0) m->kind = ARBITRARY; /* make_differentiator */
     gain = v[VR_differentiator_gain];
-    if (!hosm_check_positive(e, "differentiator_gain", gain)) return;
     m->gain = gain;
     m->order = (int)v[VR_differentiator_order];
-    if (!hosm_check_int(e, "differentiator_order", m->order, 0, MAX_DER)) return;
     if (m->source == INTERNAL && m->used > 1) {
         needed = m->used - 1;
         if (m->order && m->order < needed) {
@@ -307,23 +284,20 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     reset_outputs(v);
 }
 
+/* HosmController.step: sigma is finite (the table's check); sigma_d1.. are read, and checked,
+   with derivative_source = 1 */
 static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *e)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     double d[MAX_DER + 1], ds[MAX_R], sigma = v[VR_sigma], w, phi, u;
     int nd, j, enabled, needed = m->used;
-    if (!hosm_isfinite(sigma)) {
-        hosm_fail(e, "sigma = %s at t = %s: expected a finite measurement", py_repr(sigma, b1),
-                  py_repr(t, b2));
-        return;
-    }
     if (m->source == MEASURED) {
         d[0] = sigma;
         for (j = 1; j < m->used; j++) {
             double x = v[VR_sigma_d1 + j - 1];
             if (!hosm_isfinite(x)) {
                 hosm_fail(e, "%s = %s at t = %s: expected a finite measurement",
-                          MEASURED_NAMES[j], py_repr(x, b1), py_repr(t, b2));
+                          MEASURED_NAMES[j], hosm_num(x, b1), hosm_num(t, b2));
                 return;
             }
             d[j] = x;
@@ -375,14 +349,12 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
     for (j = 0; j < nd; j++) v[VR_sigma_hat_0 + j] = d[j];
 }
 
-/* ControllerCore.retune: new values of the tunable alpha and differentiator_gain in v, checked
-   as in model_setup (same order, same messages), then the magnitude lambda^r alpha of eq. (3)
-   and the differentiator's gains that follow from L; the state is kept. */
+/* HosmController.tune: new values of the tunable alpha and differentiator_gain in v (the
+   table's checks have passed), then the magnitude lambda^r alpha of eq. (3) and the
+   differentiator's gains that follow from L; the state is kept. */
 static void model_tune(ModelData *m, const double *v, hosm_err *e)
 {
     double alpha = v[VR_alpha], gain = v[VR_differentiator_gain];
-    if (!hosm_check_nonzero(e, "alpha", alpha)) return;
-    if (!hosm_check_positive(e, "differentiator_gain", gain)) return;
     if (gain == m->gain) {
         /* L as it was: the gains stand */
     } else if (m->kind == CASCADE) {
@@ -391,10 +363,6 @@ static void model_tune(ModelData *m, const double *v, hosm_err *e)
         hosm_red_retune(e, &m->red, gain, "differentiator_gain");
     } else if (m->kind == FILTERING) {
         hosm_rfd_retune(e, &m->rfd, gain, "differentiator_gain");
-    } else if (m->kind != NONE) { /* a differentiator whose gains do not follow L here */
-        char b[HOSM_REPR_SIZE];
-        hosm_fail(e, "differentiator_gain = %s: expected no change with differentiator = %d "
-                  "(its gains are not tunable)", py_repr(gain, b), (int)v[VR_differentiator]);
     }
     if (e->failed) return;
     m->gain = gain;

@@ -1,9 +1,10 @@
 /* IntegratorChain, native: x^(n) = u + d(t), d(t) = a cos(w t), sigma = x - z(t), exact
    under zero-order hold.
 
-   hosm_core/plants.py (IntegratorChain, paper_reference) and components.ChainCore (with the seeded noise on sigma_measured) operation
-   for operation, with the exact chain step of hosm_core/zoh.py: the disturbance is split off
-   as x = y + P(t), P^(n) = d. Variables: interface.csv -> variables.h (VR_*). */
+   hosm_core/plants.py (IntegratorChain, paper_reference) and the component IntegratorChain of
+   model.py beside this file (with the seeded noise on sigma_measured) operation for
+   operation, with the exact chain step of hosm_core/zoh.py: the disturbance is split off as
+   x = y + P(t), P^(n) = d. Variables and their checks: interface.csv -> variables.h. */
 #include "hosm_model.h"
 
 #define MAX_CHAIN 8
@@ -20,9 +21,6 @@ typedef struct ModelData {
 
 typedef char hosm_table_order_check[(VR_x0_7 - VR_x0_0 == 7 && VR_sigma_d7 - VR_sigma_d1 == 6)
                                     ? 1 : -1];
-
-static const char *const X0_NAMES[] = {"x0_0", "x0_1", "x0_2", "x0_3", "x0_4", "x0_5", "x0_6",
-                                       "x0_7"};
 
 /* P^(j)(t), the n-fold antiderivative of d differentiated j times (0 when a or w is 0) */
 static double particular(hosm_err *e, const ModelData *m, double t, int j)
@@ -55,45 +53,33 @@ static void publish(hosm_err *e, const ModelData *m, double *v)
     for (j = 1; j < MAX_CHAIN; j++) v[VR_sigma_d1 + j - 1] = j < m->n ? s[j] : 0.0;
 }
 
+/* IntegratorChain.setup (the table's checks have passed): the initial values beyond the
+   chain's length must be 0 */
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
-    char b[HOSM_REPR_SIZE];
+    char b[HOSM_NUM_SIZE];
     int n = (int)v[VR_n], j;
-    double w;
-    if (!hosm_check_int(e, "n", n, 1, MAX_CHAIN)) return;
     for (j = n; j < MAX_CHAIN; j++)
         if (v[VR_x0_0 + j] != 0.0) {
             hosm_fail(e, "x0_%d = %s: expected 0 for a chain of length n = %d (initial values "
-                      "x0_0..x0_%d)", j, py_repr(v[VR_x0_0 + j], b), n, n - 1);
+                      "x0_0..x0_%d)", j, hosm_num(v[VR_x0_0 + j], b), n, n - 1);
             return;
         }
-    for (j = 0; j < n; j++)
-        if (!hosm_check_real(e, X0_NAMES[j], v[VR_x0_0 + j])) return;
     m->reference = (int)v[VR_reference];
-    if (!hosm_check_choice(e, "reference", m->reference, 2)) return;
-    if (!hosm_check_real(e, "disturbance_amplitude", v[VR_disturbance_amplitude])) return;
-    w = v[VR_disturbance_frequency];
-    if (!hosm_check_real(e, "disturbance_frequency", w)) return;
-    if (w < 0) {
-        hosm_fail(e, "disturbance_frequency = %s: expected a finite number >= 0",
-                  py_repr(w, b));
-        return;
-    }
     m->n = n;
     m->d_amp = v[VR_disturbance_amplitude];
-    m->d_freq = w;
+    m->d_freq = v[VR_disturbance_frequency];
     m->t = 0.0;
     for (j = 0; j < n; j++) m->y[j] = v[VR_x0_0 + j] - particular(e, m, 0.0, j);
     if (e->failed) return;
-    if (!hosm_noise_setup(e, &m->noise, v[VR_noise_amplitude], (int)v[VR_noise_seed])) return;
+    hosm_noise_setup(&m->noise, v[VR_noise_amplitude], (int)v[VR_noise_seed]);
     m->noise_sample = hosm_noise_draw(&m->noise); /* the noise on the sample at t = 0 */
     publish(e, m, v);
 }
 
 static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *e)
 {
-    double u = v[VR_u];
-    if (!hosm_check_measurement(e, "u", u)) return;
+    double u = v[VR_u]; /* finite: the table's check */
     if (m->d_freq == 0.0) u = u + m->d_amp;
     hosm_chain_step(e, m->y, m->n, u, tau);
     m->t = t + tau;

@@ -2,8 +2,8 @@
 
    hosm_core/plants.py operation for operation: car_rhs, car_step (explicit Euler or RK4,
    with substeps), path, car_sigma (sigma and its first three derivatives), and
-   KinematicCar / components.CarCore (the seeded noise on sigma_measured, parameter checks
-   with the same messages, the non-finite state check); the integer powers are hosm_ipow
+   KinematicCar and the component KinematicCar of model.py beside this file (the seeded noise
+   on sigma_measured, the non-finite state check; the parameters' checks are the table's); the integer powers are hosm_ipow
    (hosm_powers.c, hosm_core.powers). Two values are kept rather than recomputed, the same
    doubles either way: the powers of the parameters (w^2, w^3, v^3) and the cos phi, sin phi,
    tan theta of the published state, which the next step's first car_rhs needs again.
@@ -141,22 +141,12 @@ static void publish(hosm_err *e, ModelData *m, double *v)
     v[VR_sigma_d3] = s[3];
 }
 
+/* KinematicCar.setup (the table's checks have passed) */
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
-    if (!hosm_noise_setup(e, &m->noise, v[VR_noise_amplitude], (int)v[VR_noise_seed])) return;
-    if (!hosm_check_real(e, "v", v[VR_v])) return;
-    if (!hosm_check_positive(e, "l", v[VR_l])) return;
-    if (!hosm_check_real(e, "path_amplitude", v[VR_path_amplitude])) return;
-    if (!hosm_check_real(e, "path_wavenumber", v[VR_path_wavenumber])) return;
-    if (!hosm_check_real(e, "path_offset", v[VR_path_offset])) return;
-    if (!hosm_check_real(e, "x0", v[VR_x0])) return;
-    if (!hosm_check_real(e, "y0", v[VR_y0])) return;
-    if (!hosm_check_real(e, "phi0", v[VR_phi0])) return;
-    if (!hosm_check_real(e, "theta0", v[VR_theta0])) return;
+    hosm_noise_setup(&m->noise, v[VR_noise_amplitude], (int)v[VR_noise_seed]);
     m->solver = (int)v[VR_solver];
-    if (!hosm_check_choice(e, "solver", m->solver, 2)) return;
     m->substeps = (int)v[VR_substeps];
-    if (!hosm_check_int(e, "substeps", m->substeps, 1, 1000000)) return;
     m->v = v[VR_v];
     m->l = v[VR_l];
     m->amplitude = v[VR_path_amplitude];
@@ -175,19 +165,18 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
 
 static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *e)
 {
-    char b[4][HOSM_REPR_SIZE], bu[HOSM_REPR_SIZE];
-    double u = v[VR_u];
+    char b[4][HOSM_NUM_SIZE], bu[HOSM_NUM_SIZE];
+    double u = v[VR_u]; /* finite: the table's check */
     int i;
     (void)t;
-    if (!hosm_check_measurement(e, "u", u)) return;
     m->u = u;
     car_step(e, m, m->x, u, tau, m->v, m->l, m->solver, m->substeps);
     if (e->failed) return;
     for (i = 0; i < 4; i++)
         if (!hosm_isfinite(m->x[i])) {
             hosm_fail(e, "car state became non-finite ((%s, %s, %s, %s)) with u = %s",
-                      py_repr(m->x[0], b[0]), py_repr(m->x[1], b[1]), py_repr(m->x[2], b[2]),
-                      py_repr(m->x[3], b[3]), py_repr(u, bu));
+                      hosm_num(m->x[0], b[0]), hosm_num(m->x[1], b[1]), hosm_num(m->x[2], b[2]),
+                      hosm_num(m->x[3], b[3]), hosm_num(u, bu));
             return;
         }
     m->n = hosm_noise_draw(&m->noise);

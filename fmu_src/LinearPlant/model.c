@@ -2,9 +2,10 @@
    zero-order hold of u, n = 1..8.
 
    hosm_core/linear.py (expm, augmented_matrix, zoh_rows, output_rows, sine_sum, zoh_step,
-   LinearPlant) and components.LinearPlantCore operation for operation: every sum is a loop
-   from 0.0 in index order, every product in the order Python writes it, so the doubles are
-   the same. Variables: interface.csv -> variables.h (VR_*). */
+   LinearPlant) and the component LinearPlant of model.py beside this file operation for
+   operation: every sum is a loop from 0.0 in index order, every product in the order Python
+   writes it, so the doubles are the same. Variables and their checks: interface.csv ->
+   variables.h. */
 #include "hosm_model.h"
 
 #define LP_MAX 8                               /* linear.MAX_ORDER */
@@ -121,7 +122,7 @@ static void lp_augmented(const ModelData *m, double tau, lp_mat Mt)
 
 static int lp_zoh_rows(hosm_err *e, const ModelData *m, double tau, lp_transition *out)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     lp_mat Mt, E;
     int N = lp_size(m), i, j;
     double norm;
@@ -129,7 +130,7 @@ static int lp_zoh_rows(hosm_err *e, const ModelData *m, double tau, lp_transitio
     norm = lp_one_norm(N, Mt);
     if (!hosm_isfinite(norm)) {
         hosm_fail(e, "tau = %s: ||[A, B; 0, 0]|| tau = %s: expected a finite norm (a smaller "
-                  "step)", py_repr(tau, b1), py_repr(norm, b2));
+                  "step)", hosm_num(tau, b1), hosm_num(norm, b2));
         return 0;
     }
     lp_expm(N, Mt, E);
@@ -137,7 +138,7 @@ static int lp_zoh_rows(hosm_err *e, const ModelData *m, double tau, lp_transitio
         for (j = 0; j < N; j++)
             if (!hosm_isfinite(E[i][j])) {
                 hosm_fail(e, "tau = %s: e^(A tau) overflows (the plant grows by more than "
-                          "1e308 over one step): expected a smaller step", py_repr(tau, b1));
+                          "1e308 over one step): expected a smaller step", hosm_num(tau, b1));
                 return 0;
             }
     out->tau = tau;
@@ -186,7 +187,7 @@ static void lp_row_times(const double *c, double A[LP_MAX][LP_MAX], int n, doubl
 
 static int lp_output_rows(hosm_err *e, ModelData *m)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     double absA[LP_MAX][LP_MAX], absB[LP_MAX], arow[LP_MAX], next[LP_MAX];
     int n = m->n, i, j;
     for (i = 0; i < n; i++) {
@@ -199,7 +200,7 @@ static int lp_output_rows(hosm_err *e, ModelData *m)
         double g = lp_dot(m->rows[j], m->B, n), bound = lp_dot(arow, absB, n);
         if (!(hosm_isfinite(g) && hosm_isfinite(bound))) {
             hosm_fail(e, "C A^%d B = %s (|C| |A|^%d |B| = %s): expected finite numbers (the "
-                      "entries of A are too large)", j, py_repr(g, b1), j, py_repr(bound, b2));
+                      "entries of A are too large)", j, hosm_num(g, b1), j, hosm_num(bound, b2));
             return 0;
         }
         lp_row_times(m->rows[j], m->A, n, m->rows[j + 1]);
@@ -238,16 +239,16 @@ static void lp_sine_sum(hosm_err *e, double terms[][3], int count, double t, int
     }
 }
 
-/* --- the component: LinearPlantCore -------------------------------------------------------- */
+/* --- the component: model.py's LinearPlant ------------------------------------------------ */
 
 static const char *const LP_CHECKED[] = {"y", "sigma", "sigma_d1", "sigma_d2", "sigma_d3",
                                          "sigma_d4", "sigma_d5", "sigma_d6", "sigma_d7",
                                          "sigma_d8"};
 
-/* LinearPlant.sigma and LinearPlantCore._publish */
+/* LinearPlant.sigma and the component's _publish */
 static void publish(hosm_err *e, ModelData *m, double *v)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     double ref[LP_MAX + 1], s[LP_MAX + 1], d;
     int n = m->n, r = m->r, j;
     double y = lp_dot(m->C, m->x, n);
@@ -265,61 +266,37 @@ static void publish(hosm_err *e, ModelData *m, double *v)
         double q = j == 0 ? v[VR_y] : v[VR_sigma + j - 1];
         if (!hosm_isfinite(q)) {
             hosm_fail(e, "output %s = %s at t = %s: expected a finite value (the plant or its "
-                      "reference left the doubles)", LP_CHECKED[j], py_repr(q, b1),
-                      py_repr(m->t, b2));
+                      "reference left the doubles)", LP_CHECKED[j], hosm_num(q, b1),
+                      hosm_num(m->t, b2));
             return;
         }
     }
 }
 
-static int lp_check_terms(hosm_err *e, const double *v, int first, const char *kind,
-                          double terms[][3])
+static void lp_terms(const double *v, int first, double terms[][3])
 {
-    char name[48];
     int k;
     for (k = 0; k < LP_TERMS; k++) {
-        const double *q = v + first + 3 * k;
-        snprintf(name, sizeof name, "%s_amplitude_%d", kind, k + 1);
-        if (!hosm_check_real(e, name, q[0])) return 0;
-        snprintf(name, sizeof name, "%s_frequency_%d", kind, k + 1);
-        if (!hosm_check_nonnegative(e, name, q[1])) return 0;
-        snprintf(name, sizeof name, "%s_phase_%d", kind, k + 1);
-        if (!hosm_check_real(e, name, q[2])) return 0;
-        terms[k][0] = q[0];
-        terms[k][1] = q[1];
-        terms[k][2] = q[2];
+        terms[k][0] = v[first + 3 * k];
+        terms[k][1] = v[first + 3 * k + 1];
+        terms[k][2] = v[first + 3 * k + 2];
     }
-    return 1;
 }
 
-/* the entries within n, named as the FMU parameters, in the order hosm_core checks them */
-static int lp_check_matrices(hosm_err *e, ModelData *m, const double *v)
+/* the entries within n (the table's checks have passed: every entry finite, the frequencies
+   >= 0); B and C must not vanish, as hosm_core.linear.LinearPlant checks */
+static int lp_matrices(hosm_err *e, ModelData *m, const double *v)
 {
-    char name[48];
     int n = m->n, i, j, nonzero;
     for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            snprintf(name, sizeof name, "A_%d_%d", i + 1, j + 1);
-            if (!hosm_check_real(e, name, v[VR_A_1_1 + LP_MAX * i + j])) return 0;
-            m->A[i][j] = v[VR_A_1_1 + LP_MAX * i + j];
-        }
+        for (j = 0; j < n; j++) m->A[i][j] = v[VR_A_1_1 + LP_MAX * i + j];
     for (i = 0; i < n; i++) {
-        snprintf(name, sizeof name, "B_%d", i + 1);
-        if (!hosm_check_real(e, name, v[VR_B_1 + i])) return 0;
         m->B[i] = v[VR_B_1 + i];
-    }
-    for (i = 0; i < n; i++) {
-        snprintf(name, sizeof name, "C_%d", i + 1);
-        if (!hosm_check_real(e, name, v[VR_C_1 + i])) return 0;
         m->C[i] = v[VR_C_1 + i];
-    }
-    for (i = 0; i < n; i++) {
-        snprintf(name, sizeof name, "x0_%d", i + 1);
-        if (!hosm_check_real(e, name, v[VR_x0_1 + i])) return 0;
         m->x[i] = v[VR_x0_1 + i];
     }
-    if (!lp_check_terms(e, v, VR_d_amplitude_1, "d", m->dist)) return 0;
-    if (!lp_check_terms(e, v, VR_ref_amplitude_1, "ref", m->ref)) return 0;
+    lp_terms(v, VR_d_amplitude_1, m->dist);
+    lp_terms(v, VR_ref_amplitude_1, m->ref);
     for (nonzero = 0, i = 0; i < n; i++) nonzero |= m->B[i] != 0.0;
     if (!nonzero) {
         hosm_fail(e, "B = 0 (B_1..B_%d all zero, n = %d): expected a nonzero input vector B",
@@ -338,9 +315,8 @@ static int lp_check_matrices(hosm_err *e, ModelData *m, const double *v)
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
     int n = (int)v[VR_n], k;
-    if (!hosm_check_int(e, "n", n, 1, LP_MAX)) return;
     m->n = n;
-    if (!lp_check_matrices(e, m, v)) return;
+    if (!lp_matrices(e, m, v)) return;
     if (!lp_output_rows(e, m)) return;
     m->m = 0; /* keep the disturbance terms with a != 0, in order */
     for (k = 0; k < LP_TERMS; k++)
@@ -355,14 +331,13 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     publish(e, m, v);
 }
 
-/* LinearPlantCore.do_step: LinearPlant.advance and zoh_step */
+/* the component's step: LinearPlant.advance and zoh_step (u finite: the table's check) */
 static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *e)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     double u = v[VR_u], z[LP_AUG], x[LP_MAX], t_end;
     const lp_transition *E;
     int n = m->n, N = lp_size(m), i, j, k;
-    if (!hosm_check_measurement(e, "u", u)) return;
     E = lp_transition_of(e, m, tau);
     if (E == NULL) return;
     for (i = 0; i < n; i++) z[i] = m->x[i];
@@ -382,7 +357,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
     for (i = 0; i < n; i++)
         if (!hosm_isfinite(x[i])) {
             hosm_fail(e, "state x became non-finite at t = %s (u = %s): the plant left the "
-                      "doubles", py_repr(t_end, b1), py_repr(u, b2));
+                      "doubles", hosm_num(t_end, b1), hosm_num(u, b2));
             return;
         }
     for (i = 0; i < n; i++) m->x[i] = x[i];

@@ -1,12 +1,12 @@
 /* RobustDifferentiator, native: the arbitrary-order robust exact differentiator alone.
 
-   components.DifferentiatorCore: absorb f(t_k), publish the estimates of f^(i) at t_k + tau:
-   the state z_i after the step (Euler, Taylor), or the implicit scheme's estimates at t_k
-   carried to t_k + tau by their Taylor polynomial (components.predict); outputs above the
-   order stay 0. The differentiator
+   The component RobustDifferentiator of model.py beside this file: absorb f(t_k), publish
+   the estimates of f^(i) at t_k + tau: the state z_i after the step (Euler, Taylor), or the
+   implicit scheme's estimates at t_k carried to t_k + tau by their Taylor polynomial
+   (hosm_core.zoh.predict); outputs above the order stay 0. The differentiator
    (Euler, Taylor, implicit) is fmu_src/native/hosm_differentiator.c, shared with
    HosmController; filtering_order > 0 selects the filtering differentiator there
-   (filtering.make_differentiator). Variables: interface.csv -> variables.h (VR_*). */
+   (filtering.make_differentiator). Variables and their checks: interface.csv -> variables.h. */
 #include "hosm_model.h"
 
 typedef struct ModelData {
@@ -19,13 +19,8 @@ typedef char hosm_table_order_check[(VR_z_7 - VR_z_0 == 7) ? 1 : -1];
 
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
-    int order = (int)v[VR_order], disc, i;
-    if (!hosm_check_int(e, "order", order, 1, HOSM_RED_MAX)) return;
-    if (!hosm_check_positive(e, "L", v[VR_L])) return;
-    disc = (int)v[VR_discretization];
-    if (!hosm_check_choice(e, "discretization", disc, 3)) return;
+    int order = (int)v[VR_order], disc = (int)v[VR_discretization], i;
     m->filtering = (int)v[VR_filtering_order];
-    if (!hosm_check_int(e, "filtering_order", m->filtering, 0, HOSM_RFD_MAX_NF)) return;
     if (m->filtering)
         hosm_rfd_setup(e, &m->rfd, order, m->filtering, v[VR_L], disc);
     else
@@ -36,15 +31,10 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
 
 static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *e)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
-    double f = v[VR_f], out[HOSM_RED_MAX + 1];
+    double f = v[VR_f], out[HOSM_RED_MAX + 1]; /* f finite: the table's check */
     const double *z;
     int i, n, implicit;
-    if (!hosm_isfinite(f)) {
-        hosm_fail(e, "f = %s at t = %s: expected a finite measurement", py_repr(f, b1),
-                  py_repr(t, b2));
-        return;
-    }
+    (void)t;
     if (m->filtering) {
         hosm_rfd_update(e, &m->rfd, f, tau, out);
         n = m->rfd.nd;
@@ -57,7 +47,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
         z = m->red.z;
     }
     if (e->failed) return;
-    if (implicit) { /* components.predict(y, tau) */
+    if (implicit) { /* hosm_core.zoh.predict(y, tau) */
         double c[HOSM_RED_MAX + 1];
         int j;
         for (j = 0; j <= n; j++) c[j] = hosm_ipow(e, tau, j) / hosm_factorial(j);

@@ -1,8 +1,9 @@
 /* The co-simulation core shared by the FMI 2.0 and FMI 3.0 plumbing, written once.
 
    Included by hosm_fmi2.c or hosm_fmi3.c (never both: one all.c per FMU and FMI version)
-   after variables.h (HOSM_MODEL_NAME, HOSM_GUID, HOSM_N_VARS, HOSM_N_TUNABLE, HOSM_VARS) and
-   the model's model.c (ModelData, model_setup, model_step, model_check, and model_tune when
+   after variables.h (HOSM_MODEL_NAME, HOSM_GUID, HOSM_N_VARS, HOSM_N_TUNABLE, HOSM_VARS, and
+   the check table HOSM_CHECKS: HOSM_N_PARAMETER_CHECKS rows of parameters, then the inputs'
+   up to HOSM_N_CHECKS) and the model's model.c (ModelData, model_setup, model_step, model_check, and model_tune when
    the model has tunable parameters). The version file defines, before including it:
 
        hosm_host            what the host gave at instantiation (its logger, environment)
@@ -19,9 +20,11 @@
                             HOSM_N_VARS: read-only, it reads the end of the last step
 
    What lives here: the instance and its plain-data snapshot, the one-line logger and the
-   error state, the state-machine check, variable access on doubles (with the tunable
-   parameters, checked by the model before they take effect), the doStep checks, and FMU
-   state get/set/free/serialize. The version files map their API onto these functions.
+   error state, the state-machine check, the table's single-variable checks (the parameters'
+   before model_setup and before a tunable value takes effect, the inputs' before each step),
+   variable access on doubles (with the tunable parameters, checked by the table and the model
+   before they take effect), the doStep checks, and FMU state get/set/free/serialize. The
+   version files map their API onto these functions.
    Never writes to stdout or stderr, never aborts. */
 
 enum {
@@ -256,14 +259,51 @@ static int hosm_debug_logging(hosm_instance *c, const char *call, int on, size_t
     return HOSM_OK;
 }
 
-/* ExitInitializationMode: the model checks its parameters and starts. */
+/* --- the table's checks --------------------------------------------------------------- */
+
+static const char *hosm_value_text(double x, int type, char *buf);
+
+/* Does v meet every condition of check k? */
+static int hosm_passes(const hosm_check *k, double v)
+{
+    int r = k->rules;
+    return !((r & HOSM_FINITE && !hosm_isfinite(v)) || (r & HOSM_POSITIVE && !(v > 0.0)) ||
+             (r & HOSM_NONNEGATIVE && !(v >= 0.0)) || (r & HOSM_NONZERO && !(v != 0.0)) ||
+             (r & HOSM_MIN && !(v >= k->min)) || (r & HOSM_MAX && !(v <= k->max)));
+}
+
+/* The checks HOSM_CHECKS[first..last) on the values v: 1 when all pass; else the first that
+   fails, as "<name> = <value>[ at t = <t>]: expected <rule>" in e (`t`: NULL, or the time of
+   an input's sample). */
+static int hosm_run_checks(const double *v, int first, int last, const double *t, hosm_err *e)
+{
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
+    int i;
+    for (i = first; i < last; i++) {
+        const hosm_check *k = &HOSM_CHECKS[i];
+        if (hosm_passes(k, v[k->vr])) continue;
+        if (t != NULL)
+            hosm_fail(e, "%s = %s at t = %s: expected %s", HOSM_VARS[k->vr].name,
+                      hosm_value_text(v[k->vr], HOSM_VARS[k->vr].type, b1), hosm_num(*t, b2),
+                      k->expected);
+        else
+            hosm_fail(e, "%s = %s: expected %s", HOSM_VARS[k->vr].name,
+                      hosm_value_text(v[k->vr], HOSM_VARS[k->vr].type, b1), k->expected);
+        return 0;
+    }
+    return 1;
+}
+
+/* ExitInitializationMode: the table checks the parameters, then the model starts (and
+   checks those of its rules that relate parameters). */
 static int hosm_exit_init(hosm_instance *c)
 {
     hosm_err e;
     e.failed = 0;
     e.message[0] = '\0';
     memset(&c->s.model, 0, sizeof c->s.model);
-    model_setup(&c->s.model, c->s.values, &e);
+    if (hosm_run_checks(c->s.values, 0, HOSM_N_PARAMETER_CHECKS, NULL, &e))
+        model_setup(&c->s.model, c->s.values, &e);
     if (e.failed) return hosm_error(c, HOSM_EXIT_INIT, "%s", e.message);
     c->s.parameters_fixed = 1;
     c->s.next_time = c->s.start_time;
@@ -328,12 +368,12 @@ static int hosm_check_refs(hosm_instance *c, const char *call, const hosm_vr vr[
     return 1;
 }
 
-/* Python's repr of a value of FMI type `type` (stored as a double). */
+/* A value of FMI type `type` (stored as a double) for a message. */
 static const char *hosm_value_text(double x, int type, char *buf)
 {
-    if (type == HOSM_REAL) return py_repr(x, buf);
+    if (type == HOSM_REAL) return hosm_num(x, buf);
     if (type == HOSM_BOOLEAN) return x != 0.0 ? "True" : "False";
-    snprintf(buf, HOSM_REPR_SIZE, "%d", (int)x);
+    snprintf(buf, HOSM_NUM_SIZE, "%d", (int)x);
     return buf;
 }
 
@@ -382,7 +422,7 @@ static int hosm_check_writable(hosm_instance *c, const char *call, hosm_vr vr, d
         if (v->variability == HOSM_TUNABLE) {
             *tuned |= !same;
         } else if (!same || !HOSM_FIXED_AGAIN) {
-            char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+            char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
             hosm_error(c, call, "%s = %s: expected no change after " HOSM_EXIT_INIT " (a fixed "
                        "parameter; the running component uses %s)", v->name,
                        hosm_value_text(value, v->type, b1), hosm_value_text(now, v->type, b2));
@@ -393,8 +433,9 @@ static int hosm_check_writable(hosm_instance *c, const char *call, hosm_vr vr, d
 }
 
 #if HOSM_N_TUNABLE > 0
-/* New values of tunable parameters: the model checks them and derives what follows (on a
-   copy, so that a rejected value leaves the instance as it was: HOSM_DISCARD). */
+/* New values of tunable parameters: the table and the model check them, and the model
+   derives what follows (on a copy, so that a rejected value leaves the instance as it was:
+   HOSM_DISCARD). */
 static int hosm_set_tuned(hosm_instance *c, const char *call, const hosm_vr vr[], size_t nvr,
                           const void *value, int ctype)
 {
@@ -407,7 +448,8 @@ static int hosm_set_tuned(hosm_instance *c, const char *call, const hosm_vr vr[]
     m = c->s.model;
     e.failed = 0;
     e.message[0] = '\0';
-    model_tune(&m, proposed, &e);
+    if (hosm_run_checks(proposed, 0, HOSM_N_PARAMETER_CHECKS, NULL, &e))
+        model_tune(&m, proposed, &e);
     if (e.failed) return hosm_discard(c, call, "%s", e.message);
     c->s.model = m;
     memcpy(c->s.values, proposed, sizeof proposed);
@@ -469,44 +511,45 @@ static double hosm_time_tolerance(double t, double expected, double h)
     return 16.0 * DBL_EPSILON * big + 1e-9 * h;
 }
 
-/* A failed doStep: the logged call is "<name> at t = <t>" (made only on failure: py_repr
-   costs more than a step). */
+/* A failed doStep: the logged call is "<name> at t = <t>" (made only on failure: the digits
+   cost more than a step). */
 static int hosm_step_error(hosm_instance *c, const char *name, double t, const char *fmt, ...)
 {
-    char call[96], b[HOSM_REPR_SIZE];
+    char call[96], b[HOSM_NUM_SIZE];
     va_list ap;
     int status;
-    snprintf(call, sizeof call, "%s at t = %s", name, py_repr(t, b));
+    snprintf(call, sizeof call, "%s at t = %s", name, hosm_num(t, b));
     va_start(ap, fmt);
     status = hosm_verror(c, call, fmt, ap);
     va_end(ap);
     return status;
 }
 
-/* doStep from t to t + h after the state check: the checks of t and h, then the model.
-   `name` is the call's name ("fmi2DoStep"). */
+/* doStep from t to t + h after the state check: the checks of t, h and the inputs, then the
+   model. `name` is the call's name ("fmi2DoStep"). */
 static int hosm_do_step(hosm_instance *c, const char *name, double t, double h)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE], b3[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE], b3[HOSM_NUM_SIZE];
     hosm_err e;
     if (!(h > 0.0 && h < HUGE_VAL)) {
         if (h != h || isinf(h))
             return hosm_step_error(c, name, t, "communicationStepSize = %s: expected a finite "
-                                   "real number", py_repr(h, b2));
+                                   "real number", hosm_num(h, b2));
         return hosm_step_error(c, name, t, "communicationStepSize = %s: expected a finite "
-                               "number > 0", py_repr(h, b2));
+                               "number > 0", hosm_num(h, b2));
     }
     if (!hosm_isfinite(t) || fabs(t - c->s.next_time) > hosm_time_tolerance(t, c->s.next_time, h))
         return hosm_step_error(c, name, t, "currentCommunicationPoint = %s: expected %s, the "
-                               "previous communication point plus its step", py_repr(t, b1),
-                               py_repr(c->s.next_time, b2));
+                               "previous communication point plus its step", hosm_num(t, b1),
+                               hosm_num(c->s.next_time, b2));
     if (c->s.stop_defined &&
         t + h > c->s.stop_time + hosm_time_tolerance(t + h, c->s.stop_time, h))
         return hosm_step_error(c, name, t, "communicationStepSize = %s: the step ends at %s, "
-                               "after stopTime = %s", py_repr(h, b1), py_repr(t + h, b2),
-                               py_repr(c->s.stop_time, b3));
+                               "after stopTime = %s", hosm_num(h, b1), hosm_num(t + h, b2),
+                               hosm_num(c->s.stop_time, b3));
     e.failed = 0;
-    model_step(&c->s.model, c->s.values, t, h, &e);
+    if (hosm_run_checks(c->s.values, HOSM_N_PARAMETER_CHECKS, HOSM_N_CHECKS, &t, &e))
+        model_step(&c->s.model, c->s.values, t, h, &e);
     if (e.failed) return hosm_step_error(c, name, t, "%s", e.message);
     c->s.next_time = t + h;
     c->s.last_time = t + h;

@@ -57,14 +57,14 @@ static double hosm_implicit_scale(double lip, double tau, int n)
    `name` is the parameter named in the message */
 HOSM_HELPER static void hosm_red_retune(hosm_err *e, hosm_red *d, double lip, const char *name)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     double scale;
     if (d->disc == HOSM_IMPLICIT && d->h > 0.0) {
         scale = hosm_implicit_scale(lip, d->h, d->n);
         if (!(1e-300 < scale && scale < 1e300)) {
             hosm_fail(e, "%s = %s: expected 1e-300 < L tau^(n+1) < 1e300 for the implicit "
-                      "scheme at the current step (tau = %s, n = %d)", name, py_repr(lip, b1),
-                      py_repr(d->h, b2), d->n);
+                      "scheme at the current step (tau = %s, n = %d)", name, hosm_num(lip, b1),
+                      hosm_num(d->h, b2), d->n);
             return;
         }
     }
@@ -152,14 +152,14 @@ HOSM_HELPER static void hosm_red_update(hosm_err *e, hosm_red *d, double f, doub
     int n = d->n, i, j;
     double *z = d->z, nz[HOSM_RED_MAX + 1], err, s, r, w;
     if (d->disc == HOSM_IMPLICIT) {
-        char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+        char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
         double h;
         if (tau != d->h) { /* _check_implicit_step */
             double scale = hosm_implicit_scale(d->lipschitz, tau, n);
             if (!(1e-300 < scale && scale < 1e300)) {
                 hosm_fail(e, "tau = %s: expected a step with 1e-300 < L tau^(n+1) < 1e300 for "
-                          "the implicit scheme (L = %s, n = %d)", py_repr(tau, b1),
-                          py_repr(d->lipschitz, b2), n);
+                          "the implicit scheme (L = %s, n = %d)", hosm_num(tau, b1),
+                          hosm_num(d->lipschitz, b2), n);
                 return;
             }
         }
@@ -270,7 +270,7 @@ HOSM_HELPER static void hosm_rfd_setup(hosm_err *e, hosm_rfd *d, int nd, int nf,
    hosm_red_retune; `name` is the parameter named in the message */
 HOSM_HELPER static void hosm_rfd_retune(hosm_err *e, hosm_rfd *d, double lip, const char *name)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     int n = d->nd + d->nf, m;
     const double *lt = hosm_rfd_gains(n);
     if (d->disc == HOSM_IMPLICIT && d->h > 0.0) {
@@ -281,7 +281,7 @@ HOSM_HELPER static void hosm_rfd_retune(hosm_err *e, hosm_rfd *d, double lip, co
         if (!(1e-300 < scale && scale < 1e300)) {
             hosm_fail(e, "%s = %s: expected 1e-300 < L tau^(n+1) < 1e300 for the implicit "
                       "scheme at the current step (tau = %s, n = n_d + n_f = %d)", name,
-                      py_repr(lip, b1), py_repr(d->h, b2), n);
+                      hosm_num(lip, b1), hosm_num(d->h, b2), n);
             return;
         }
     }
@@ -359,7 +359,7 @@ HOSM_HELPER static void hosm_rfd_update(hosm_err *e, hosm_rfd *d, double f, doub
     int nd = d->nd, nf = d->nf, n = nd + nf, i, j;
     double *x = d->x, *z = d->x + nf;
     if (d->disc == HOSM_IMPLICIT) {
-        char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+        char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
         double h;
         if (tau != d->h) { /* _check_implicit_step */
             hosm_err ignore;
@@ -368,8 +368,8 @@ HOSM_HELPER static void hosm_rfd_update(hosm_err *e, hosm_rfd *d, double f, doub
             scale = d->lipschitz * hosm_rfd_pow(&ignore, tau, (double)(n + 1));
             if (!(1e-300 < scale && scale < 1e300)) {
                 hosm_fail(e, "tau = %s: expected a step with 1e-300 < L tau^(n+1) < 1e300 for "
-                          "the implicit scheme (L = %s, n = n_d + n_f = %d)", py_repr(tau, b1),
-                          py_repr(d->lipschitz, b2), n);
+                          "the implicit scheme (L = %s, n = n_d + n_f = %d)", hosm_num(tau, b1),
+                          hosm_num(d->lipschitz, b2), n);
                 return;
             }
         }

@@ -123,12 +123,12 @@ fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDef
                                fmi2Real tolerance, fmi2Real startTime,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    char b[HOSM_REPR_SIZE];
+    char b[HOSM_NUM_SIZE];
     HOSM_ENTER("fmi2SetupExperiment", ST_INSTANTIATED);
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     if (!hosm_isfinite(startTime))
         return (fmi2Status)hosm_error(c, "fmi2SetupExperiment", "startTime = %s: expected a "
-                                      "finite time", py_repr(startTime, b));
+                                      "finite time", hosm_num(startTime, b));
     c->s.start_time = startTime;
     return fmi2OK;
 }

@@ -189,18 +189,18 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
                                        fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
     static const char *call = "fmi3EnterInitializationMode";
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     HOSM_ENTER(call, ST_INSTANTIATED);
     if (!hosm_isfinite(startTime))
         return (fmi3Status)hosm_error(c, call, "startTime = %s: expected a finite time",
-                                      py_repr(startTime, b1));
+                                      hosm_num(startTime, b1));
     if (toleranceDefined && !(tolerance > 0.0 && tolerance < HUGE_VAL))
         return (fmi3Status)hosm_error(c, call, "tolerance = %s: expected a finite number > 0",
-                                      py_repr(tolerance, b1));
+                                      hosm_num(tolerance, b1));
     if (stopTimeDefined && !(stopTime >= startTime && stopTime < HUGE_VAL))
         return (fmi3Status)hosm_error(c, call, "stopTime = %s: expected a finite time >= "
-                                      "startTime = %s", py_repr(stopTime, b1),
-                                      py_repr(startTime, b2));
+                                      "startTime = %s", hosm_num(stopTime, b1),
+                                      hosm_num(startTime, b2));
     c->s.start_time = startTime;
     c->s.stop_defined = stopTimeDefined ? 1 : 0;
     c->s.stop_time = stopTimeDefined ? stopTime : 0.0;

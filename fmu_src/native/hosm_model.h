@@ -9,15 +9,23 @@
                                   over hosm_cosim.c: state machine, FMU state, logger
    so everything but the fmiN functions is static.
 
-   A model defines model_setup (check the parameters, start), model_step (one communication
+   A model defines model_setup (start from the parameters), model_step (one communication
    step), model_check (is a ModelData from serialized bytes one it can run) and, when its
-   table has tunable parameters (HOSM_N_TUNABLE > 0), model_tune: check their new values in
+   table has tunable parameters (HOSM_N_TUNABLE > 0), model_tune: take their new values in
    the full value array and update what follows from them, or fail through hosm_fail.
+
+   The single-variable checks are not the model's: variables.h holds them as a table
+   (HOSM_CHECKS, generated from interface.csv's check, min and max columns, with the rule in
+   the words the Python component uses), and the plumbing runs it: the parameters' before
+   model_setup and before model_tune, the inputs' before every model_step. A model checks
+   only what relates variables (an order no larger than another, an input that one setting
+   reads).
 
    A model sees its variables as one array of doubles indexed by value reference
    (Integer and Boolean values are stored exactly as doubles) and reports a failure through
    hosm_fail(), which keeps the first message; the plumbing logs it as one line,
-   "<model> '<instance>': <call> failed: <message>", the same text as the pythonfmu FMU. */
+   "<model> '<instance>': <call> failed: <message>", as the pythonfmu FMU does (the same
+   failure names the same variable; a number may be written with other digits). */
 #ifndef HOSM_MODEL_H
 #define HOSM_MODEL_H
 
@@ -52,6 +60,19 @@ typedef struct {
     double start;
 } hosm_var;
 
+/* The conditions of a check (interface.csv's check column; an Integer's min and max). */
+enum { HOSM_FINITE = 1, HOSM_POSITIVE = 2, HOSM_NONNEGATIVE = 4, HOSM_NONZERO = 8,
+       HOSM_MIN = 16, HOSM_MAX = 32 };
+
+/* One row of the generated check table: a variable's value must meet every condition of
+   `rules`; else the call fails with "<name> = <value>: expected <expected>". */
+typedef struct {
+    int vr;
+    int rules;            /* HOSM_FINITE | ... */
+    double min, max;      /* with HOSM_MIN, HOSM_MAX */
+    const char *expected; /* the rule in words: "a finite nonzero number", "an integer in 1..8" */
+} hosm_check;
+
 #define HOSM_MESSAGE_SIZE 1024
 
 /* Where a model reports why a call failed; the first failure wins. */
@@ -60,14 +81,46 @@ typedef struct {
     char message[HOSM_MESSAGE_SIZE];
 } hosm_err;
 
-/* The helpers of hosm_pymath.c that a model does not call are not warnings. */
+/* The shared helpers that a model does not call are not warnings. */
 #if defined(__GNUC__)
 #define HOSM_HELPER __attribute__((unused))
 #else
 #define HOSM_HELPER
 #endif
 
-/* Python's repr() of a float, written into a buffer of this size. */
-#define HOSM_REPR_SIZE 40
+/* Report a failure: the first one wins. */
+HOSM_HELPER static void hosm_fail(hosm_err *e, const char *fmt, ...)
+{
+    va_list ap;
+    if (e->failed) return;
+    e->failed = 1;
+    va_start(ap, fmt);
+    vsnprintf(e->message, sizeof e->message, fmt, ap);
+    va_end(ap);
+}
+
+HOSM_HELPER static int hosm_isfinite(double x)
+{
+    return x - x == 0.0;
+}
+
+/* The size of a buffer for hosm_num. */
+#define HOSM_NUM_SIZE 40
+
+/* x for a message: the shortest %g text that reads back as x ("0.1", "1e-300", "nan"). */
+HOSM_HELPER static const char *hosm_num(double x, char *buf)
+{
+    int digits;
+    if (!hosm_isfinite(x)) {
+        snprintf(buf, HOSM_NUM_SIZE, "%s", x != x ? "nan" : x > 0.0 ? "inf" : "-inf");
+        return buf;
+    }
+    for (digits = 1; digits < 17; digits++) {
+        snprintf(buf, HOSM_NUM_SIZE, "%.*g", digits, x);
+        if (strtod(buf, NULL) == x) return buf;
+    }
+    snprintf(buf, HOSM_NUM_SIZE, "%.17g", x);
+    return buf;
+}
 
 #endif

@@ -38,7 +38,7 @@ import zipfile
 from pathlib import Path
 from typing import NamedTuple
 
-from hosm_core import interface
+from hosm_core.interface import check_flags, expected
 
 from .. import models
 from . import native_tables
@@ -48,8 +48,8 @@ from .common import (model_names, FMU_SRC, BuildError, Digest, fmu_dir, folder_e
 
 SHARED = FMU_SRC / "native"
 #: the plumbing both FMI versions compile (beside the version's API file)
-SHARED_FILES = ("hosm_model.h", "hosm_pymath.c", "hosm_powers.c", "hosm_differentiator.c",
-                "hosm_cosim.c")
+SHARED_FILES = ("hosm_model.h", "hosm_pymath.c", "hosm_powers.c", "hosm_zoh.c", "hosm_noise.c",
+                "hosm_differentiator.c", "hosm_cosim.c")
 GENERATOR = "hosm.builder.native"
 #: the modelDescription's generationTool: a tool name (the cross-check tree's tool folder),
 #: kept as the FMUs have always declared it
@@ -110,8 +110,7 @@ def output_starts(model):
     model : str
         A model name.
     """
-    from hosm_core.components import COMPONENTS
-    return {k: float(v) for k, v in COMPONENTS[model]().outputs().items()}
+    return {k: float(v) for k, v in models.component(model)().outputs().items()}
 
 
 def _c_double(x):
@@ -137,7 +136,7 @@ def rows(model):
     """
     starts = output_starts(model)
     return [(v, float(starts[v.name] if v.causality == "output" else v.start))
-            for v in interface.variables(model)]
+            for v in models.variables(model)]
 
 
 def variables_h(model, guid):
@@ -167,8 +166,33 @@ def variables_h(model, guid):
     for v, start in table:
         lines.append(f"    {{{_c_string(v.name)}, {caus[v.causality]}, {kind[v.type]}, "
                      f"{var[v.variability]}, {_c_double(start)}}},  /* {start!r} */")
-    lines += ["};", "", "#endif", ""]
+    lines += ["};", ""] + _checks_table(table) + ["", "#endif", ""]
     return "\n".join(lines)
+
+
+def _checks_table(table):
+    """The C check table: one row per parameter, then per input, that has a rule (its
+    :func:`hosm_core.interface.check_flags`, an Integer's bounds, and the rule in the words
+    of :func:`hosm_core.interface.expected`), closed by an empty row (C has no empty
+    array)."""
+    rows = {c: [(i, v) for i, (v, _) in enumerate(table) if v.causality == c and check_flags(v)]
+            for c in ("parameter", "input")}
+    names = {1: "HOSM_FINITE", 2: "HOSM_POSITIVE", 4: "HOSM_NONNEGATIVE", 8: "HOSM_NONZERO",
+             16: "HOSM_MIN", 32: "HOSM_MAX"}
+    lines = ["/* the single-variable checks of interface.csv (check, min, max), run by the",
+             "   plumbing: the parameters' before model_setup and model_tune, the inputs' before",
+             "   each model_step */",
+             f"#define HOSM_N_PARAMETER_CHECKS {len(rows['parameter'])}",
+             f"#define HOSM_N_CHECKS {len(rows['parameter']) + len(rows['input'])}", "",
+             "static const hosm_check HOSM_CHECKS[HOSM_N_CHECKS + 1] = {"]
+    for i, v in rows["parameter"] + rows["input"]:
+        bits = check_flags(v)
+        flags = " | ".join(name for bit, name in names.items() if bits & bit)
+        lo = repr(float(v.min)) if v.type == "Integer" and v.min is not None else "0.0"
+        hi = repr(float(v.max)) if v.type == "Integer" and v.max is not None else "0.0"
+        lines.append(f"    {{VR_{v.name}, {flags}, {lo}, {hi}, {_c_string(expected(v))}}},")
+    lines += ["    {0, 0, 0.0, 0.0, NULL}", "};"]
+    return lines
 
 
 def all_c(model, fmi=2):
@@ -190,6 +214,8 @@ def all_c(model, fmi=2):
         '#include "variables.h"',
         '#include "hosm_pymath.c"',
         '#include "hosm_powers.c"',
+        '#include "hosm_zoh.c"',
+        '#include "hosm_noise.c"',
         '#include "hosm_differentiator.c"',
         '#include "model.c"',
         f'#include "{v.api}"', ""])
@@ -234,6 +260,7 @@ def guid(model, fmi=2):
     d.add("interface.csv", m.table.read_bytes())
     d.add("description", description(model))
     d.add("output starts", repr(sorted(output_starts(model).items())))
+    d.add("checks", "\n".join(_checks_table(rows(model))))  # the rules' words: hosm_core
     for rel, src in _inputs(model, fmi):
         d.add(rel, src.read_bytes())
     d.add(native_tables.FILE, native_tables.laws_h())

@@ -3,7 +3,7 @@
 Theorem 2 of [L01]: with sampling step tau, the laws (3) and (4) keep, after a finite time,
 |sigma^(j)| < a_j tau^(r-j), j = 0..r-1. :func:`accuracy_table` measures this on the chain
 x^(r) = u + a cos(w t) (exact under zero-order hold) closed through the same components that
-the FMUs wrap (:mod:`hosm_core.components`, derivatives measured exactly,
+the FMUs wrap (the models' components, derivatives measured exactly,
 ``derivative_source = 1``) and the in-process loop :func:`hosm_core.closed_loop.simulate`, and
 fits the log-log slope of sup |sigma^(j)| over a late window against tau. The test of the
 acceptance criterion (slope within 0.5 of r - j) and ``python -m hosm.studies.accuracy`` both
@@ -25,10 +25,14 @@ import numpy as np
 
 from hosm_core import laws
 from hosm_core.closed_loop import simulate
-from hosm_core.components import MEASURED, ChainCore, ControllerCore
 from hosm_core.errors import ParameterError
 from hosm_core.metrics import loglog_slope, sup_abs
 from hosm_core.validation import as_positive
+
+from hosm import models
+
+HosmController = models.component("HosmController")
+IntegratorChain = models.component("IntegratorChain")
 
 DEFAULT_DISTURBANCE = (1.0, 1.0)  # d(t) = cos t
 
@@ -37,8 +41,9 @@ def run_chain(r, law, tau, alpha, x0, disturbance=DEFAULT_DISTURBANCE, horizon=1
               discrete=False, beta=None, p=None, time_scale=1.0):
     """Simulate the chain x^(r) = u + a cos(w t) under the r-sliding controller.
 
-    Controller and chain are the FMUs' components (``ControllerCore`` with exact measured
-    derivatives, ``ChainCore``), stepped Gauss-Seidel (controller first: no extra delay).
+    Controller and chain are the FMUs' components (``HosmController`` with exact measured
+    derivatives, ``IntegratorChain``), stepped Gauss-Seidel (controller first: no extra
+    delay).
 
     Returns
     -------
@@ -51,11 +56,12 @@ def run_chain(r, law, tau, alpha, x0, disturbance=DEFAULT_DISTURBANCE, horizon=1
         raise ParameterError(f"x0 = {tuple(x0)}: expected {r} initial values x, ..., x^({r - 1})")
     beta = laws.check_beta(beta, r, law)
     a, w = disturbance
-    ctrl = ControllerCore(r=r, law=law, alpha=alpha, p=p or 0.0, lambda_time=time_scale,
-                          discrete_delta=bool(discrete), derivative_source=MEASURED,
+    ctrl = HosmController(r=r, law=law, alpha=alpha, p=p or 0.0, lambda_time=time_scale,
+                          discrete_delta=bool(discrete),
+                          derivative_source=HosmController.MEASURED,
                           **{f"beta_{j}": b for j, b in enumerate(beta, start=1)})
-    plant = ChainCore(n=r, disturbance_amplitude=a, disturbance_frequency=w,
-                      **{f"x0_{j}": float(v) for j, v in enumerate(x0)})
+    plant = IntegratorChain(n=r, disturbance_amplitude=a, disturbance_frequency=w,
+                            **{f"x0_{j}": float(v) for j, v in enumerate(x0)})
     names = ["sigma"] + [f"sigma_d{j}" for j in range(1, r)]
     connections = [("plant", v, "ctrl", v) for v in names] + [("ctrl", "u", "plant", "u")]
     out = simulate({"ctrl": ctrl, "plant": plant}, connections, tau, horizon,

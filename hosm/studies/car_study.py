@@ -22,7 +22,7 @@ a draw from a chaotic chattering process (sensitive to 1e-6 m in y(0)), so the 3
 hold for this realization with the spread the ensemble tables show.
 
 Figures are ratios ours / paper of ``sup |sigma^(j)|`` over a window, sigma^(j) computed
-from the car's state (the ``sigma_d*`` outputs of :class:`hosm_core.components.CarCore`).
+from the car's state (the ``sigma_d*`` outputs of the KinematicCar component).
 
 References
 ----------
@@ -37,11 +37,15 @@ import time
 
 import numpy as np
 
+from hosm import models
 from hosm.scenario import load as load_scenario
 from hosm_core import metrics
 from hosm_core.closed_loop import simulate
-from hosm_core.components import CarCore, ControllerCore
 from hosm_core.controller import SlidingController
+
+#: the models' components (fmu_src/<Model>/model.py)
+HosmController = models.component("HosmController")
+KinematicCar = models.component("KinematicCar")
 
 #: The paper's reported accuracies, sup |sigma^(j)| [L01], read from the scenario files
 #: (the one place they live).
@@ -84,7 +88,7 @@ def car3_controller(derivatives="cascade", gains=PAPER_GAINS, lipschitz=1.0, dis
         (l1, m1), (l2, m2) = gains
         p.update(differentiator=0, cascade_lambda_1=l1, cascade_mu_1=m1,
                  cascade_lambda_2=l2, cascade_mu_2=m2)
-    core = ControllerCore(**p)
+    core = HosmController(**p)
     if init is not None:
         core.differentiator.set_state(list(init) + [1.0])
     return core
@@ -116,14 +120,14 @@ def car4_controller(hold="mean"):
     ``hold``: "mean" (the core: the mean of the integrated u over the step), "start" or "end"
     (u at the start or the end of the step; local emulations, not core options).
     """
-    core = ControllerCore(r=4, alpha=40.0, discrete_delta=True, derivative_source=1,
+    core = HosmController(r=4, alpha=40.0, discrete_delta=True, derivative_source=1,
                           control_integrators=1)
     if HOLDS[hold] is not None:
         core.controller = HOLDS[hold](4, 40.0, discrete=True, control_integrators=1)
     return core
 
 
-class _FastDifferentiator(ControllerCore):
+class _FastDifferentiator(HosmController):
     """The differentiator sampled every ``tau``, the law every ``m`` samples (multirate).
 
     Not an FMU option: it emulates a differentiator with a smaller effective step tau / m
@@ -158,7 +162,7 @@ def run(case, tau, stop, controller=None, ordering="gauss-seidel", solver=0, sub
     estimates made at t_{k-1}).
     """
     ctrl = controller or (car3_controller() if case == "car3" else car4_controller())
-    plant = CarCore(solver=solver, substeps=substeps, y0=y0)
+    plant = KinematicCar(solver=solver, substeps=substeps, y0=y0)
     links = list(CAR3_LINKS)
     if ctrl.derivative_source == 1:
         links += MEASURED_LINKS

@@ -10,7 +10,7 @@ Taylor scheme (1) and the implicit scheme (2) of
    sign changes of the increments of the top estimate (switching);
 4. the cost per update (us, this machine, this Python);
 5. car3 and chain4 in closed loop, in process (:func:`hosm_core.closed_loop.simulate` with the
-   components of :mod:`hosm_core.components`), fed by the differentiator (output feedback).
+   models' components, :func:`hosm.models.component`), fed by the differentiator (output feedback).
 
 Every figure states its settings in the printed headings. The tests of
 ``tests/test_implicit_differentiator.py`` assert figures computed by the functions here.

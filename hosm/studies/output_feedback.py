@@ -156,7 +156,7 @@ def format_variants(name, table):
 class ExactDerivatives:
     """The controller of a scenario with the derivatives ``exact`` (indices j >= 1) read from
     the plant's ``sigma_d<j>`` and the others from its own differentiator (a diagnostic: in
-    process only; the law and the differentiator are those of the ControllerCore)."""
+    process only; the law and the differentiator are those of the HosmController component)."""
 
     def __init__(self, core, exact):
         self.core, self.exact = core, tuple(exact)

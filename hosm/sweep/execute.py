@@ -52,9 +52,8 @@ def run_point(job):
     job : dict
         The point: scenario text, overrides, build folder, backend, threshold.
     """
-    from hosm_core import components
     from hosm_core.closed_loop import step_count
-    from .. import scenario as sc
+    from .. import models, scenario as sc
     try:
         base = sc.loads(job["scenario_text"], job["scenario_file"],
                         base_dir=job.get("scenario_dir"))
@@ -68,7 +67,7 @@ def run_point(job):
             return _row(job, "failed", f"FMU {missing[0]} is missing on {socket.gethostname()}: "
                                        "build the FMUs there first (hosm build --build-dir ...)")
         ctrl = [i for i, m in s.models.items() if m == CONTROLLER_MODEL]
-        r = (s.parameters[ctrl[0]].get("r", components.COMPONENTS[CONTROLLER_MODEL]
+        r = (s.parameters[ctrl[0]].get("r", models.component(CONTROLLER_MODEL)
                                        .PARAMETERS["r"]) if ctrl else None)
         t0 = time.perf_counter()
         mon = sc.monitor(s)  # the figures at every step; two rows recorded

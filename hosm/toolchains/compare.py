@@ -570,7 +570,6 @@ def cross_check_reference(model):
     opts : dict
         ``start``, ``stop``, ``step``.
     """
-    from hosm_core.components import COMPONENTS
     if model not in cross_check_models():
         raise ToolchainError(f"model {model!r}: expected one of "
                              f"{', '.join(cross_check_models())}")
@@ -579,7 +578,7 @@ def cross_check_reference(model):
     t = np.arange(n + 1) * case["step"]
     tk, hk = step_times("fmpy", case["step"], n)
     signals = models.get(model).input_signals(t)
-    comp = COMPONENTS[model]()
+    comp = models.component(model)()
     missing = set(comp.INPUTS) - set(signals)
     if missing:
         raise ToolchainError(f"{model}: the cross-check inputs lack {sorted(missing)}")

@@ -4,9 +4,11 @@ so that ``closed_loop.simulate`` runs both with the same loop, and random config
 
 A failure of either side is raised as :class:`Failure` with the one line the FMU logs
 ("<model> '<instance>': <call> failed: <reason>"); for the Python side that line is made the
-way ``fmu_src/hosm_fmu_adapter.py`` makes it, so the two texts can be compared.
+way ``fmu_src/hosm_fmu_adapter.py`` makes it. The two backends agree on :func:`gist` of it:
+which call failed and what the reason names, whatever digits each writes.
 """
 import random
+import re
 import shutil
 from ctypes import byref
 
@@ -18,12 +20,35 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
-from hosm_core import components
+from hosm import models
 from hosm_core.errors import HosmError
 
 
 class Failure(Exception):
     """A component failed; ``str()`` is the FMU's logged line."""
+
+    @property
+    def gist(self):
+        """:func:`gist` of the line."""
+        return gist(str(self))
+
+
+def gist(line):
+    """(call, subject) of a logged failure line "<model> '<instance>': <call> failed:
+    <reason>": the call without its time and FMI version ("fmi3DoStep at t = 0.5" ->
+    "DoStep") and what the reason names first, the text before its first " = ", ": " or " ("
+    ("alpha = nan: expected ..." -> "alpha", "OverflowError: ..." -> "OverflowError").
+
+    Parameters
+    ----------
+    line : str
+        A logged line, or None (no failure).
+    """
+    if line is None:
+        return None
+    head, _, reason = line.partition(" failed: ")
+    call = head.split("': ", 1)[-1].split(" at t = ")[0]
+    return re.sub(r"^fmi[23]", "", call), re.split(r" = |: | \(", reason, maxsplit=1)[0]
 
 
 def _python_reason(exc):
@@ -37,7 +62,7 @@ class PyComponent:
 
     def __init__(self, model, params, name="c"):
         self.model, self.name = model, name
-        cls = components.COMPONENTS[model]
+        cls = models.component(model)
         self.OUTPUTS = cls.OUTPUTS
         try:
             self.core = cls(**params)
@@ -317,7 +342,7 @@ def random_linear_config(seed):
             "derivative_source": 1 if measured else 0, "differentiator": rng.randint(0, 1),
             "differentiator_gain": rng.choice([5.0, 20.0, 100.0])}
     try:
-        plant = components.LinearPlantCore(**pp).plant
+        plant = models.component("LinearPlant")(**pp).plant
         ctrl["r"] = plant.r
         if plant.gain < 0.0:
             ctrl["alpha"] = -ctrl["alpha"]  # d sigma^(r)/du < 0: the law's orientation
