@@ -14,12 +14,13 @@ import pytest
 from hosm.studies import filtering as study
 from hosm_core import filtering as flt
 from hosm import models
-HosmController = models.component('HosmController')
-RobustDifferentiator = models.component('RobustDifferentiator')
 from hosm_core.differentiators import DEFAULT_GAINS, RobustExactDifferentiator
 from hosm_core.errors import ParameterError
 from hosm_core.metrics import loglog_slope
 from hosm_core.noise import TelegraphNoise, square_wave
+
+HosmController = models.component("HosmController")
+RobustDifferentiator = models.component("RobustDifferentiator")
 
 RECURSIVE = (1.1, 1.5, 2.0, 3.0, 5.0, 7.0, 10.0, 12.0, 14.0, 17.0, 20.0)
 
@@ -260,7 +261,7 @@ def table():
     return study.noise_table()
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_study_goals_on_the_three_noises(table):
     # measured, [10, 20], every discretization: square n_f = 2: z_1 164-166x, z_2 14.7-14.8x;
     # n_f = 3: 400-419x, 23.4-23.7x; n_f = 1 meets z_1 (34x) but not z_2 (6.3x). Uniform:
@@ -277,7 +278,7 @@ def test_study_goals_on_the_three_noises(table):
             assert not study.goal_met(table, "telegraph", disc, nf, 1)
 
 
-@pytest.mark.integration
+@pytest.mark.slow
 def test_telegraph_goal_is_below_the_linear_floor(table):
     # the best-tuned steady-state Kalman filter, tuned on this realization, reaches only
     # 0.78 (z_1) and 1.13 (z_2); 10x below the standard (1.46, 1.22) would be 0.146, 0.122:

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-import test_fmu_integration as fmi
+from helpers import fmu_run as fmi
 from hosm import builder
 from hosm.studies import filtering as study
 from hosm import models
 RobustDifferentiator = models.component('RobustDifferentiator')
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 MODEL = "RobustDifferentiator"
 TAU = study.TAU

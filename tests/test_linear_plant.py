@@ -18,16 +18,15 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from hosm import scenario as sc
+from hosm import models, scenario as sc
 from hosm.studies import linear_plant as study
 from hosm.toolchains.compare import cross_check_reference
 from hosm_core import linear
-from hosm import models
-LinearPlantModel = models.component('LinearPlant')
 from hosm_core.errors import MeasurementError, ParameterError, SimulationError
 from hosm_core.linear import LinearPlant, expm
 
 MODEL_DIR = Path(__file__).resolve().parent.parent / "fmu_src" / "LinearPlant"
+LinearPlantModel = models.component("LinearPlant")
 PLANT3 = study.PLANT3
 
 #: ||E - E_ref||_1 / ||E_ref||_1 against scipy.linalg.expm: scipy's own error on these

@@ -84,7 +84,7 @@ def _hosm(src, cwd, *args):
     return proc.stdout
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_a_copied_and_renamed_folder_is_a_new_model_in_both_backends(tmp_path):
     src, out, new = tmp_path / "src", tmp_path / "build", "MyFloor"
     _copy_tree_with_a_renamed_model(src, "TrivialFloor", new)
@@ -107,7 +107,7 @@ def _edit(path, old, new):
     path.write_text(text.replace(old, new))
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_a_copied_plant_with_a_changed_equation_builds_and_runs_in_both_backends(tmp_path):
     """LinearPlant copied to MyPlant, and its input entering at half strength, x' = A x +
     B (u/2 + d), written once in model.py and once in model.c: nothing else edited, the

@@ -3,9 +3,10 @@ and its place in the plants (sigma_measured = sigma + n_k; sigma and its derivat
 import pytest
 
 from hosm import models
-KinematicCar = models.component('KinematicCar')
-IntegratorChain = models.component('IntegratorChain')
 from hosm_core.noise import UniformNoise, splitmix64, uniform
+
+KinematicCar = models.component("KinematicCar")
+IntegratorChain = models.component("IntegratorChain")
 
 
 def test_splitmix64_gives_the_published_values():
@@ -58,7 +59,7 @@ def test_plant_adds_the_sequence_to_sigma_measured_only(cls, params):
     assert noisy.outputs()["sigma_measured"] == clean.__class__(**params).outputs()["sigma"] + seq[0]
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_noise_sweep_through_hosm_sweep_equals_the_study(fmu_dir, tmp_path):
     # the command of hosm/studies/noise.py's docstring, at tau = 5e-3 to keep it short: every
     # point through the FMUs equals the in-process study bit for bit, and the accuracy

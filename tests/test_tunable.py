@@ -1,5 +1,5 @@
 """Tunable alpha and L (the HosmController's ``alpha`` and ``differentiator_gain``) in the
-Python core: :meth:`hosm_core.components.HosmController.retune` between two steps.
+Python core: the component's :meth:`HosmController.retune` between two steps.
 
 - a new alpha: the law's magnitude lambda^r alpha changes, nothing else; in open loop a
   retuned core continues bit for bit as one built with the new alpha from the start (the
@@ -21,8 +21,9 @@ import pytest
 from hosm_core import differentiators as diff
 from hosm_core import gains
 from hosm import models
-HosmController = models.component('HosmController')
 from hosm_core.errors import ParameterError
+
+HosmController = models.component("HosmController")
 
 TAU = 1e-3
 

@@ -1,34 +1,30 @@
 """Tunable alpha and L through the FMUs: the pythonfmu FMU (FMI 2.0) and the native FMI 2.0
-and FMI 3.0 FMUs, each set between two steps of an open loop, against hosm_core's
+and FMI 3.0 FMUs, each set between two steps of an open loop, against the Python component's
 :meth:`HosmController.retune` at the same point.
 
 - a new alpha at step 150 and a new L at step 250 (tau = 1e-3 s, sigma = sin 3t + 0.2 cos 7t,
   400 steps, r = 3 nested law, the arbitrary-order differentiator with the Taylor scheme, the
   paper's cascade and the filtering differentiator, n_f = 1): u and the estimates of every
-  FMU equal hosm_core's bit for bit; u
-  takes the values of +-alpha, the old before the set and the new after it; the estimates
+  FMU equal the Python component's bit for bit; u takes the values of +-alpha, the old before the set and the new after it; the estimates
   equal the unchanged run's up to the new L and differ after it;
 - a rejected value (alpha = 0, L = -1, NaN): the native FMUs return Discard with one logged
-  line, the pythonfmu FMU's text but for the call's name, keep the old value and continue as
-  the unchanged run; the pythonfmu FMU fails with the same line (it cannot return Discard:
-  every refused call of pythonfmu 0.7 is fmi2Fatal, after which it is in its error state).
+  line naming the parameter the pythonfmu FMU's line names (the table's rule; each backend
+  writes its own digits), keep the old value and continue as the unchanged run; the
+  pythonfmu FMU fails with its line (it cannot return Discard: every refused call of
+  pythonfmu 0.7 is fmi2Fatal, after which it is in its error state).
 """
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
+from helpers.harness import LOG, Failure, NativeComponent, _callbacks, gist, same_bits
+from hosm import models
 
-from harness import LOG, Failure, NativeComponent, _callbacks, gist, same_bits  # noqa: E402
+HosmController = models.component("HosmController")
 
-from hosm import models  # noqa: E402
-HosmController = models.component('HosmController')
-
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 TAU = 1e-3
 STEPS = 400

@@ -42,7 +42,7 @@ from hosm_core.interface import check_flags, expected
 
 from .. import models
 from . import native_tables
-from . import fmu_docs, model_description, platforms as _platforms
+from . import cache, fmu_docs, model_description, platforms as _platforms
 from .common import (model_names, FMU_SRC, BuildError, Digest, fmu_dir, folder_entries, up_to_date,
                      validate, write_zip)
 
@@ -175,7 +175,7 @@ def _checks_table(table):
     :func:`hosm_core.interface.check_flags`, an Integer's bounds, and the rule in the words
     of :func:`hosm_core.interface.expected`), closed by an empty row (C has no empty
     array)."""
-    rows = {c: [(i, v) for i, (v, _) in enumerate(table) if v.causality == c and check_flags(v)]
+    rows = {c: [v for v, _ in table if v.causality == c and check_flags(v)]
             for c in ("parameter", "input")}
     names = {1: "HOSM_FINITE", 2: "HOSM_POSITIVE", 4: "HOSM_NONNEGATIVE", 8: "HOSM_NONZERO",
              16: "HOSM_MIN", 32: "HOSM_MAX"}
@@ -185,7 +185,7 @@ def _checks_table(table):
              f"#define HOSM_N_PARAMETER_CHECKS {len(rows['parameter'])}",
              f"#define HOSM_N_CHECKS {len(rows['parameter']) + len(rows['input'])}", "",
              "static const hosm_check HOSM_CHECKS[HOSM_N_CHECKS + 1] = {"]
-    for i, v in rows["parameter"] + rows["input"]:
+    for v in rows["parameter"] + rows["input"]:
         bits = check_flags(v)
         flags = " | ".join(name for bit, name in names.items() if bits & bit)
         lo = repr(float(v.min)) if v.type == "Integer" and v.min is not None else "0.0"
@@ -389,7 +389,8 @@ def build(build_dir=None, names=None, force=False, quiet=False, platforms=DEFAUL
     names : iterable of str, optional
         Model names (default: every model with ``model.c``).
     force : bool
-        Rebuild even when up to date.
+        Rebuild even when up to date, and not from the FMU cache
+        (:mod:`hosm.builder.cache`; the new build replaces the cached one).
     quiet : bool
         Print nothing.
     platforms : str or sequence of str
@@ -416,13 +417,18 @@ def build(build_dir=None, names=None, force=False, quiet=False, platforms=DEFAUL
     paths = {}
     for name in names:
         target = dest / f"{name}.fmu"
-        if (not force and up_to_date(target, guid(name, fmi))
+        guid_ = guid(name, fmi)
+        if (not force and up_to_date(target, guid_)
                 and set(wanted) <= platforms_in(target, name, fmi)):
             if not quiet:
                 print(f"{name} ({label}): up to date ({target})")
         else:
-            build_one(name, target, wanted, fmi)
+            key = cache.key(name, guid_, "native", f"fmi{fmi}", *wanted)
+            how = cache.provide(key, guid_, target,
+                                lambda t, name=name: build_one(name, t, wanted, fmi),
+                                force=force)
             if not quiet:
-                print(f"{name} ({label}): built {target} ({', '.join(wanted)})")
+                print(f"{name} ({label}): built {target} ({', '.join(wanted)})"
+                      + (" (a copy from the FMU cache)" if how == "cached" else ""))
         paths[name] = target
     return paths
