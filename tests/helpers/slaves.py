@@ -15,7 +15,7 @@ from pythonfmu import Boolean, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from hosm.builder import common, pythonfmu
-from hosm_core.components import COMPONENTS
+from hosm import models
 
 FMU_SRC = common.FMU_SRC
 _modules = {}
@@ -67,7 +67,7 @@ def set_var(s, name, value):
 
 
 def outputs(s):
-    cls = COMPONENTS[type(s).__name__]
+    cls = models.component(type(s).__name__)
     vrs = [var(s, n).value_reference for n in cls.OUTPUTS]
     return dict(zip(cls.OUTPUTS, s.get_real(vrs)))
 
