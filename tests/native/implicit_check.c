@@ -16,6 +16,7 @@
 
 #include "hosm_pymath.c"
 #include "hosm_powers.c"
+#include "hosm_zoh.c"
 #include "hosm_implicit.c"
 
 static int read_doubles(char **cursor, double *out, int n)
