@@ -115,8 +115,7 @@ class SlidingController:
         self._unscaled = all(w == 1.0 for w in self._weights)
         # the implicit law's prediction in the scaled coordinates: s^(r) = lambda^-r g_n u
         # (lambda = 1 tested directly: for r = 1 the weights are all 1.0 whatever lambda)
-        self._gain = (self.input_gain if self.time_scale == 1.0
-                      else self.input_gain * self.time_scale ** -self.r)
+        self.retune_input_gain(self.input_gain)
         self._needed = self.needed_derivatives
         # the common case, decided once: the continuous nested law, lambda = 1, no eq. (4),
         # no control integrators (then step() is one call of nested_law)
@@ -140,6 +139,19 @@ class SlidingController:
         alpha = laws.check_alpha(alpha)
         self._magnitude = applied_magnitude(alpha, self.time_scale, self.r)
         self.alpha = alpha
+
+    def retune_input_gain(self, input_gain):
+        """Change g_n between two samples (the implicit law's prediction); checked as in the
+        constructor (:func:`hosm_core.implicit.check_input_gain`) before anything changes.
+
+        Parameters
+        ----------
+        input_gain : float
+            The new g_n: > 0 with the implicit law, >= 0 with the explicit one.
+        """
+        gain = implicit.check_input_gain(input_gain, self.law_discretization)
+        self.input_gain = gain
+        self._gain = gain if self.time_scale == 1.0 else gain * self.time_scale ** -self.r
 
     @property
     def needed_derivatives(self):

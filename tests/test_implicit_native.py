@@ -152,3 +152,10 @@ def test_closed_loops_bit_for_bit(check_exe):
         if got != want:
             bad.append((case, want, line))
     assert not bad, bad[:3]
+
+
+def test_default_reach_table(check_exe):
+    """HOSM_IMPLICIT_REACH (the FMU's default c_i) holds implicit.default_reach's doubles."""
+    out = _run(check_exe, [f"reach {r}" for r in range(1, 9)])
+    for r, line in zip(range(1, 9), out):
+        assert tuple(float.fromhex(f) for f in line.split()) == implicit.default_reach(r)

@@ -28,10 +28,10 @@ import pytest
 from helpers.native_cases import BAD_PARAMETERS, BAD_STEPS
 from helpers.harness import (Failure, NativeComponent, PyComponent, gist, max_rel_diff,  # noqa: E402
                      random_config, random_linear_config, same_bits)
+from helpers.harness import controller_loop as _loop  # noqa: E402
 
 from hosm import models, scenario as sc  # noqa: E402
 from hosm.toolchains import compare  # noqa: E402
-from hosm_core.closed_loop import simulate  # noqa: E402
 
 pytestmark = pytest.mark.fmus
 
@@ -43,23 +43,6 @@ MAX_SCENARIO_STEPS = 5000
 @pytest.fixture(scope="module")
 def native_dir(fmu_dir):
     return fmu_dir / "native"
-
-
-def _loop(make, config):
-    ctrl, plant, pp, connections, tau, steps = config
-    comps = {}
-    try:
-        comps["controller"] = make("HosmController", ctrl)
-        comps["plant"] = make(plant, pp)
-        res = simulate(comps, connections, tau, steps * tau,
-                       record=[("controller", "u"), ("plant", "sigma")])
-        return res, None
-    except Failure as f:
-        return None, str(f)
-    finally:
-        for c in comps.values():
-            if hasattr(c, "close"):
-                c.close()
 
 
 #: config's repr -> the hosm_core loop's (result, error): the FMI 3.0 test compares the first

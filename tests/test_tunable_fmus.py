@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from helpers.harness import LOG, Failure, NativeComponent, _callbacks, gist, same_bits
+from helpers.harness import (LOG, Failure, NativeComponent, TunedCore, _callbacks, gist,
+                             same_bits, tuned_open_loop)
 from hosm import models
 
 HosmController = models.component("HosmController")
@@ -49,33 +50,12 @@ def _sigma(k):
     return math.sin(3.0 * k * TAU) + 0.2 * math.cos(7.0 * k * TAU)
 
 
-class Core:
-    """HosmController behind the harness's component calls; set() is retune()."""
-
-    def __init__(self, params):
-        self.core = HosmController(**params)
-
-    def set(self, values):
-        self.core.retune(**values)
-
-    def do_step(self, t, tau, inputs):
-        return self.core.do_step(t, tau, inputs)
-
-    def close(self):
-        pass
+def Core(params):  # noqa: N802 (the component as the harness drives it)
+    return TunedCore("HosmController", params)
 
 
 def _open_loop(c, changes):
-    rows = []
-    try:
-        for k in range(STEPS):
-            if k in changes:
-                c.set(changes[k])
-            out = c.do_step(k * TAU, TAU, {"sigma": _sigma(k)})
-            rows.append([out["u"], out["sigma_hat_1"], out["sigma_hat_2"]])
-    finally:
-        c.close()
-    return np.array(rows)
+    return tuned_open_loop(c, changes, STEPS, TAU, _sigma, ("u", "sigma_hat_1", "sigma_hat_2"))
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -12,6 +12,7 @@
    py_pow, abs is fabs, math.sqrt is sqrt; the powers of the laws are those of
    hosm_core.powers (hosm_powers.c), planned once in model_setup as laws.nested_powers and
    laws.qc_powers plan them once per (r, p).
+   law_discretization = 1 is hosm_core.implicit (fmu_src/native/hosm_implicit.c).
    Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
 
@@ -33,6 +34,11 @@ typedef struct ModelData {
     /* laws.nested_powers(r, p): b^p, and per i = 1..r-1 x^(1/(r-i+1)), M^(r-i), S^((r-i)/p);
        S^(1/p) of eq. (4); laws.qc_powers(r): x^((r-i)/(r-i+1)) */
     hosm_power pw_p, pw_root[MAX_R], pw_m[MAX_R], pw_s[MAX_R], pw_sp, pw_qc[MAX_R];
+    /* law_discretization = 1 (hosm_implicit.c): g_n, g_n lambda^-r, the output held over the
+       last step (SlidingController._prev_w) and the law's plan */
+    int32_t implicit, spare3;
+    double input_gain, gain_scaled, prev_w;
+    hosm_implicit_law il;
 } ModelData;
 
 enum { NESTED = 0, QUASI_CONTINUOUS = 1 };
@@ -209,6 +215,26 @@ static void cascade_gains(hosm_err *e, ModelData *m, const double *v, double gai
 
 /* HosmController.setup; the table's checks have passed (r 1..8, alpha finite nonzero,
    ...): what is left are the rules that relate parameters, in the order Python meets them */
+/* implicit.check_input_gain: g_n finite (the table's check), > 0 for the implicit law */
+static int check_input_gain(hosm_err *e, int implicit, double gain)
+{
+    char b[HOSM_NUM_SIZE];
+    if (implicit && !(gain > 0.0)) {
+        hosm_fail(e, "input_gain = %s: the implicit law (law_discretization = 1) needs the "
+                  "nominal gain g_n > 0", hosm_num(gain, b));
+        return 0;
+    }
+    return 1;
+}
+
+/* SlidingController.retune_input_gain: g_n and its scaled g_n lambda^-r */
+static void set_input_gain(hosm_err *e, ModelData *m, double gain)
+{
+    m->input_gain = gain;
+    m->gain_scaled = m->time_scale == 1.0 ? gain
+                                          : gain * py_pow(e, m->time_scale, (double)(-m->r));
+}
+
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
     int r = (int)v[VR_r], law = (int)v[VR_law], j, needed, disc;
@@ -239,8 +265,13 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
         hosm_fail(e, "control_integrators = %d: expected an integer in 0..%d", m->k, r - 1);
         return;
     }
+    m->implicit = (int)v[VR_law_discretization];
+    if (!check_input_gain(e, m->implicit, v[VR_input_gain])) return;
     m->magnitude = py_pow(e, lambda, (double)r) * m->alpha;
     for (j = 0; j < r; j++) m->weights[j] = py_pow(e, lambda, (double)(-j));
+    if (e->failed) return;
+    set_input_gain(e, m, v[VR_input_gain]);
+    hosm_implicit_setup(&m->il, r, m->p, m->beta, HOSM_IMPLICIT_REACH[r]);
     if (e->failed) return;
     /* the rest of HosmController.setup */
     m->source = (int)v[VR_derivative_source];
@@ -280,6 +311,7 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     if (e->failed) return;
     /* reset */
     m->prev_top = NAN;
+    m->prev_w = 0.0;
     m->initialised = 0;
     reset_outputs(v);
 }
@@ -321,7 +353,11 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
     enabled = t + 1e-9 * tau >= m->t_enable;
     /* SlidingController.step: the estimates are trusted (not checked), as in hosm_core */
     for (j = 0; j < needed; j++) ds[j] = d[j] * m->weights[j];
-    if (m->discrete) {
+    if (m->implicit) {
+        w = hosm_implicit_output(e, &m->il, m->law, m->discrete, ds, m->time_scale * tau,
+                                 m->magnitude, m->gain_scaled, 1.0, &m->prev_top, m->prev_w,
+                                 &phi);
+    } else if (m->discrete) {
         double prev = m->prev_top;
         if (prev != prev) prev = ds[needed - 1];
         phi = nested_discrete_phi(e, m, ds, prev, m->time_scale * tau);
@@ -337,6 +373,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
         w = n > 0.0 ? -m->magnitude * phi / n : 0.0;
     }
     if (!enabled) w = 0.0;
+    m->prev_w = w; /* the output held over the step (the implicit eq. (4) reads it) */
     if (m->k) {
         u = hosm_chain_mean(e, m->integ, m->k, w, tau);
         hosm_chain_step(e, m->integ, m->k, w, tau);
@@ -355,6 +392,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
 static void model_tune(ModelData *m, const double *v, hosm_err *e)
 {
     double alpha = v[VR_alpha], gain = v[VR_differentiator_gain];
+    if (!check_input_gain(e, m->implicit, v[VR_input_gain])) return;
     if (gain == m->gain) {
         /* L as it was: the gains stand */
     } else if (m->kind == CASCADE) {
@@ -368,6 +406,7 @@ static void model_tune(ModelData *m, const double *v, hosm_err *e)
     m->gain = gain;
     m->alpha = alpha;
     m->magnitude = py_pow(e, m->time_scale, (double)m->r) * alpha;
+    set_input_gain(e, m, v[VR_input_gain]);
 }
 
 static int same_power(const hosm_power *a, const hosm_power *b)
@@ -403,6 +442,7 @@ static int model_check(const ModelData *m)
     if (m->kind != NONE && m->order < 1) return 0;
     if ((m->discrete != 0 && m->discrete != 1) || (m->initialised != 0 && m->initialised != 1))
         return 0;
+    if ((m->implicit != 0 && m->implicit != 1) || m->il.r != m->r) return 0;
     if (m->kind == ARBITRARY && (!hosm_red_valid(&m->red) || m->red.n != m->order)) return 0;
     if (m->kind == FILTERING && (!hosm_rfd_valid(&m->rfd) || m->rfd.nd != m->order ||
                                  m->rfd.nf != m->filtering))

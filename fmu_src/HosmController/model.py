@@ -12,7 +12,7 @@ References
 .. [L01] A. Levant, IEEE TAC 46(9):1447-1451, 2001: eqs. (3), (4), (5), Section II.
 """
 from hosm_core import differentiators as diff
-from hosm_core import filtering, laws
+from hosm_core import filtering, implicit, laws
 from hosm_core.component import Component, measurement
 from hosm_core.controller import SlidingController
 from hosm_core.errors import ParameterError
@@ -67,7 +67,8 @@ class HosmController(Component, table=table_beside(__file__)):
         beta = [p[f"beta_{j}"] or defaults[j - 1] for j in range(1, r)]
         self.controller = SlidingController(
             r, p["alpha"], law=law, beta=beta, p=p["p"] or None, time_scale=p["lambda_time"],
-            discrete=p["discrete_delta"], control_integrators=p["control_integrators"])
+            discrete=p["discrete_delta"], control_integrators=p["control_integrators"],
+            law_discretization=p["law_discretization"], input_gain=p["input_gain"])
         self.derivative_source = p["derivative_source"]
         self.t_enable = p["t_enable"]
         self.used = self.controller.needed_derivatives  # sigma .. sigma^(used-1)
@@ -100,8 +101,9 @@ class HosmController(Component, table=table_beside(__file__)):
         self._measured_sigma = isinstance(self.differentiator, diff.RobustExactDifferentiator)
 
     def tune(self, values):
-        """New ``alpha`` and/or ``differentiator_gain`` between two steps; the state (the
-        differentiator's z, the held sample of eq. (4), the control integrators) is kept.
+        """New ``alpha``, ``differentiator_gain`` and/or ``input_gain`` between two steps; the
+        state (the differentiator's z, the held sample of eq. (4), the control integrators,
+        the implicit law's previous output) is kept.
 
         What follows from them is recomputed as in :meth:`setup`: the magnitude
         ``lambda^r alpha`` of eq. (3) (:meth:`SlidingController.retune`), the gains ``k_i``
@@ -116,6 +118,8 @@ class HosmController(Component, table=table_beside(__file__)):
         values : dict
             ``alpha`` and/or ``differentiator_gain``, checked against the table.
         """
+        if "input_gain" in values:  # checked first: a refusal changes nothing
+            implicit.check_input_gain(values["input_gain"], self.controller.law_discretization)
         gain = values.get("differentiator_gain", self.differentiator_gain)
         d = self.differentiator
         if gain != self.differentiator_gain and d is not None:
@@ -126,6 +130,8 @@ class HosmController(Component, table=table_beside(__file__)):
         self.differentiator_gain = gain
         if "alpha" in values:
             self.controller.retune(values["alpha"])
+        if "input_gain" in values:
+            self.controller.retune_input_gain(values["input_gain"])
 
     def step(self, t, tau, inputs):
         """Read the sample at ``t`` and publish the control held over [t, t + tau).

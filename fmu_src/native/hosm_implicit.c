@@ -26,6 +26,24 @@ typedef struct {
         pw_s[HOSM_IMPLICIT_MAX_R], pw_qc[HOSM_IMPLICIT_MAX_R];
 } hosm_implicit_law;
 
+/* implicit.default_reach(r), r = 0..8 (the doubles nearest the exact ratios of
+   implicit.reach_factors; tests/test_implicit_native.py holds them equal) */
+static const double HOSM_IMPLICIT_REACH[HOSM_IMPLICIT_MAX_R + 1][HOSM_IMPLICIT_MAX_R - 1] = {
+    {0.0},
+    {0.0},
+    {0x1.5555555555555p-1},
+    {0x1.5555555555555p-2, 0x1.4924924924925p+0},
+    {0x1.c71c71c71c71cp-3, 0x1.4d1bc25031597p-1, 0x1.d82d82d82d82ep+0},
+    {0x1.5555555555555p-3, 0x1.bed61bed61bedp-2, 0x1.e58469ee5846ap-1,
+     0x1.2b5ad6b5ad6b6p+1},
+    {0x1.1111111111111p-3, 0x1.5059b184abe99p-2, 0x1.4828b87094829p-1,
+     0x1.39763f7337947p+0, 0x1.62acd578022adp+1},
+    {0x1.c71c71c71c71cp-4, 0x1.0dbc90dbc90dcp-2, 0x1.f043c8524ead1p-2,
+     0x1.ab824623c6ffbp-1, 0x1.7a8b94ff40b5cp+0, 0x1.92d8e4fd2d8e5p+1},
+    {0x1.8618618618618p-4, 0x1.c25875f298cbcp-3, 0x1.8f26a94602170p-2,
+     0x1.44eccc20c7a41p-1, 0x1.049ce81bc47b7p+0, 0x1.b62ab5a432211p+0,
+     0x1.bcdd2b30105e6p+1}};
+
 /* implicit.max_evaluations */
 static int hosm_implicit_budget(int r)
 {

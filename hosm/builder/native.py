@@ -49,7 +49,7 @@ from .common import (model_names, FMU_SRC, BuildError, Digest, fmu_dir, folder_e
 SHARED = FMU_SRC / "native"
 #: the plumbing both FMI versions compile (beside the version's API file)
 SHARED_FILES = ("hosm_model.h", "hosm_pymath.c", "hosm_powers.c", "hosm_zoh.c", "hosm_noise.c",
-                "hosm_differentiator.c", "hosm_cosim.c")
+                "hosm_differentiator.c", "hosm_implicit.c", "hosm_cosim.c")
 GENERATOR = "hosm.builder.native"
 #: the modelDescription's generationTool: a tool name (the cross-check tree's tool folder),
 #: kept as the FMUs have always declared it
@@ -217,6 +217,7 @@ def all_c(model, fmi=2):
         '#include "hosm_zoh.c"',
         '#include "hosm_noise.c"',
         '#include "hosm_differentiator.c"',
+        '#include "hosm_implicit.c"',
         '#include "model.c"',
         f'#include "{v.api}"', ""])
 

@@ -21,6 +21,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 from hosm import models
+from hosm_core.closed_loop import simulate
 from hosm_core.errors import HosmError
 
 
@@ -355,3 +356,55 @@ def random_linear_config(seed):
     tau = rng.choice([1e-3, 2e-3, 5e-3, 1e-2])
     steps = rng.choice([200, 400, 600])
     return ctrl, "LinearPlant", pp, connections, tau, steps
+
+
+def controller_loop(make, config):
+    """One closed loop of :func:`random_config`'s shape, the components made by
+    ``make(model, params)`` (:class:`PyComponent` or a :class:`NativeComponent` factory):
+    ``(record of controller.u and plant.sigma, None)`` or ``(None, the failure's line)``."""
+    ctrl, plant, pp, connections, tau, steps = config
+    comps = {}
+    try:
+        comps["controller"] = make("HosmController", ctrl)
+        comps["plant"] = make(plant, pp)
+        res = simulate(comps, connections, tau, steps * tau,
+                       record=[("controller", "u"), ("plant", "sigma")])
+        return res, None
+    except Failure as f:
+        return None, str(f)
+    finally:
+        for c in comps.values():
+            if hasattr(c, "close"):
+                c.close()
+
+
+class TunedCore:
+    """A hosm_core component behind the harness's component calls; ``set()`` is its
+    ``retune()`` (the FMU's setReal between two steps)."""
+
+    def __init__(self, model, params):
+        self.core = models.component(model)(**params)
+
+    def set(self, values):
+        self.core.retune(**values)
+
+    def do_step(self, t, tau, inputs):
+        return self.core.do_step(t, tau, inputs)
+
+    def close(self):
+        pass
+
+
+def tuned_open_loop(c, changes, steps, tau, signal, outputs):
+    """``steps`` steps of ``c`` fed ``{"sigma": signal(k)}``, ``changes[k]`` set before step
+    k: the array of ``outputs`` per step (``c`` closed at the end)."""
+    rows = []
+    try:
+        for k in range(steps):
+            if k in changes:
+                c.set(changes[k])
+            out = c.do_step(k * tau, tau, {"sigma": signal(k)})
+            rows.append([out[name] for name in outputs])
+    finally:
+        c.close()
+    return np.array(rows)

@@ -35,6 +35,10 @@ BAD_PARAMETERS = [
     ("HosmController", {"lambda_time": 1e200}),            # lambda ** r overflows
     ("HosmController", {"lambda_time": 1e-200}),           # lambda ** -j overflows
     ("HosmController", {"alpha": 1e-320}),                 # subnormal, allowed
+    ("HosmController", {"law_discretization": 1}),         # the implicit law without g_n
+    ("HosmController", {"law_discretization": 2}),
+    ("HosmController", {"input_gain": -1.0}),
+    ("HosmController", {"law_discretization": 1, "input_gain": NAN}),
     ("KinematicCar", {"v": NAN}), ("KinematicCar", {"l": 0.0}), ("KinematicCar", {"l": -1.0}),
     ("KinematicCar", {"path_amplitude": INF}), ("KinematicCar", {"path_wavenumber": NAN}),
     ("KinematicCar", {"path_offset": -INF}), ("KinematicCar", {"x0": NAN}),

@@ -5,6 +5,8 @@
        nested R P ALPHA TAU GAIN RELAX beta_1..beta_{R-1} reach_1..reach_{R-1} d_0..d_{R-1}
        qc     R P ALPHA TAU GAIN RELAX beta.. reach.. d..
    and prints "u phi evaluations" (qc: "u phi"), with %a, or "ERROR <message>";
+       reach R
+   prints the default reach factors of the C table for r = R;
        repeat N nested|qc ...
    computes that case N times and prints it once (benchmarks/implicit_instructions.py);
        loop R LAW DISCRETE K LAMBDA ALPHA GAIN RELAX P TAU STEPS beta.. reach.. x_0..x_{R-K-1}
@@ -125,6 +127,14 @@ int main(void)
         if (sscanf(line, "%15s%n", op, &used) != 1) continue;
         if (!strcmp(op, "nested") || !strcmp(op, "qc")) {
             law_case(op, line + used, 1);
+        } else if (!strcmp(op, "reach")) { /* reach R: HOSM_IMPLICIT_REACH[R] */
+            int r, j;
+            if (sscanf(line + used, "%d", &r) != 1 || r < 1 || r > HOSM_IMPLICIT_MAX_R) {
+                printf("BAD %s", line);
+                continue;
+            }
+            for (j = 0; j < r - 1; j++) printf("%s%a", j ? " " : "", HOSM_IMPLICIT_REACH[r][j]);
+            printf("\n");
         } else if (!strcmp(op, "repeat")) { /* repeat N nested|qc ...: the case N times */
             long n;
             int more;
