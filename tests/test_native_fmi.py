@@ -147,7 +147,8 @@ def test_misuse_fails_with_one_logged_line(native_dir):
         "enter init twice": lambda f: f.enterInitializationMode(),
     }
     expected = {
-        "setReal on an output": "fmi2SetReal failed: u (value reference 43) is an output",
+        "setReal on an output": f"fmi2SetReal failed: u (value reference {vr['u']}) is an "
+                                "output",
         "zero step": "communicationStepSize = 0: expected a finite number > 0",
         "time goes back": "currentCommunicationPoint = -5: expected 0.001",
         "fixed parameter changed": "r = 4: expected no change after fmi2ExitInitializationMode",

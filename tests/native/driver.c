@@ -450,7 +450,12 @@ static void tunables(void)
             EXPECT_OK(api_reset(c));
             CHECK(tuned_run(c, vr, 3.0 * HOSM_VARS[i].start + 0.5, 20, 60, tuned) == API_OK,
                   "a new tunable value");
-            CHECK(memcmp(base, tuned, n * sizeof(double)) != 0, "a tunable value has effect");
+            /* HosmController's input_gain is read by the implicit law only
+               (law_discretization = 1): at the defaults (the explicit law) it has no effect by
+               design (tests/test_implicit_fmu.py tunes it with the implicit law) */
+            if (strcmp(HOSM_VARS[i].name, "input_gain") != 0)
+                CHECK(memcmp(base, tuned, n * sizeof(double)) != 0,
+                      "a tunable value has effect");
             for (j = 0; j < (int)(sizeof odd / sizeof odd[0]); j++) {
                 status_t s;
                 double now;
