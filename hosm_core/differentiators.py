@@ -5,8 +5,10 @@ Two objects, each a thin stateful wrapper around a pure step function:
 * :class:`RobustExactDifferentiator` -- the arbitrary-order differentiator of order ``n``
   (1..7) in its non-recursive form (Levant 2003), discretized by explicit Euler or by the
   Taylor-corrected scheme of Livne & Levant (2014) (step function :func:`nonrecursive_step`),
-  or by implicit Euler with bias-free outputs (step function :func:`implicit_step`, outputs
-  :func:`implicit_outputs`, root finder :func:`implicit_root`; after Seeber 2024).
+  or by implicit Euler with bias-free outputs (:mod:`hosm_core.implicit`: step function
+  :func:`~hosm_core.implicit.implicit_step`, outputs :func:`~hosm_core.implicit.implicit_outputs`,
+  root finder :func:`~hosm_core.implicit.implicit_root`; after Seeber 2024); optionally with a
+  known input ``w`` (:mod:`hosm_core.known_input`).
 * :class:`CascadeDifferentiator` -- ``k`` first-order differentiators eq. (5) in cascade, as
   in the paper's kinematic-car example (gains (7, 15) then (15, 50)); step function
   :func:`cascade_step` (one stage: :func:`first_order_step`).
@@ -38,20 +40,38 @@ References
    implementation of sliding mode systems", Systems & Control Letters 59(5):284-293, 2010.
 """
 import math
-from fractions import Fraction
 
 import numpy as np
 
-from .errors import MeasurementError, ParameterError
-from .gains import first_order_gains, implicit_scale, nonrecursive_gains  # noqa: F401
-from .powers import ipow, rpow
-from .validation import (
-    as_choice,
-    as_int,
-    as_positive,
-    finite_measurement,
-    positive_vector,
+from .errors import ParameterError, SimulationError
+from .gains import (  # noqa: F401
+    DEFAULT_GAINS,
+    MAX_ORDER,
+    first_order_gains,
+    implicit_scale,
+    nonrecursive_gains,
 )
+from .implicit import (  # noqa: F401
+    IMPLICIT_MAX_ITER,
+    implicit_output_weights,
+    implicit_outputs,
+    implicit_root,
+    implicit_step,
+)
+from .known_input import (  # noqa: F401
+    KnownInput,
+    SplitStep,
+    _check_input,
+    _check_turn,
+    _finite,
+    _hold_input,
+    _input_degree,
+    known_input_terms,
+    known_input_weights,
+    zoh_weights,
+)
+from .powers import rpow
+from .validation import as_choice, as_int, as_positive, positive_vector
 
 EULER = 0
 """Explicit Euler: ``z_i(k+1) = z_i(k) + tau v_i(k)``."""
@@ -59,33 +79,14 @@ TAYLOR = 1
 """Livne & Levant (2014): Euler plus the Taylor terms ``sum_{j=2}^{n-i} tau^j/j! z_{i+j}(k)``."""
 
 IMPLICIT = 2
-"""Implicit Euler with bias-free outputs (:func:`implicit_step`, :func:`implicit_outputs`)."""
+"""Implicit Euler with bias-free outputs (:func:`~hosm_core.implicit.implicit_step`,
+:func:`~hosm_core.implicit.implicit_outputs`)."""
 
 _DISCRETIZATIONS = (EULER, TAYLOR, IMPLICIT, "euler", "taylor", "implicit")
 _CODES = {EULER: EULER, TAYLOR: TAYLOR, IMPLICIT: IMPLICIT, "euler": EULER, "taylor": TAYLOR,
           "implicit": IMPLICIT}
 _NAMES = {EULER: "EULER", TAYLOR: "TAYLOR", IMPLICIT: "IMPLICIT"}
 
-IMPLICIT_MAX_ITER = 50
-"""Cap on the Newton iterations of :func:`implicit_root`. Measured: at most 9 evaluations of
-``G`` per root over n = 1..7, q from lt_0 (1 + 1e-16) to 1e40 (tests/test_implicit_differentiator.py)."""
-
-MAX_ORDER = 7
-
-DEFAULT_GAINS = {
-    1: (1.1, 1.5),
-    2: (1.1, 2.12, 2.0),
-    3: (1.1, 3.06, 4.16, 3.0),
-    4: (1.1, 4.57, 9.30, 10.03, 5.0),
-    5: (1.1, 6.75, 20.26, 32.24, 23.72, 7.0),
-    6: (1.1, 9.91, 43.65, 101.96, 110.08, 47.69, 10.0),
-    7: (1.1, 14.13, 88.78, 295.74, 455.40, 281.37, 84.14, 12.0),
-}
-"""Non-recursive gains ``(lt_0, ..., lt_n)`` per order ``n`` (Levant 2003 [3]).
-
-``lt_0`` multiplies the last equation (``z_n' = -lt_0 L sign(z_0 - f)``) and ``lt_n`` the
-first, so for ``n = 2`` the ``z_0`` equation uses 2 and the ``z_1`` equation 2.12.
-"""
 
 _INF = math.inf
 
@@ -106,29 +107,29 @@ def _check_sample(f, tau):
     Plain finite floats take the fast path; anything else goes through the helpers of
     :mod:`hosm_core.validation`, which convert it or raise with the parameter's name.
     """
-    if f.__class__ is not float or f - f != 0.0:  # f - f is nan for nan and +-inf
-        try:
-            f = finite_measurement("f", f)
-        except MeasurementError:
-            raise
-        except (TypeError, ValueError):
-            raise MeasurementError(f"f = {f!r}: expected a finite measurement") from None
+    f = _finite("f", f)
     if tau.__class__ is not float or not 0.0 < tau < _INF:
         tau = as_positive("tau", tau)
     return f, tau
 
 
-def nonrecursive_step(z, f, tau, k, c=None):
+def nonrecursive_step(z, f, tau, k, c=None, w=0.0, b=None):
     """One step of the non-recursive arbitrary-order differentiator (pure function).
 
     With ``e = z_0 - f`` (Levant 2003 [3], non-recursive form)::
 
         v_i = -k_i |e|^((n-i)/(n+1)) sign(e) + z_{i+1},   i = 0..n-1
-        v_n = -k_n sign(e)
+        v_n = -k_n sign(e) + w
 
     and ``k_i = lt_{n-i} L^((i+1)/(n+1))``. Explicit Euler sets
     ``z_i(k+1) = z_i(k) + tau v_i(k)``; the Livne-Levant scheme [4] adds
-    ``sum_{j=2}^{n-i} tau^j / j! z_{i+j}(k)``.
+    ``sum_{j=2}^{n-i} tau^j / j! z_{i+j}(k)``. A known input ``w``, the known part of
+    ``f^(n+1)`` held over the step, is integrated exactly (zero-order hold): it adds
+    ``w b_i`` with ``b_i = tau^(n+1-i) / (n+1-i)!`` to each ``z_i``
+    (:func:`~hosm_core.known_input.zoh_weights`), the
+    last operation on each ``z_i``. A known part of a lower derivative ``f^(m)``, ``m <= n``,
+    held over each step, enters as its jump at the step's start: ``w`` is then that jump and
+    ``b = zoh_weights(tau, m, n)`` (``b_i = tau^(m-i) / (m-i)!``, ``i = 0..m``).
 
     Parameters
     ----------
@@ -143,6 +144,11 @@ def nonrecursive_step(z, f, tau, k, c=None):
     c : sequence of float or None
         Taylor coefficients ``c[j] = tau^j / j!`` for ``j = 0..n`` (Livne-Levant), or None
         for explicit Euler.
+    w : float
+        The known input over the step (0: none, and the arithmetic is that of no input).
+    b : sequence of float or None
+        Its weights, :func:`~hosm_core.known_input.zoh_weights`; None:
+        ``zoh_weights(tau, n + 1, n)``.
 
     Returns
     -------
@@ -161,200 +167,20 @@ def nonrecursive_step(z, f, tau, k, c=None):
     r = rpow(abs(e), 1, n + 1)
     new = [0.0] * (n + 1)
     new[n] = z[n] - tau * k[n] * s
-    w = r * s  # |e|^((n-i)/(n+1)) sign(e), starting at i = n-1
+    a = r * s  # |e|^((n-i)/(n+1)) sign(e), starting at i = n-1
     for i in range(n - 1, -1, -1):
-        zi = z[i] + tau * (z[i + 1] - k[i] * w)
+        zi = z[i] + tau * (z[i + 1] - k[i] * a)
         if c is not None:
             for j in range(2, n - i + 1):
                 zi += c[j] * z[i + j]
         new[i] = zi
-        w *= r
+        a *= r
+    if w:
+        if b is None:
+            b = zoh_weights(tau, n + 1, n)
+        for i in range(len(b)):
+            new[i] += w * b[i]
     return new
-
-
-def implicit_root(q, lt, max_iter=IMPLICIT_MAX_ITER):
-    """The root ``rho > 0`` of ``G(rho) = q`` for the implicit step (pure function).
-
-    ``G(rho) = rho^(n+1) + lt_n rho^n + ... + lt_1 rho + lt_0`` has positive coefficients, so
-    it is increasing and convex on ``rho >= 0``; for ``q > lt_0`` the root is unique and
-    positive. Newton's method started at an upper bound of the root then decreases
-    monotonically to it (convexity: every tangent lies below ``G``), and never needs a
-    bracket from below.
-
-    Start: each term alone is at most ``q - lt_0`` at the root, so
-    ``rho <= min(((q - lt_0)/lt_m)^(1/m), (q - lt_0)^(1/(n+1)))``, and that bound is at most
-    ``n + 1`` times the root. Stopping rule: stop when ``G(rho) - q <= 0`` (the iterate is on
-    or, by round-off, just below the root), when a Newton step no longer decreases ``rho``
-    (round-off reached), or after ``max_iter`` steps. Each iteration evaluates ``G`` and
-    ``G'`` by Horner's rule; the arithmetic is plain floats in a fixed order.
-
-    Parameters
-    ----------
-    q : float
-        Right-hand side, ``> lt_0``.
-    lt : sequence of float
-        ``lt_0, ..., lt_n`` (positive).
-    max_iter : int
-        Iteration cap.
-
-    Returns
-    -------
-    float
-        ``rho``, within a few units in the last place of the root.
-    """
-    n = len(lt) - 1
-    c = q - lt[0]
-    rho = rpow(c, 1, n + 1)
-    for m in range(1, n + 1):
-        bound = rpow(c / lt[m], 1, m)
-        if bound < rho:
-            rho = bound
-    for _ in range(max_iter):
-        g = 1.0  # Horner, leading coefficient 1
-        d = 0.0
-        for m in range(n, -1, -1):
-            d = d * rho + g
-            g = g * rho + lt[m]
-        g -= q
-        if g <= 0.0:
-            break
-        nxt = rho - g / d
-        if not nxt < rho:
-            break
-        rho = nxt
-    return rho
-
-
-def implicit_step(z, f, h, lt, lipschitz):
-    """One implicit-Euler step of the non-recursive differentiator (pure function).
-
-    The step from ``t_{k-1}`` to ``t_k = t_{k-1} + h`` evaluates the right-hand side at the
-    new state and the new sample ``f = f(t_k)`` (Acary & Brogliato 2010 [6]; Seeber 2024
-    [5])::
-
-        z_i(k) = z_i(k-1) + h z_{i+1}(k) - h k_i |e|^((n-i)/(n+1)) s,   i = 0..n-1
-        z_n(k) = z_n(k-1) - h k_n s,     s in Sign(e),   e = z_0(k) - f(k)
-
-    with ``k_i = lt_{n-i} L^((i+1)/(n+1))`` as in :func:`nonrecursive_step` and ``Sign`` the
-    set-valued sign (``[-1, 1]`` at 0). Given ``e`` the system is triangular. Substituting
-    it into the ``z_0`` equation leaves one scalar equation: with the prediction error
-    ``P = sum_j h^j z_j(k-1) - f(k)``, ``e = s L h^(n+1) rho^(n+1)`` and
-    ``q = |P| / (L h^(n+1))``,
-
-        s G(rho) = P / (L h^(n+1)),   G(rho) = rho^(n+1) + lt_n rho^n + ... + lt_1 rho + lt_0.
-
-    * ``q <= lt_0``: the solution is ``e = 0`` (``rho = 0``) with ``s = P / (lt_0 L h^(n+1))``
-      inside ``[-1, 1]``: the step lands on the sliding set (dead zone);
-    * otherwise ``s = sign(P)`` and ``rho`` is the unique root of ``G(rho) = q``
-      (:func:`implicit_root`).
-
-    Then, with ``m = n - i``, the corrections are ``h k_i |e|^(m/(n+1)) s = s lt_m L h^(m+1)
-    rho^m``, and the ``z_i`` follow from ``z_n`` down to ``z_0``.
-
-    Parameters
-    ----------
-    z : sequence of float
-        ``z_0(k-1), ..., z_n(k-1)``.
-    f : float
-        The sample ``f(t_k)``.
-    h : float
-        ``t_k - t_{k-1} > 0``.
-    lt : sequence of float
-        ``lt_0, ..., lt_n``, the gains of :data:`DEFAULT_GAINS` (unscaled).
-    lipschitz : float
-        ``L > 0``.
-
-    Returns
-    -------
-    list of float
-        ``z_0(k), ..., z_n(k)``.
-    """
-    n = len(z) - 1
-    p = z[n]
-    for j in range(n - 1, -1, -1):  # Horner: sum_j h^j z_j(k-1)
-        p = p * h + z[j]
-    p -= f
-    scale = lipschitz * ipow(h, n + 1)
-    q = abs(p) / scale
-    if q <= lt[0]:
-        s = p / (lt[0] * scale)
-        rho = 0.0
-    else:
-        s = 1.0 if p > 0.0 else -1.0
-        rho = implicit_root(q, lt)
-    new = [0.0] * (n + 1)
-    w = s * lipschitz * h  # s L h^(m+1) rho^m, m = 0 first
-    new[n] = z[n] - lt[0] * w
-    hr = h * rho
-    for m in range(1, n + 1):
-        w *= hr
-        i = n - m
-        new[i] = z[i] + h * new[i + 1] - lt[m] * w
-    return new
-
-
-def implicit_output_weights(order):
-    """The rational weights ``A_ij`` of the outputs of the implicit scheme.
-
-    ``A_ij = i! c(j, i) / j!`` for ``0 <= i <= j <= n``, zero below the diagonal, with
-    ``c(j, i)`` the unsigned Stirling numbers of the first kind, so that
-    ``B_j(s) = s (s+1) ... (s+j-1) / j! = sum_i A_ij s^i / i!``: ``A_ij`` is the i-th
-    derivative at ``s = 0`` of the Newton backward-difference basis polynomial ``B_j``.
-    Row 1 is ``1/j`` (the classical ``f'(t_k) = h^-1 sum_j nabla^j f(t_k) / j``); the
-    diagonal is 1.
-
-    Parameters
-    ----------
-    order : int
-        ``n``, 1..7.
-
-    Returns
-    -------
-    tuple of tuple of fractions.Fraction
-        ``A[i][j]``, ``(n+1) x (n+1)``, upper triangular.
-    """
-    n = as_int("order", order, 1, MAX_ORDER)
-    stirling = [[1]]  # c(j, i): row j, i = 0..j
-    for j in range(1, n + 1):
-        prev = stirling[-1] + [0]
-        stirling.append([(prev[i - 1] if i else 0) + (j - 1) * prev[i] for i in range(j + 1)])
-    return tuple(
-        tuple(Fraction(math.factorial(i) * stirling[j][i], math.factorial(j)) if j >= i else
-              Fraction(0) for j in range(n + 1))
-        for i in range(n + 1))
-
-
-def implicit_outputs(z, w):
-    """The outputs of the implicit scheme: ``y_i = sum_{j>=i} w[i][j] z_j`` (pure function).
-
-    With ``w[i][j] = A_ij h^(j-i)`` (:func:`implicit_output_weights`). On the sliding set
-    (every step in the dead zone), ``z_j = nabla^j f(t_k) / h^j``: the states are backward
-    differences, biased by about ``j h f^(j+1) / 2``. Newton's backward-difference formula
-    ``f(t_k + s h) = sum_j B_j(s) nabla^j f(t_k)``, differentiated ``i`` times at ``s = 0``,
-    turns them into the derivatives of the polynomial through the last ``n + 1`` samples:
-    exact for polynomials of degree ``<= n``, and ``O(h^(n+1-i))`` otherwise.
-
-    Parameters
-    ----------
-    z : sequence of float
-        ``z_0(k), ..., z_n(k)``.
-    w : sequence of sequence of float
-        ``w[i][j]`` for ``j >= i``.
-
-    Returns
-    -------
-    tuple of float
-        ``y_0(k), ..., y_n(k)``, the estimates of ``f(t_k), ..., f^(n)(t_k)``.
-    """
-    n = len(z) - 1
-    out = [0.0] * (n + 1)
-    for i in range(n + 1):
-        row = w[i]
-        acc = z[n] * row[n]
-        for j in range(n - 1, i - 1, -1):
-            acc += row[j] * z[j]
-        out[i] = acc
-    return tuple(out)
 
 
 def first_order_step(z, z1, x, tau, lam, mu):
@@ -453,38 +279,52 @@ def _state_vector(state, length, what):
     return arr.tolist()
 
 
-class RobustExactDifferentiator:
+class RobustExactDifferentiator(SplitStep):
     """Arbitrary-order robust exact differentiator of order n (1..7), non-recursive form.
 
     Dynamics (Levant 2003 [3]), with ``e = z_0 - f`` and ``L`` a Lipschitz constant of
     ``f^(n)``::
 
         z_i' = -lt_{n-i} L^((i+1)/(n+1)) |e|^((n-i)/(n+1)) sign(e) + z_{i+1},  i = 0..n-1
-        z_n' = -lt_0 L sign(e)
+        z_n' = -lt_0 L sign(e) + w
 
     ``z_i`` estimates ``f^(i)``. Without noise the estimates are exact after a finite time in
     continuous time; with sampling step ``tau`` the Taylor scheme [4] gives
     ``|z_i - f^(i)| <= nu_i L tau^(n+1-i)`` and with noise ``|f - f_0| <= eps``
     ``|z_i - f_0^(i)| <= mu_i L^(i/(n+1)) eps^((n+1-i)/(n+1))``.
 
+    **A known input** (``input_degree = m``): ``w``, the known part of ``f^(m)``, held over each
+    step (for ``m = n + 1``, the default of a controller's differentiator of order ``r - 1``,
+    it is the ``w`` of the last equation above; for ``m <= n`` it enters ``z_m`` as a jump at
+    each step's start). Then ``L`` needs to bound only the unknown part of ``f^(n+1)``
+    (docs/design/known-input.md). Each scheme integrates ``w`` exactly: the explicit ones by
+    the zero-order hold (:func:`~hosm_core.known_input.zoh_weights`), the implicit one in its
+    solve and its outputs (:func:`~hosm_core.known_input.known_input_weights`). With ``w = 0``
+    every double is the one without an input.
+
     Parameters
     ----------
     order : int
         ``n``, 1..7.
     lipschitz : float
-        ``L > 0``, a bound on ``|f^(n+1)|`` (units of f per s^(n+1)).
+        ``L > 0``, a bound on ``|f^(n+1)|`` (units of f per s^(n+1)); with a known input, on
+        its unknown part.
     discretization : {TAYLOR, EULER, IMPLICIT, "taylor", "euler", "implicit"}
         ``TAYLOR`` (default) is the Livne-Levant scheme that keeps the ``tau^(n+1-i)`` law;
         ``EULER`` is explicit Euler, whose ``z_i`` (``1 <= i <= n-1``) carry an ``O(tau)``
         bias of about ``i tau/2 f^(i+1)``. ``IMPLICIT`` is implicit Euler
-        (:func:`implicit_step`) with the outputs ``y_i = sum_j A_ij tau^(j-i) z_j``
-        (:func:`implicit_outputs`): it keeps the ``tau^(n+1-i)`` law, and on signals with
+        (:func:`~hosm_core.implicit.implicit_step`) with the outputs
+        ``y_i = sum_j A_ij tau^(j-i) z_j`` (:func:`~hosm_core.implicit.implicit_outputs`): it
+        keeps the ``tau^(n+1-i)`` law, and on signals with
         ``|f^(n+1)| <= lt_0 L`` it stays on the sliding set once there, so the outputs are
         the derivatives of the polynomial through the last ``n + 1`` samples, with no
         switching: exact on polynomials of degree ``<= n`` (Seeber 2024 [5]). Its estimates
         at ``t_k`` use ``f(t_k)``; it assumes a constant step for that exactness.
     gains : sequence of float, optional
         ``lt_0, ..., lt_n`` (n+1 positive numbers); default ``DEFAULT_GAINS[order]``.
+    input_degree : int or None
+        ``m`` in 1..n+1: the differentiator takes a known input ``w``, the known part of
+        ``f^(m)`` (:meth:`hold`); None or 0 (default): none.
 
     Attributes
     ----------
@@ -494,6 +334,8 @@ class RobustExactDifferentiator:
         ``EULER``, ``TAYLOR`` or ``IMPLICIT``.
     gains : tuple of float
         ``lt_0, ..., lt_n``.
+    input_degree : int or None
+        ``m``, or None without a known input.
 
     References
     ----------
@@ -502,15 +344,18 @@ class RobustExactDifferentiator:
     .. [5] R. Seeber, arXiv:2404.02770, 2024.
     """
 
-    def __init__(self, order, lipschitz, discretization=TAYLOR, gains=None):
+    def __init__(self, order, lipschitz, discretization=TAYLOR, gains=None, input_degree=None):
         n = as_int("order", order, 1, MAX_ORDER)
         lip = as_positive("lipschitz", lipschitz)
         code = _discretization(discretization)
         lt = DEFAULT_GAINS[n] if gains is None else positive_vector("gains", gains, n + 1)
+        degree = _input_degree(input_degree, n)
         self.order = n
         self.lipschitz = lip
         self.discretization = code
         self.gains = tuple(float(g) for g in lt)
+        self.input_degree = degree
+        self._known = None if degree is None else KnownInput(n, degree)
         self._k = nonrecursive_gains(lt, lip)
         self._tau = None
         self._c = None
@@ -518,10 +363,14 @@ class RobustExactDifferentiator:
         self.reset()
 
     def reset(self):
-        """Forget the state: the next :meth:`update` sets ``z_0 = f`` and ``z_i = 0``."""
+        """Forget the state: the next :meth:`update` sets ``z_0 = f`` and ``z_i = 0``; no
+        known input held."""
         self._z = [0.0] * (self.order + 1)
         self._h = 0.0  # IMPLICIT: the step to the next sample, given with the last one
         self._initialised = False
+        self._pending = None  # (f, tau) between estimate() and hold()
+        if self._known is not None:
+            self._known.reset()
 
     def retune(self, lipschitz, name="lipschitz"):
         """A new ``L`` between two samples (the gains :func:`nonrecursive_gains`; ``z`` is
@@ -566,8 +415,9 @@ class RobustExactDifferentiator:
                 self._c = None  # no Taylor term exists for n = 1
         return self._c
 
-    def update(self, f, tau):
-        """Absorb the sample ``f(t_k)`` and advance to ``t_{k+1} = t_k + tau``.
+    def update(self, f, tau, w=0.0):
+        """Absorb the sample ``f(t_k)``, hold the known input ``w`` over the step and advance
+        to ``t_{k+1} = t_k + tau``.
 
         Parameters
         ----------
@@ -575,33 +425,39 @@ class RobustExactDifferentiator:
             The (noisy) measurement at ``t_k``; must be finite.
         tau : float
             Step to the next sample, ``> 0`` (s).
+        w : float
+            The known part of ``f^(m)`` held over ``[t_k, t_k + tau)`` (``m`` =
+            :attr:`input_degree`); must be finite, and 0 without a known input.
 
         Returns
         -------
         tuple of float
-            The estimates of ``f, f', ..., f^(n)`` at ``t_k``. ``EULER``, ``TAYLOR``:
-            ``(z_0(k), ..., z_n(k))``, the state before this sample is absorbed. ``IMPLICIT``:
-            the outputs ``y_i(k)`` of the state after the implicit step from ``t_{k-1}`` to
-            ``t_k``, which absorbs ``f(t_k)`` with the step ``tau`` of the previous call.
-            On the first call after :meth:`reset`, ``z_0(k)`` is first set to ``f`` (and
-            the other states to 0).
+            The estimates of ``f, f', ..., f^(n)`` at ``t_k``, which do not depend on this
+            ``w`` (:meth:`estimate`). ``EULER``, ``TAYLOR``: ``(z_0(k), ..., z_n(k))``, the
+            state before this sample is absorbed. ``IMPLICIT``: the outputs ``y_i(k)`` of the
+            state after the implicit step from ``t_{k-1}`` to ``t_k``, which absorbs
+            ``f(t_k)`` with the step ``tau`` of the previous call. On the first call after
+            :meth:`reset`, ``z_0(k)`` is first set to ``f`` (and the other states to 0).
 
         Raises
         ------
         MeasurementError
-            If ``f`` is NaN or infinite (the state is left unchanged).
+            If ``f`` or ``w`` is NaN or infinite (the state is left unchanged).
         ParameterError
-            If ``tau`` is not a finite number ``> 0`` (the state is left unchanged).
+            If ``tau`` is not a finite number ``> 0``, or ``w != 0`` without a known input
+            (the state is left unchanged).
         """
         f, tau = _check_sample(f, tau)
-        return self.advance(f, tau)
+        w = _check_input(w, self.input_degree)
+        return self.advance(f, tau, w)
 
-    def advance(self, f, tau):
-        """:meth:`update` on trusted arguments: ``f`` a finite float, ``tau`` a float > 0.
+    def estimate(self, f, tau):
+        """The first half of :meth:`advance`: absorb ``f(t_k)`` and return the estimates at
+        ``t_k``; :meth:`hold` must follow before the next sample.
 
-        The per-sample path of a component that has checked its inputs once at its own
-        boundary (:class:`hosm_core.components.ControllerCore`). Same arithmetic as
-        :meth:`update`, which calls it after the checks.
+        For a caller whose known input over the coming step depends on these estimates (a
+        controller feeding back ``g_n u``): the estimates use the known input up to ``t_k``,
+        never the one held next. Trusted arguments, as :meth:`advance`.
 
         Parameters
         ----------
@@ -609,38 +465,92 @@ class RobustExactDifferentiator:
             The sample f(t_k), finite.
         tau : float
             The step to the next sample [s], > 0.
+
+        Returns
+        -------
+        tuple of float
+            The estimates of ``f, ..., f^(n)`` at ``t_k`` (see :meth:`update`).
+
+        Raises
+        ------
+        SimulationError
+            If the previous sample was not held (:meth:`hold`).
         """
+        _check_turn(self._pending, f)
         if self.discretization == IMPLICIT:
             if tau != self._h:
                 self._check_implicit_step(tau)
+            known = None
             if self._initialised:
                 h = self._h
-                z = implicit_step(self._z, f, h, self.gains, self.lipschitz)
+                big_w = 0.0
+                if self._known is not None:
+                    big_w, known = self._known.implicit_terms(h)
+                z = implicit_step(self._z, f, h, self.gains, self.lipschitz, big_w)
             else:
                 h = tau
                 z = [f] + [0.0] * self.order
                 self._initialised = True
             self._z = z
             self._h = tau
-            return implicit_outputs(z, self._weights(h))
-        z = self._z
+            self._pending = (f, tau)
+            return implicit_outputs(z, self._weights(h), known)
         if not self._initialised:
-            z = [f] + [0.0] * self.order
+            self._z = [f] + [0.0] * self.order
             self._initialised = True
-        out = tuple(z)
-        self._z = nonrecursive_step(z, f, tau, self._k,
-                                    self._c if tau == self._tau else self._taylor(tau))
-        return out
+        self._pending = (f, tau)
+        return tuple(self._z)
+
+    def hold(self, w=0.0):
+        """The second half of :meth:`advance`: hold the known input ``w`` over the step begun
+        by :meth:`estimate` and advance the state to the next sample.
+
+        Explicit schemes: :func:`nonrecursive_step` from ``z(k)`` with ``f(t_k)`` and ``w``
+        (its zero-order hold). Implicit: ``w`` is kept for the next implicit step (which
+        integrates over the step it is held). Trusted argument.
+
+        Parameters
+        ----------
+        w : float
+            The known part of ``f^(m)`` over ``[t_k, t_k + tau)``, finite (0 without a known
+            input).
+
+        Raises
+        ------
+        SimulationError
+            If no sample awaits its hold (:meth:`estimate` first).
+        ParameterError
+            If ``w != 0`` and the differentiator takes no known input.
+        """
+        known = self._known
+        f, tau = _hold_input(self._pending, known, w)
+        self._pending = None
+        if self.discretization == IMPLICIT:
+            return
+        dw, b = known.zoh(tau) if known is not None else (0.0, None)
+        self._z = nonrecursive_step(self._z, f, tau, self._k,
+                                    self._c if tau == self._tau else self._taylor(tau), dw, b)
+
+    def _held(self):
+        return [] if self._known is None else list(self._known.values)
 
     @property
     def state(self):
         """A copy of the state: ``[z_0, ..., z_n, initialised]`` (the flag as 0.0 or 1.0).
 
         ``IMPLICIT`` keeps one more value before the flag: ``[z_0, ..., z_n, tau, flag]``,
-        ``tau`` being the step given with the last sample (0.0 before the first).
+        ``tau`` being the step given with the last sample (0.0 before the first). With a known
+        input the held values ``v_0..v_n`` (:class:`~hosm_core.known_input.KnownInput`) come
+        before the flag:
+        ``[z_0, ..., z_n, (tau,) v_0, ..., v_n, flag]``. Between :meth:`estimate` and
+        :meth:`hold` there is no state to save (SimulationError).
         """
+        if self._pending is not None:
+            raise SimulationError("state between estimate() and hold(): expected the sample "
+                                  "held first")
         extra = [self._h] if self.discretization == IMPLICIT else []
-        return np.array(self._z + extra + [1.0 if self._initialised else 0.0], dtype=float)
+        return np.array(self._z + extra + self._held() + [1.0 if self._initialised else 0.0],
+                        dtype=float)
 
     def set_state(self, state):
         """Restore a state returned by :attr:`state` (exactly, bit for bit).
@@ -651,21 +561,30 @@ class RobustExactDifferentiator:
             A value of :attr:`state`.
         """
         n = self.order
+        held = 0 if self._known is None else n + 1
+        what = " and the held inputs v_0..v_n" if held else ""
         if self.discretization == IMPLICIT:
-            values = _state_vector(state, n + 3, "z_0..z_n, the step tau and the flag")
-            if values[-1] == 1.0 and not values[-2] > 0.0:
-                _fail(f"state[{n + 1}]", values[-2], "the step tau > 0 of an initialised state")
-            self._h = values[-2]
+            values = _state_vector(state, n + 3 + held,
+                                   f"z_0..z_n, the step tau{what} and the flag")
+            if values[-1] == 1.0 and not values[n + 1] > 0.0:
+                _fail(f"state[{n + 1}]", values[n + 1],
+                      "the step tau > 0 of an initialised state")
+            self._h = values[n + 1]
         else:
-            values = _state_vector(state, n + 2, "z_0..z_n and the 'initialised' flag")
+            values = _state_vector(state, n + 2 + held, f"z_0..z_n{what} and the 'initialised' "
+                                                        "flag")
         self._z = values[:n + 1]
+        if held:
+            self._known.values = values[-1 - held:-1]
         self._initialised = values[-1] == 1.0
+        self._pending = None
 
     def __repr__(self):
         name = _NAMES[self.discretization]
+        extra = "" if self.input_degree is None else f", input_degree={self.input_degree}"
         return (
             f"RobustExactDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
-            f"discretization={name}, gains={self.gains!r})"
+            f"discretization={name}, gains={self.gains!r}{extra})"
         )
 
 

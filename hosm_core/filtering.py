@@ -30,10 +30,10 @@ Discretizations (the step functions below):
 * explicit Euler and the Livne-Levant Taylor terms on the ``z`` states only
   (:func:`filtering_step`; the discrete filtering differentiator of [LL20]);
 * implicit Euler with bias-free outputs (:func:`filtering_implicit_step`): the derivation of
-  :func:`hosm_core.differentiators.implicit_step` carries over unchanged (one scalar equation
+  :func:`hosm_core.implicit.implicit_step` carries over unchanged (one scalar equation
   ``s G(rho) = P / (L h^(n+1))`` with the same ``G`` of order ``n``; ``P`` carries
   ``- h^(n_f) f``), and on the sliding set ``w = 0``, ``z_j = nabla^j f / h^j``, so the outputs
-  are :func:`hosm_core.differentiators.implicit_outputs` of the ``z`` states (order ``n_d``).
+  are :func:`hosm_core.implicit.implicit_outputs` of the ``z`` states (order ``n_d``).
   Derived in ``docs/literature.md`` (ours).
 
 Every power goes through :func:`_pow` (one line to switch to another primitive).
@@ -54,8 +54,9 @@ import math
 import numpy as np
 
 from . import differentiators as diff
+from . import known_input as ki
 from .differentiators import EULER, IMPLICIT, TAYLOR
-from .errors import ParameterError
+from .errors import ParameterError, SimulationError
 from .powers import ipow, rpow
 from .validation import as_int, as_positive, positive_vector
 
@@ -113,7 +114,7 @@ def filtering_gains(lt, lipschitz, n):
         (lt[0] * lipschitz,)
 
 
-def filtering_step(x, f, tau, k, nf, c=None):
+def filtering_step(x, f, tau, k, nf, c=None, w=0.0, b=None):
     """One explicit step of the filtering differentiator (pure function).
 
     With ``x = (w_1..w_nf, z_0..z_nd)``, ``n = len(x) - 1``, ``s = sign(w_1)`` and
@@ -124,7 +125,10 @@ def filtering_step(x, f, tau, k, nf, c=None):
 
     and, with Taylor coefficients ``c`` (Livne & Levant 2014 [LL14]), the ``z`` states
     (``m >= nf``) add ``sum_{j=2}^{n-m} c_j x_(m+j)(k)``; the ``w`` states stay Euler (they
-    vanish on the ideal motion, so they carry no polynomial to integrate).
+    vanish on the ideal motion, so they carry no polynomial to integrate). A known input ``w``
+    with its weights ``b`` (:func:`hosm_core.known_input.zoh_weights` of order ``n_d``)
+    adds ``w b_i`` to ``z_i`` last, as in :func:`hosm_core.differentiators.nonrecursive_step`:
+    the ``w`` states integrate ``z_0 - f``, in which the known part cancels.
 
     Parameters
     ----------
@@ -140,6 +144,10 @@ def filtering_step(x, f, tau, k, nf, c=None):
         ``n_f >= 1``.
     c : sequence of float or None
         ``c[j] = tau^j / j!``, ``j = 0..n_d``, or None for explicit Euler.
+    w : float
+        The known input over the step (0: none, the arithmetic of no input).
+    b : sequence of float or None
+        Its weights on ``z_0..``; None: ``zoh_weights(tau, n_d + 1, n_d)``.
 
     Returns
     -------
@@ -157,19 +165,24 @@ def filtering_step(x, f, tau, k, nf, c=None):
     r = rpow(abs(e), 1, n + 1)
     new = [0.0] * (n + 1)
     new[n] = x[n] - tau * k[n] * s
-    w = r * s  # |w_1|^((n-m)/(n+1)) sign(w_1), starting at m = n-1
+    a = r * s  # |w_1|^((n-m)/(n+1)) sign(w_1), starting at m = n-1
     for m in range(n - 1, -1, -1):
         nxt = x[m + 1] - f if m == nf - 1 else x[m + 1]
-        xm = x[m] + tau * (nxt - k[m] * w)
+        xm = x[m] + tau * (nxt - k[m] * a)
         if c is not None and m >= nf:
             for j in range(2, n - m + 1):
                 xm += c[j] * x[m + j]
         new[m] = xm
-        w *= r
+        a *= r
+    if w:
+        if b is None:
+            b = ki.zoh_weights(tau, n - nf + 1, n - nf)
+        for i in range(len(b)):
+            new[nf + i] += w * b[i]
     return new
 
 
-def filtering_implicit_step(x, f, h, lt, lipschitz, nf):
+def filtering_implicit_step(x, f, h, lt, lipschitz, nf, w=0.0):
     """One implicit-Euler step of the filtering differentiator (pure function).
 
     The step from ``t_{k-1}`` to ``t_k = t_{k-1} + h`` evaluates (F1)-(F3) at the new state,
@@ -177,15 +190,18 @@ def filtering_implicit_step(x, f, h, lt, lipschitz, nf):
     triangular (from ``z_nd`` down to ``w_1``); substituting it into the ``w_1`` equation
     leaves, with ``P = sum_j h^j x_j(k-1) - h^nf f(t_k)``, ``e = s L h^(n+1) rho^(n+1)`` and
     ``q = |P| / (L h^(n+1))``, the scalar equation ``s G(rho) = P / (L h^(n+1))`` of
-    :func:`hosm_core.differentiators.implicit_step` with its ``G`` of order ``n = n_d + n_f``:
+    :func:`hosm_core.implicit.implicit_step` with its ``G`` of order ``n = n_d + n_f``:
 
     * ``q <= lt_0``: ``e = 0`` and ``s = P / (lt_0 L h^(n+1))`` (dead zone);
     * otherwise ``s = sign(P)`` and ``rho`` is the root of ``G(rho) = q``
-      (:func:`hosm_core.differentiators.implicit_root`).
+      (:func:`hosm_core.implicit.implicit_root`).
 
-    Then ``x_n(k) = x_n(k-1) - s lt_0 L h`` and, for ``m = n - i = 1..n``,
+    Then ``x_n(k) = x_n(k-1) + h w - s lt_0 L h`` and, for ``m = n - i = 1..n``,
     ``x_i(k) = x_i(k-1) + h (x_(i+1)(k) [- f(t_k) if i = nf - 1]) - s lt_m L h^(m+1) rho^m``
-    (derivation: docs/literature.md).
+    (derivation: docs/literature.md). A known input ``w`` (as in
+    :func:`hosm_core.implicit.implicit_step`, of order ``n_d``) enters as
+    ``x_n(k-1) + h w`` in ``P`` and in ``x_n(k)``: the ``w`` states see ``z_0 - f``, in which
+    the known part cancels, so ``G`` and the uniqueness of the root are unchanged.
 
     Parameters
     ----------
@@ -201,6 +217,8 @@ def filtering_implicit_step(x, f, h, lt, lipschitz, nf):
         ``L > 0``.
     nf : int
         ``n_f >= 1``.
+    w : float
+        The known input over the step (0: none, the arithmetic of no input).
 
     Returns
     -------
@@ -208,7 +226,8 @@ def filtering_implicit_step(x, f, h, lt, lipschitz, nf):
         ``x(k)``.
     """
     n = len(x) - 1
-    p = x[n]
+    xn = x[n] + h * w if w else x[n]
+    p = xn
     for j in range(n - 1, -1, -1):  # Horner: sum_j h^j x_j(k-1), minus h^nf f(t_k)
         p = p * h + x[j]
         if j == nf:
@@ -222,18 +241,18 @@ def filtering_implicit_step(x, f, h, lt, lipschitz, nf):
         s = 1.0 if p > 0.0 else -1.0
         rho = diff.implicit_root(q, lt)
     new = [0.0] * (n + 1)
-    w = s * lipschitz * h  # s L h^(m+1) rho^m, m = 0 first
-    new[n] = x[n] - lt[0] * w
+    a = s * lipschitz * h  # s L h^(m+1) rho^m, m = 0 first
+    new[n] = xn - lt[0] * a
     hr = h * rho
     for m in range(1, n + 1):
-        w *= hr
+        a *= hr
         i = n - m
         nxt = new[i + 1] - f if i == nf - 1 else new[i + 1]
-        new[i] = x[i] + h * nxt - lt[m] * w
+        new[i] = x[i] + h * nxt - lt[m] * a
     return new
 
 
-class FilteringDifferentiator:
+class FilteringDifferentiator(ki.SplitStep):
     """Filtering differentiator of differentiation order n_d (1..7) and filtering order n_f
     (1..3), Levant & Livne [LL20], equations (F1)-(F3) of the module docstring.
 
@@ -254,10 +273,15 @@ class FilteringDifferentiator:
     discretization : {TAYLOR, EULER, IMPLICIT, "taylor", "euler", "implicit"}
         As :class:`hosm_core.differentiators.RobustExactDifferentiator`: Taylor (default) and
         Euler explicit (:func:`filtering_step`), implicit (:func:`filtering_implicit_step`,
-        outputs :func:`hosm_core.differentiators.implicit_outputs` of the ``z`` states; its
+        outputs :func:`hosm_core.implicit.implicit_outputs` of the ``z`` states; its
         estimates at ``t_k`` use ``f(t_k)``).
     gains : sequence of float, optional
         ``lt_0..lt_n``, ``n = n_d + n_f`` (n + 1 positive numbers); default ``GAINS[n]``.
+    input_degree : int or None
+        ``m`` in 1..n_d+1: a known input ``w``, the known part of ``f^(m)`` held over each
+        step, enters the ``z`` states as in
+        :class:`hosm_core.differentiators.RobustExactDifferentiator` (order ``n_d``); None or
+        0 (default): none.
 
     References
     ----------
@@ -265,7 +289,8 @@ class FilteringDifferentiator:
        doi:10.1016/j.ejcon.2019.08.006.
     """
 
-    def __init__(self, order, lipschitz, filtering_order=1, discretization=TAYLOR, gains=None):
+    def __init__(self, order, lipschitz, filtering_order=1, discretization=TAYLOR, gains=None,
+                 input_degree=None):
         nd = as_int("order", order, 1, MAX_ORDER)
         nf = as_int("filtering_order", filtering_order, 1, MAX_FILTERING_ORDER)
         lip = as_positive("lipschitz", lipschitz)
@@ -277,6 +302,9 @@ class FilteringDifferentiator:
         self.lipschitz = lip
         self.discretization = code
         self.gains = tuple(float(g) for g in lt)
+        self.input_degree = ki._input_degree(input_degree, nd)
+        self._known = (None if self.input_degree is None else
+                       ki.KnownInput(nd, self.input_degree))
         self._k = filtering_gains(self.gains, lip, n)
         self._tau = None
         self._c = None
@@ -288,6 +316,9 @@ class FilteringDifferentiator:
         self._x = [0.0] * (self.order + self.filtering_order + 1)
         self._h = 0.0  # IMPLICIT: the step to the next sample, given with the last one
         self._initialised = False
+        self._pending = None  # (f, tau) between estimate() and hold()
+        if self._known is not None:
+            self._known.reset()
 
     def retune(self, lipschitz, name="lipschitz"):
         """A new ``L`` between two samples: the gains :func:`filtering_gains` for it, the
@@ -348,8 +379,9 @@ class FilteringDifferentiator:
                 self._c = None
         return self._c
 
-    def update(self, f, tau):
-        """Absorb the sample ``f(t_k)`` and advance to ``t_{k+1} = t_k + tau``.
+    def update(self, f, tau, w=0.0):
+        """Absorb the sample ``f(t_k)``, hold the known input ``w`` over the step and advance
+        to ``t_{k+1} = t_k + tau``.
 
         Returns the estimates of ``f, ..., f^(n_d)`` at ``t_k``: ``z(k)`` before the step
         (Euler, Taylor), or the implicit outputs after the step from ``t_{k-1}`` to ``t_k``
@@ -363,38 +395,65 @@ class FilteringDifferentiator:
             The sample ``f(t_k)``.
         tau : float
             ``t_{k+1} - t_k`` [s], > 0.
+        w : float
+            The known part of ``f^(m)`` over ``[t_k, t_k + tau)`` (0 without a known input).
         """
         f, tau = diff._check_sample(f, tau)
-        return self.advance(f, tau)
+        w = ki._check_input(w, self.input_degree)
+        return self.advance(f, tau, w)
 
-    def advance(self, f, tau):
-        """:meth:`update` on trusted arguments: ``f`` a finite float, ``tau`` a float > 0.
+    def estimate(self, f, tau):
+        """Absorb ``f(t_k)`` and return the estimates at ``t_k``; :meth:`hold` must follow
+        (as :meth:`hosm_core.differentiators.RobustExactDifferentiator.estimate`).
 
         Parameters
         ----------
         f : float
-            The sample ``f(t_k)``.
+            The sample ``f(t_k)``, finite.
         tau : float
-            ``t_{k+1} - t_k`` [s].
+            ``t_{k+1} - t_k`` [s], > 0.
         """
+        ki._check_turn(self._pending, f)
         nf = self.filtering_order
         if self.discretization == IMPLICIT:
             if tau != self._h:
                 self._check_implicit_step(tau)
+            known = None
             if self._initialised:
                 h = self._h
-                x = filtering_implicit_step(self._x, f, h, self.gains, self.lipschitz, nf)
+                big_w = 0.0
+                if self._known is not None:
+                    big_w, known = self._known.implicit_terms(h)
+                x = filtering_implicit_step(self._x, f, h, self.gains, self.lipschitz, nf,
+                                            big_w)
             else:
                 h = tau
                 x = self._first(f)
             self._x = x
             self._h = tau
-            return diff.implicit_outputs(x[nf:], self._weights(h))
+            self._pending = (f, tau)
+            return diff.implicit_outputs(x[nf:], self._weights(h), known)
         x = self._x if self._initialised else self._first(f)
-        out = tuple(x[nf:])
-        self._x = filtering_step(x, f, tau, self._k, nf,
-                                 self._c if tau == self._tau else self._taylor(tau))
-        return out
+        self._pending = (f, tau)
+        return tuple(x[nf:])
+
+    def hold(self, w=0.0):
+        """Hold the known input ``w`` over the step begun by :meth:`estimate` and advance to
+        the next sample (as :meth:`hosm_core.differentiators.RobustExactDifferentiator.hold`).
+
+        Parameters
+        ----------
+        w : float
+            The known part of ``f^(m)`` over ``[t_k, t_k + tau)`` (0 without a known input).
+        """
+        known = self._known
+        f, tau = ki._hold_input(self._pending, known, w)
+        self._pending = None
+        if self.discretization == IMPLICIT:
+            return
+        dw, b = known.zoh(tau) if known is not None else (0.0, None)
+        self._x = filtering_step(self._x, f, tau, self._k, self.filtering_order,
+                                 self._c if tau == self._tau else self._taylor(tau), dw, b)
 
     @property
     def z(self):
@@ -405,12 +464,17 @@ class FilteringDifferentiator:
     def state(self):
         """A copy of the state: ``[z_0..z_nd, w_1..w_nf, (tau,) initialised]``.
 
-        ``tau`` (the step given with the last sample) only for the implicit scheme, as
+        ``tau`` (the step given with the last sample) only for the implicit scheme, and the
+        held known inputs ``v_0..v_(n_d)`` with a known input, before the flag, as
         :attr:`hosm_core.differentiators.RobustExactDifferentiator.state`.
         """
+        if self._pending is not None:
+            raise SimulationError("state between estimate() and hold(): expected the sample "
+                                  "held first")
         nf = self.filtering_order
         extra = [self._h] if self.discretization == IMPLICIT else []
-        return np.array(self._x[nf:] + self._x[:nf] + extra +
+        held = [] if self._known is None else list(self._known.values)
+        return np.array(self._x[nf:] + self._x[:nf] + extra + held +
                         [1.0 if self._initialised else 0.0], dtype=float)
 
     def set_state(self, state):
@@ -424,24 +488,33 @@ class FilteringDifferentiator:
         """
         nd, nf = self.order, self.filtering_order
         size = nd + nf + 1
+        held = 0 if self._known is None else nd + 1
+        what = ", the held inputs v_0..v_nd" if held else ""
         if self.discretization == IMPLICIT:
-            values = diff._state_vector(state, size + 2, "z_0..z_nd, w_1..w_nf, the step tau "
-                                                         "and the flag")
-            if values[-1] == 1.0 and not values[-2] > 0.0:
-                _fail(f"state[{size}]", values[-2], "the step tau > 0 of an initialised state")
-            self._h = values[-2]
+            values = diff._state_vector(state, size + 2 + held,
+                                        f"z_0..z_nd, w_1..w_nf, the step tau{what} and the flag")
+            if values[-1] == 1.0 and not values[size] > 0.0:
+                _fail(f"state[{size}]", values[size], "the step tau > 0 of an initialised state")
+            self._h = values[size]
         else:
-            values = diff._state_vector(state, size + 1, "z_0..z_nd, w_1..w_nf and the flag")
+            values = diff._state_vector(state, size + 1 + held,
+                                        f"z_0..z_nd, w_1..w_nf{what} and the flag")
         self._x = values[nd + 1:size] + values[:nd + 1]
+        if held:
+            self._known.values = values[-1 - held:-1]
         self._initialised = values[-1] == 1.0
+        self._pending = None
 
     def __repr__(self):
         return (f"FilteringDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
                 f"filtering_order={self.filtering_order}, "
-                f"discretization={diff._NAMES[self.discretization]}, gains={self.gains!r})")
+                f"discretization={diff._NAMES[self.discretization]}, gains={self.gains!r}"
+                + ("" if self.input_degree is None else f", input_degree={self.input_degree}")
+                + ")")
 
 
-def make_differentiator(order, lipschitz, filtering_order=0, discretization=TAYLOR):
+def make_differentiator(order, lipschitz, filtering_order=0, discretization=TAYLOR,
+                        input_degree=None):
     """The standard differentiator for ``filtering_order = 0``, the filtering one otherwise.
 
     Parameters
@@ -454,11 +527,15 @@ def make_differentiator(order, lipschitz, filtering_order=0, discretization=TAYL
         n_f, 0..3 (0: the standard differentiator).
     discretization : int
         Euler, Taylor or implicit (:mod:`hosm_core.differentiators`).
+    input_degree : int or None
+        The known input's degree ``m`` (1..order+1), or None / 0: none.
     """
     nf = as_int("filtering_order", filtering_order, 0, MAX_FILTERING_ORDER)
     if nf == 0:
-        return diff.RobustExactDifferentiator(order, lipschitz, discretization)
-    return FilteringDifferentiator(order, lipschitz, nf, discretization)
+        return diff.RobustExactDifferentiator(order, lipschitz, discretization,
+                                              input_degree=input_degree)
+    return FilteringDifferentiator(order, lipschitz, nf, discretization,
+                                   input_degree=input_degree)
 
 
 __all__ = ["EULER", "TAYLOR", "IMPLICIT", "GAINS", "MAX_FILTERING_ORDER", "filtering_gains",

@@ -13,6 +13,26 @@ import math
 
 from .validation import as_positive, positive_vector
 
+MAX_ORDER = 7
+"""The highest order of the arbitrary-order differentiator with default gains."""
+
+
+DEFAULT_GAINS = {
+    1: (1.1, 1.5),
+    2: (1.1, 2.12, 2.0),
+    3: (1.1, 3.06, 4.16, 3.0),
+    4: (1.1, 4.57, 9.30, 10.03, 5.0),
+    5: (1.1, 6.75, 20.26, 32.24, 23.72, 7.0),
+    6: (1.1, 9.91, 43.65, 101.96, 110.08, 47.69, 10.0),
+    7: (1.1, 14.13, 88.78, 295.74, 455.40, 281.37, 84.14, 12.0),
+}
+"""Non-recursive gains ``(lt_0, ..., lt_n)`` per order ``n`` (Levant 2003 [3]).
+
+``lt_0`` multiplies the last equation (``z_n' = -lt_0 L sign(z_0 - f)``) and ``lt_n`` the
+first, so for ``n = 2`` the ``z_0`` equation uses 2 and the ``z_1`` equation 2.12.
+"""
+
+
 
 def first_order_gains(lipschitz):
     """Gains ``(lam, mu)`` of the first-order differentiator eq. (5) for a given ``C``.

@@ -1,0 +1,451 @@
+"""Output feedback with a known input: the controller's differentiator is fed the control it
+applied (issue 28, phase 1: in process, hosm_core only).
+
+``python -m hosm.studies.known_input [--quick] [--out out/known_input]`` runs chain4-output
+(eq. (4), alpha = 40, tau = 1e-2 and 1e-4, horizon 12 s, window [10, 12]) and car3-output
+(alpha = 20, u = 0 before 0.5 s, tau = 1e-3 and 2e-5, horizon 30 s, window [25, 30]) from the
+paper's initial conditions, Gauss-Seidel (controller, then plant), no noise, with the
+controller's differentiator replaced by one with a known input: ``sigma^(r) = h + g u`` and a
+nominal ``g_n``, the differentiator is told ``w = g_n v`` with ``v`` the law's output that
+reaches ``sigma^(r)`` (:class:`KnownInputController`), so that ``L`` bounds only the unknown
+part ``h + (g - g_n) u``. Every figure is ``sup |sigma^(j)|`` over the window divided by the
+same loop fed the plant's exact derivatives (:func:`hosm.report.exact_variant`); the goal is
+<= 1.5 for every j at both taus, and <= 3 with g_n off by 25 % either way.
+
+1. **Variants** (:data:`VARIANTS`): the discretization (Euler, Taylor, implicit), the order
+   (``n = r - 1``, where ``w`` is the known part of ``f^(n+1)``; ``n = r``, where it is the known
+   part of ``f^(n)`` held over each step and ``z_n`` estimates ``h`` too), the filtering
+   differentiator, at ``L`` from the rule (:func:`lipschitz_rule`).
+2. **The chosen variant** per case (:data:`CHOSEN`): the margin ``L / L_rule``
+   (:func:`margin_table`) and the robustness to ``g_n / g`` in {0.5, 0.8, 1.25, 2}
+   (:func:`robustness_table`; ``L`` kept as tuned for the nominal ``g_n``, as a user who does
+   not know the error would keep it).
+3. **Control integrators** (:func:`integrator_table`): car4 (one integrator, eq. (4),
+   alpha = 40, tau = 1e-4, horizon 20 s, window [15, 20]) fed sigma alone, with the input fed
+   three ways: the law's output ``v = u'`` at degree r (what reaches ``sigma^(r)`` in the
+   design), the applied mean ``u`` at degree ``r - k`` (what reaches the sampled plant), and
+   the applied ``u`` at degree r (wrong, for contrast).
+
+The car's ``g_n`` (:func:`car_input_gain`): ``g = (v^2 / l) (cos phi + g'(x) sin phi)
+(1 + tan^2 theta)`` (from :func:`hosm_core.plants.car_sigma`); on the path (``y = g(x)``,
+``phi = atan g'(x)``, ``tan theta = l kappa``) ``g = (v^2 / l) sqrt(1 + g'^2) (1 + l^2 kappa^2)``,
+and over the tuning's operating region (heading within 0.1 rad, ``|theta| <= 0.2``)
+``[K_m, K_M]`` (:func:`hosm.studies.tuning.car_bounds`). ``g_n`` is the centre of
+``[K_m, K_M]``: it minimises ``max |g - g_n|``, the term of ``L``'s rule; the geometric mean
+would minimise the largest ratio ``g / g_n``, which no rule here uses.
+
+Figures: ``<out>/known_input.png`` (the chosen variants: ratio to exact per sigma^(j) against
+``L / L_rule`` and against ``g_n / g``).
+
+References
+----------
+A. Levant, IEEE TAC 46(9):1447-1451, 2001 (condition (2), eq. (3), eq. (4), the car).
+A. Levant, Int. J. Control 76(9/10):924-941, 2003 (the differentiator, output feedback).
+J. Davila, L. Fridman, A. Levant, IEEE TAC 50(11):1785-1789, 2005 (an observer that uses the
+known input).
+"""
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+
+from hosm import scenario as sc
+from hosm.report import exact_variant
+from hosm.studies import pyplot, save_figure
+from hosm_core.closed_loop import simulate
+from hosm_core.differentiators import EULER, IMPLICIT, TAYLOR
+from hosm_core.filtering import make_differentiator
+from hosm_core.metrics import sup_abs
+from hosm_core.plants import car_sigma
+
+GOAL = 1.5
+"""Every ``sup |sigma^(j)|`` within this factor of the exact-derivative loop."""
+ROBUST_GOAL = 3.0
+"""The same with ``g_n`` off by 25 % either way."""
+GAIN_RATIOS = (0.5, 0.8, 1.25, 2.0)
+"""``g_n / g`` of the robustness table."""
+MARGINS = (0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0)
+"""``L / L_rule`` of the margin table."""
+
+TAUS = {"chain4-output": (1e-2, 1e-4), "car3-output": (1e-3, 2e-5)}
+
+
+# --- the plants' input gain and the rule for L ------------------------------------------
+
+def car_input_gain(v=10.0, l=5.0, amplitude=10.0, wavenumber=0.05, offset=5.0, points=2000):
+    """(min, max) of the car's ``g = d sigma''' / du`` on the path itself: ``y = g(x)``, the
+    heading along the path, the steering angle that keeps the car on it.
+
+    Parameters
+    ----------
+    v, l : float
+        Velocity [m/s] and axle distance [m].
+    amplitude, wavenumber, offset : float
+        A, w and c of the path.
+    points : int
+        Grid points over one period.
+    """
+    gains = []
+    for i in range(points):
+        x = 2.0 * math.pi / wavenumber * i / points
+        g1 = amplitude * wavenumber * math.cos(wavenumber * x)
+        g2 = -amplitude * wavenumber ** 2 * math.sin(wavenumber * x)
+        kappa = g2 / (1.0 + g1 * g1) ** 1.5
+        state = (x, amplitude * math.sin(wavenumber * x) + offset, math.atan(g1),
+                 math.atan(l * kappa))
+        h = car_sigma(state, v, l, amplitude, wavenumber, offset, 0.0)[3]
+        gains.append(car_sigma(state, v, l, amplitude, wavenumber, offset, 1.0)[3] - h)
+    return min(gains), max(gains)
+
+
+def _plants():
+    from hosm.studies.tuning import PLANTS
+    chain = dict(PLANTS["chain4"])
+    car = dict(PLANTS["car3"])
+    # chain4: sigma'''' = u - z'''' (g = 1); its derivative -z^(5), |z^(5)| <= 2 + 8 = 10
+    chain.update(gn=1.0, C1=2.0 + 8.0)
+    car.update(gn=0.5 * (car["Km"] + car["KM"]), C1=None)
+    return {"chain4-output": chain, "car3-output": car}
+
+
+PLANTS = _plants()
+"""Per case: r, C (``|h| <= C``), Km, KM, alpha (:data:`hosm.studies.tuning.PLANTS`), the
+nominal ``gn`` and ``C1``, a bound of the unknown part of ``sigma^(r+1)`` where one exists
+(chain4 with ``g_n = g``: ``|z^(5)|``)."""
+
+
+def lipschitz_rule(name, order, gn=None):
+    """``L_rule``: a bound of the unknown part of ``f^(n+1)`` with the known input.
+
+    ``n = r - 1``: ``f^(n+1) = sigma^(r) = g_n u + [h + (g - g_n) u]``, so
+    ``L_rule = C + max(K_M - g_n, g_n - K_m) |alpha|``. ``n = r``: ``f^(n+1) = sigma^(r+1)``,
+    whose unknown part ``h' + g' u + (g - g_n) u'`` is bounded only where ``g_n = g`` is
+    constant (then by ``C1``, chain4's ``|z^(5)| <= 10``); None otherwise.
+
+    Parameters
+    ----------
+    name : str
+        ``chain4-output`` or ``car3-output``.
+    order : int
+        The differentiator's order n (r - 1 or r).
+    gn : float, optional
+        The nominal gain (default the case's).
+    """
+    p = PLANTS[name]
+    gn = p["gn"] if gn is None else gn
+    if order == p["r"] - 1:
+        return p["C"] + max(p["KM"] - gn, gn - p["Km"], 0.0) * abs(p["alpha"])
+    if order == p["r"] and p["C1"] is not None and p["Km"] == p["KM"] == gn:
+        return p["C1"]
+    return None
+
+
+# --- the controller with a known input ----------------------------------------------------
+
+class KnownInputController:
+    """The scenario's controller with its differentiator replaced by one with a known input
+    (a study-local component; in process only).
+
+    The law (:class:`hosm_core.controller.SlidingController`, from the scenario's
+    ``ControllerCore``) is fed ``sigma`` and the estimates as the core feeds them (the
+    filtered ``z_0`` too for the filtering differentiator). Per sample: the differentiator's
+    :meth:`~hosm_core.differentiators.RobustExactDifferentiator.estimate` at ``t_k``, the
+    law's output ``v`` (``u^(k)`` with ``k`` control integrators), the applied ``u``, then
+    :meth:`~hosm_core.differentiators.RobustExactDifferentiator.hold` of the known input over
+    ``[t_k, t_k + tau)``: ``g_n v`` at degree r (``feed = "law"``), or ``g_n u`` at degree
+    ``r - k`` (``"applied"``) or at degree r (``"applied-top"``, wrong for ``k > 0``).
+
+    Parameters
+    ----------
+    core : hosm_core.components.ControllerCore
+        The scenario's controller (its law, t_enable).
+    order : int
+        The differentiator's order n.
+    lipschitz : float
+        Its L.
+    discretization : int
+        Euler, Taylor or implicit.
+    gn : float
+        The nominal input gain ``g_n``.
+    filtering_order : int
+        0: the standard differentiator; n_f > 0: the filtering one.
+    feed : str
+        ``"law"``, ``"applied"`` or ``"applied-top"`` (above).
+    """
+
+    INPUTS = ("sigma",)
+    OUTPUTS = ("u", "phi")
+
+    def __init__(self, core, order, lipschitz, discretization, gn, filtering_order=0,
+                 feed="law"):
+        self.law = core.controller
+        self.t_enable = core.t_enable
+        self.used = core.used
+        r, k = self.law.r, self.law.control_integrators
+        self.feed = feed
+        degree = r - k if feed == "applied" else r
+        self.differentiator = make_differentiator(order, lipschitz, filtering_order,
+                                                  discretization, input_degree=degree)
+        self.filtered = filtering_order > 0
+        self.gn = gn
+        self._out = {"u": 0.0, "phi": 0.0}
+
+    def outputs(self):
+        return dict(self._out)
+
+    def do_step(self, t, tau, inputs):
+        sigma = inputs["sigma"]
+        est = self.differentiator.estimate(sigma, tau)
+        d = est[:self.used] if self.filtered else (sigma, *est[1:self.used])
+        v, phi = self.law.law_output(d, tau)
+        if not t + 1e-9 * tau >= self.t_enable:
+            v = 0.0
+        u = self.law.integrate(v, tau)
+        self.differentiator.hold(self.gn * (v if self.feed == "law" else u))
+        out = self._out
+        out["u"], out["phi"] = u, phi
+        return out
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One differentiator: order ``r - 1 + extra``, scheme, ``L`` (absolute, or ``factor``
+    times :func:`lipschitz_rule`), filtering order."""
+
+    label: str
+    extra: int = 0
+    discretization: int = IMPLICIT
+    factor: float = 2.0
+    lipschitz: float = None
+    filtering_order: int = 0
+
+    def order(self, name):
+        return PLANTS[name]["r"] - 1 + self.extra
+
+    def gain(self, name, gn=None):
+        if self.lipschitz is not None:
+            return self.lipschitz
+        rule = lipschitz_rule(name, self.order(name), gn)
+        return self.factor * rule
+
+
+_NAMES = {EULER: "Euler", TAYLOR: "Taylor", IMPLICIT: "implicit"}
+
+
+def _variants(name):
+    r = PLANTS[name]["r"]
+    out = [Variant(f"n = {r - 1}, {_NAMES[d]}, L = 2 L_rule", 0, d) for d in
+           (EULER, TAYLOR, IMPLICIT)]
+    out.append(Variant(f"n = {r - 1}, filtering n_f = 1, implicit, L = 2 L_rule", 0, IMPLICIT,
+                       filtering_order=1))
+    if lipschitz_rule(name, r) is not None:
+        out += [Variant(f"n = {r}, {_NAMES[d]}, L = 2 C1", 1, d) for d in
+                (EULER, TAYLOR, IMPLICIT)]
+        out.append(Variant(f"n = {r}, filtering n_f = 1, implicit, L = 2 C1", 1, IMPLICIT,
+                           filtering_order=1))
+    else:  # no bound: the unknown part of sigma^(r+1) has impulses (g - g_n) du
+        out += [Variant(f"n = {r}, {_NAMES[d]}, L = {lip:g}", 1, d, lipschitz=lip)
+                for d in (TAYLOR, IMPLICIT) for lip in (1e3, 1e5)]
+    return out
+
+
+VARIANTS = {name: _variants(name) for name in TAUS}
+"""The variants tried per case."""
+
+
+# --- runs ------------------------------------------------------------------------------------
+
+def _scenario(name, tau, stop=None):
+    return sc.load(name).with_overrides(tau=tau, stop=stop)
+
+
+def sups(scenario, components=None, connections=None):
+    """sup |sigma^(j)| over the scenario's window, one in-process run (j = 0.. of its
+    metrics)."""
+    comps = components if components is not None else scenario.components()
+    res = simulate(comps, connections or scenario.connections, scenario.tau, scenario.stop,
+                   ordering=scenario.ordering, order=scenario.order, record=scenario.record)
+    return [sup_abs(res["time"], res[m], tuple(scenario.window)) for m in scenario.metrics]
+
+
+def exact_sups(name, tau):
+    """The exact-derivative loop's sup |sigma^(j)|."""
+    return sups(exact_variant(_scenario(name, tau)))
+
+
+def known_input_sups(name, tau, variant, gn=None, feed="law", stop=None):
+    """sup |sigma^(j)| of the loop with the known input; None where it failed (a state went
+    non-finite, an overflow).
+
+    Parameters
+    ----------
+    name : str
+        The scenario (``chain4-output``, ``car3-output``, or ``car4`` for the integrators).
+    tau : float
+        The step.
+    variant : Variant
+        The differentiator.
+    gn : float, optional
+        The nominal gain (default the case's).
+    feed : str
+        What is fed (:class:`KnownInputController`).
+    stop : float, optional
+        Another horizon.
+    """
+    s = _scenario(name, tau, stop)
+    comps = s.components()
+    plant_case = "car3-output" if name == "car4" else name
+    gn = PLANTS[plant_case]["gn"] if gn is None else gn
+    comps["controller"] = KnownInputController(
+        comps["controller"], variant.order(plant_case) + (name == "car4"),
+        variant.gain(plant_case), variant.discretization, gn, variant.filtering_order, feed)
+    conns = [("plant", "sigma_measured" if name != "car4" else "sigma", "controller", "sigma"),
+             ("controller", "u", "plant", "u")]
+    try:
+        return sups(s, comps, conns)
+    except (ArithmeticError, ValueError):
+        return None
+
+
+def ratios(got, exact):
+    """got / exact per j, or None (a failed run)."""
+    return None if got is None else [g / e for g, e in zip(got, exact)]
+
+
+def meets(rs, goal=GOAL):
+    """True when every ratio is finite and <= goal."""
+    return rs is not None and all(math.isfinite(q) and q <= goal for q in rs)
+
+
+def variant_table(name, taus=None, variants=None):
+    """{tau: (exact sups, [(variant, L, ratios or None)])}."""
+    out = {}
+    for tau in taus or TAUS[name]:
+        exact = exact_sups(name, tau)
+        rows = []
+        for v in variants or VARIANTS[name]:
+            rows.append((v, v.gain(name), ratios(known_input_sups(name, tau, v), exact)))
+        out[tau] = (exact, rows)
+    return out
+
+
+# --- the sampling law with a known input ------------------------------------------------
+
+SAMPLING_AMPLITUDE = 20.0
+"""The known input's magnitude A in :func:`known_sampling_errors` (a chattering control)."""
+
+
+def known_signal(tau, steps, degree, amplitude=SAMPLING_AMPLITUDE, period=0.9):
+    """A known part K of a signal: ``K^(m) = v_k`` on ``[t_k, t_{k+1})``, integrated exactly
+    over each step (the zero-order hold, :func:`hosm_core.zoh.chain_step`).
+
+    ``v_k = A s_k`` switches at irregular instants: over a period of ``P`` steps (``P`` even,
+    about ``period / tau``) ``s_k = sign(cos(2 pi k/P) + 0.6 cos(6 pi k/P + 0.3))`` on the first
+    half and ``s_(k+P/2) = -s_k``, so that its mean over a period is 0. ``K`` starts on the
+    periodic solution of the sampled chain (solved from one period's transition), so it stays
+    of the size of ``A (period / 2 pi)^m`` instead of drifting as a polynomial.
+
+    Parameters
+    ----------
+    tau : float
+        The step [s].
+    steps : int
+        The number of samples.
+    degree : int
+        ``m``.
+    amplitude : float
+        ``A``.
+    period : float
+        About the period of the switching [s].
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``v`` (shape (steps,)) and ``K^(i)(t_k)`` (shape (steps, m + 1)); for ``i = m`` the
+        value held over the step that ends at ``t_k`` (``v_(P-1)`` at ``t_0``), the left limit.
+    """
+    import numpy as np
+    from hosm_core.zoh import chain_step
+    half = max(1, int(round(period / tau / 2.0)))
+    k = np.arange(half)
+    first = np.where(np.cos(math.pi * k / half) + 0.6 * np.cos(3.0 * math.pi * k / half + 0.3)
+                     >= 0.0, 1.0, -1.0)
+    pattern = amplitude * np.concatenate([first, -first])
+    v = np.resize(pattern, steps)
+
+    def period_map(y):
+        for w in pattern.tolist():
+            y = chain_step(y, w, tau)
+        return np.array(y)
+
+    zero = (0.0,) * degree
+    c = period_map(zero)
+    e = np.column_stack([period_map(tuple(np.eye(degree)[j])) - c for j in range(degree)])
+    y0 = np.linalg.lstsq(e - np.eye(degree), -c, rcond=None)[0]
+    y = tuple(float(x) for x in y0)
+    out = np.zeros((steps, degree + 1))
+    out[0, :degree] = y
+    out[0, degree] = pattern[-1]
+    for j in range(1, steps):
+        y = chain_step(y, float(v[j - 1]), tau)
+        out[j, :degree] = y
+        out[j, degree] = v[j - 1]
+    return v, out
+
+
+def known_sampling_errors(order, degree, discretization, tau, horizon=20.0, lipschitz=1.0):
+    """``(t, err)``: ``err[:, i] = y_i(t_k) - f^(i)(t_k)`` for ``f = K + g`` with ``K``
+    (:func:`known_signal`) fed as the known input and ``g = sin 0.5 t + cos 0.5 t`` unknown
+    (``|g^(n+1)| <= sqrt(2) 0.5^(n+1) <= L = 1``), from reset().
+
+    Parameters
+    ----------
+    order : int
+        n.
+    degree : int
+        m, 1..n+1.
+    discretization : int
+        Euler, Taylor or implicit.
+    tau : float
+        The step [s].
+    horizon : float
+        The run [s].
+    lipschitz : float
+        L.
+    """
+    import numpy as np
+    from hosm.studies.differentiators import sine
+    from hosm_core.differentiators import RobustExactDifferentiator
+    steps = int(round(horizon / tau))
+    t = np.arange(steps) * tau
+    v, k = known_signal(tau, steps, degree)
+    d = RobustExactDifferentiator(order, lipschitz, discretization, input_degree=degree)
+    samples = (k[:, 0] + sine(t, 0)).tolist()
+    y = np.empty((steps, order + 1))
+    for j, (f, w) in enumerate(zip(samples, v.tolist())):
+        y[j] = d.estimate(f, tau)
+        d.hold(w)
+    known = np.zeros((steps, order + 1))
+    top = min(degree, order)
+    known[:, :top + 1] = k[:, :top + 1]
+    return t, y - known - np.column_stack([sine(t, i) for i in range(order + 1)])
+
+
+def known_sampling_slopes(order, degree, discretization, taus, window=(10.0, 20.0)):
+    """Slopes of ``sup |y_i - f^(i)|`` over ``window`` against tau (:func:`known_sampling_errors`),
+    and the sups (``sups[k, i]`` at ``taus[k]``).
+
+    Parameters
+    ----------
+    order, degree, discretization
+        As :func:`known_sampling_errors`.
+    taus : sequence of float
+        The steps.
+    window : (float, float)
+        The window of the sups [s].
+    """
+    import numpy as np
+    from hosm_core.metrics import loglog_slope
+    sups = np.array([sup_abs(*known_sampling_errors(order, degree, discretization, tau),
+                             window) for tau in taus])
+    return np.array([loglog_slope(taus, sups[:, i]) for i in range(order + 1)]), sups
