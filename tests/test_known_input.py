@@ -510,3 +510,46 @@ def test_c_twin_under_sanitizers(tmp_path):
     assert lines[at + 1] == "ok"
     assert [float.fromhex(x) for x in lines[at + 2].split()] == [0.5, 0.0, 0.0]
     assert len(lines) == at + 3
+
+
+# --------------------------------------------------------------------------- the study
+
+
+def test_shipped_loop_is_the_study_loop_without_input():
+    """The study's loop with g_n = 0 and the scenario's own L and scheme is the shipped
+    controller to the bit (chain4-output, tau = 1e-2): the 'no w' rows compare like with
+    like."""
+    name, tau = "chain4-output", 1e-2
+    v = study.Variant("shipped", 0, IMPLICIT, lipschitz=95.31)
+    assert study.known_input_sups(name, tau, v, gn=0.0) == \
+        study.sups(study._scenario(name, tau))
+
+
+@pytest.mark.parametrize("name,tau", [("chain4-output", 1e-2), ("car3-output", 1e-3)])
+def test_chosen_variant_within_goal_of_the_exact_loop(name, tau):
+    """Every sup |sigma^(j)| of the chosen variant within 1.5x of the exact-derivative loop at
+    the larger paper tau (window and horizon of the scenario). Measured: chain4 n = 4 implicit
+    L = 20: 0.61 1.02 0.98 0.93; car3 n = 2 implicit L = 71.1: 0.67 1.06 1.22."""
+    exact = study.exact_sups(name, tau)
+    rs = study.ratios(study.known_input_sups(name, tau, study.CHOSEN[name]), exact)
+    assert study.meets(rs, study.GOAL), rs
+
+
+def test_known_input_beats_the_shipped_loop_on_the_top_estimate():
+    """car3-output at tau = 1e-3: the top derivative sigma'' goes from 3.31x (the shipped
+    loop) to within 1.5x of exact with the known input (n = 2, implicit, L = 2 L_rule)."""
+    name, tau = "car3-output", 1e-3
+    exact = study.exact_sups(name, tau)
+    shipped = study.shipped_ratios(name, tau, exact)
+    known = study.ratios(study.known_input_sups(name, tau, study.CHOSEN[name]), exact)
+    assert shipped[2] > 3.0 and known[2] <= study.GOAL, (shipped, known)
+
+
+def test_car_gain_off_by_25_percent_within_3x():
+    """car3-output at tau = 1e-3, g_n / g = 0.8 and 1.25 with L kept: every ratio <= 3
+    (measured 0.71 0.77 1.38 and 1.42 1.36 1.07). chain4's order-4 variant does not hold it
+    (6.3x on sigma at 0.8: its L = 2 |z^(5)| does not bound the (g - g_n) u' impulses)."""
+    name, tau = "car3-output", 1e-3
+    exact = study.exact_sups(name, tau)
+    for q, rs in study.robustness_table(name, tau, exact, (0.8, 1.25)):
+        assert study.meets(rs, study.ROBUST_GOAL), (q, rs)

@@ -15,16 +15,16 @@ same loop fed the plant's exact derivatives (:func:`hosm.report.exact_variant`);
 1. **Variants** (:data:`VARIANTS`): the discretization (Euler, Taylor, implicit), the order
    (``n = r - 1``, where ``w`` is the known part of ``f^(n+1)``; ``n = r``, where it is the known
    part of ``f^(n)`` held over each step and ``z_n`` estimates ``h`` too), the filtering
-   differentiator, at ``L`` from the rule (:func:`lipschitz_rule`).
-2. **The chosen variant** per case (:data:`CHOSEN`): the margin ``L / L_rule``
-   (:func:`margin_table`) and the robustness to ``g_n / g`` in {0.5, 0.8, 1.25, 2}
-   (:func:`robustness_table`; ``L`` kept as tuned for the nominal ``g_n``, as a user who does
-   not know the error would keep it).
-3. **Control integrators** (:func:`integrator_table`): car4 (one integrator, eq. (4),
-   alpha = 40, tau = 1e-4, horizon 20 s, window [15, 20]) fed sigma alone, with the input fed
-   three ways: the law's output ``v = u'`` at degree r (what reaches ``sigma^(r)`` in the
-   design), the applied mean ``u`` at degree ``r - k`` (what reaches the sampled plant), and
-   the applied ``u`` at degree r (wrong, for contrast).
+   differentiator, at ``L`` from the rule (:func:`lipschitz_rule`); each ``n = r - 1`` variant
+   also without the input (``g_n = 0``) at the rule's ``L`` without it, ``2 (C + K_M alpha)``,
+   and the shipped loop (the scenario as it is).
+2. **The chosen variant** per case (:data:`CHOSEN`): the ``L`` choices ``L / L_rule`` in
+   :data:`MARGINS` (:func:`margin_table`) and the robustness to ``g_n / g`` in
+   {0.5, 0.8, 1.25, 2} (:func:`robustness_table`; ``L`` kept as tuned for the nominal ``g_n``,
+   as a user who does not know the error would keep it).
+
+:class:`KnownInputController` can also feed a loop with control integrators (``feed``), but
+no table here measures that (docs/design/known-input.md says what each feed estimates).
 
 The car's ``g_n`` (:func:`car_input_gain`): ``g = (v^2 / l) (cos phi + g'(x) sin phi)
 (1 + tan^2 theta)`` (from :func:`hosm_core.plants.car_sigma`); on the path (``y = g(x)``,
@@ -34,8 +34,8 @@ and over the tuning's operating region (heading within 0.1 rad, ``|theta| <= 0.2
 ``[K_m, K_M]``: it minimises ``max |g - g_n|``, the term of ``L``'s rule; the geometric mean
 would minimise the largest ratio ``g / g_n``, which no rule here uses.
 
-Figures: ``<out>/known_input.png`` (the chosen variants: ratio to exact per sigma^(j) against
-``L / L_rule`` and against ``g_n / g``).
+Figure: ``<out>/known_input.png`` (the chosen variants: ratio to exact per sigma^(j) against
+``L / L_rule`` and against ``g_n / g``, per case and tau).
 
 References
 ----------
@@ -47,16 +47,22 @@ known input).
 import argparse
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
 
 from hosm import scenario as sc
 from hosm.report import exact_variant
 from hosm.studies import pyplot, save_figure
+from hosm.studies.differentiators import sine
+from hosm.studies.tuning import PLANTS as TUNING_PLANTS
 from hosm_core.closed_loop import simulate
-from hosm_core.differentiators import EULER, IMPLICIT, TAYLOR
+from hosm_core.differentiators import EULER, IMPLICIT, TAYLOR, RobustExactDifferentiator
 from hosm_core.filtering import make_differentiator
-from hosm_core.metrics import sup_abs
+from hosm_core.metrics import loglog_slope, sup_abs
 from hosm_core.plants import car_sigma
+from hosm_core.zoh import chain_step
 
 GOAL = 1.5
 """Every ``sup |sigma^(j)|`` within this factor of the exact-derivative loop."""
@@ -99,9 +105,8 @@ def car_input_gain(v=10.0, l=5.0, amplitude=10.0, wavenumber=0.05, offset=5.0, p
 
 
 def _plants():
-    from hosm.studies.tuning import PLANTS
-    chain = dict(PLANTS["chain4"])
-    car = dict(PLANTS["car3"])
+    chain = dict(TUNING_PLANTS["chain4"])
+    car = dict(TUNING_PLANTS["car3"])
     # chain4: sigma'''' = u - z'''' (g = 1); its derivative -z^(5), |z^(5)| <= 2 + 8 = 10
     chain.update(gn=1.0, C1=2.0 + 8.0)
     car.update(gn=0.5 * (car["Km"] + car["KM"]), C1=None)
@@ -364,8 +369,6 @@ def known_signal(tau, steps, degree, amplitude=SAMPLING_AMPLITUDE, period=0.9):
         ``v`` (shape (steps,)) and ``K^(i)(t_k)`` (shape (steps, m + 1)); for ``i = m`` the
         value held over the step that ends at ``t_k`` (``v_(P-1)`` at ``t_0``), the left limit.
     """
-    import numpy as np
-    from hosm_core.zoh import chain_step
     half = max(1, int(round(period / tau / 2.0)))
     k = np.arange(half)
     first = np.where(np.cos(math.pi * k / half) + 0.6 * np.cos(3.0 * math.pi * k / half + 0.3)
@@ -413,9 +416,6 @@ def known_sampling_errors(order, degree, discretization, tau, horizon=20.0, lips
     lipschitz : float
         L.
     """
-    import numpy as np
-    from hosm.studies.differentiators import sine
-    from hosm_core.differentiators import RobustExactDifferentiator
     steps = int(round(horizon / tau))
     t = np.arange(steps) * tau
     v, k = known_signal(tau, steps, degree)
@@ -444,8 +444,150 @@ def known_sampling_slopes(order, degree, discretization, taus, window=(10.0, 20.
     window : (float, float)
         The window of the sups [s].
     """
-    import numpy as np
-    from hosm_core.metrics import loglog_slope
     sups = np.array([sup_abs(*known_sampling_errors(order, degree, discretization, tau),
                              window) for tau in taus])
     return np.array([loglog_slope(taus, sups[:, i]) for i in range(order + 1)]), sups
+
+
+# --- the chosen variants, the margin of L and the robustness to g_n ---------------------
+
+CHOSEN = {
+    "chain4-output": Variant("n = 4, implicit, L = 2 C1", 1, IMPLICIT),
+    "car3-output": Variant("n = 2, implicit, L = 2 L_rule", 0, IMPLICIT),
+}
+"""The variant per case that meets the goal at both taus (:func:`variant_table`): chain4
+needs the order n = r (its z_4 estimates sigma'''' = u - z'''' itself, so L bounds only
+|z^(5)|); at n = r - 1 the implicit scheme meets it at tau = 1e-2 and misses it at 1e-4. The
+car meets it at n = r - 1."""
+
+INITIAL_CONDITIONS = {
+    "chain4-output": "x(0) = (1, 1, 1, 1), the paper's reference z",
+    "car3-output": "x = y = phi = theta = 0, v = 10 m/s, l = 5 m, u = 0 before 0.5 s",
+}
+
+
+def _with(variant, **changes):
+    return replace(variant, **changes)
+
+
+def without_input(name, variant):
+    """The same differentiator without the known input (``g_n = 0``: ``hold(0.0)``, the
+    arithmetic of no input) at the rule's L without it, ``2 (C + K_M alpha)``; None where the
+    rule gives no L (order r)."""
+    rule = lipschitz_rule(name, variant.order(name), 0.0)
+    if rule is None:
+        return None
+    return _with(variant, label=variant.label.split(", L =")[0] + ", no w, L = 2 (C + K_M alpha)",
+                 lipschitz=variant.factor * rule)
+
+
+def shipped_ratios(name, tau, exact):
+    """The scenario's own loop (no known input) over the exact loop."""
+    return ratios(sups(_scenario(name, tau)), exact)
+
+
+def margin_table(name, tau, exact, margins=MARGINS):
+    """[(L / L_rule, L, ratios)] for the chosen variant at ``L = margin L_rule``."""
+    v = CHOSEN[name]
+    base = v.gain(name) / v.factor
+    return [(m, m * base, ratios(known_input_sups(name, tau, _with(v, factor=m)), exact))
+            for m in margins]
+
+
+def robustness_table(name, tau, exact, gain_ratios=GAIN_RATIOS):
+    """[(g_n / g, ratios)] for the chosen variant: g_n scaled from the nominal, L kept."""
+    v = CHOSEN[name]
+    gn = PLANTS[name]["gn"]
+    fixed = _with(v, lipschitz=v.gain(name))
+    return [(q, ratios(known_input_sups(name, tau, fixed, gn=q * gn), exact))
+            for q in gain_ratios]
+
+
+def _fmt(rs, goal=GOAL):
+    if rs is None:
+        return "failed"
+    return " ".join(f"{q:8.3g}" for q in rs) + ("" if meets(rs, goal) else f"   (misses {goal:g})")
+
+
+def _car_gain_line(name, p):
+    if name != "car3-output":
+        return []
+    lo, hi = car_input_gain()
+    return [f"  the car's g = d sigma'''/du on the path: [{lo:.4g}, {hi:.4g}]; [K_m, K_M] over "
+            f"the operating region: [{p['Km']:.4g}, {p['KM']:.4g}], g_n = its centre"]
+
+
+def case_report(name, tau, margins=MARGINS, gain_ratios=GAIN_RATIOS):
+    """The tables of one case at one tau as text lines, and the figures' data."""
+    s = _scenario(name, tau)
+    exact = exact_sups(name, tau)
+    p = PLANTS[name]
+    lines = [f"{name}, tau = {tau:g}, horizon {s.stop:g} s, window [{s.window[0]:g}, "
+             f"{s.window[1]:g}], {INITIAL_CONDITIONS[name]}, Gauss-Seidel (controller, then "
+             f"plant), no noise; r = {p['r']}, alpha = {p['alpha']:g}, g_n = {p['gn']:.4g}",
+             *_car_gain_line(name, p),
+             "  exact-derivative loop, sup |sigma^(j)|: " +
+             " ".join(f"{v:.3e}" for v in exact),
+             f"  ratio to it, j = 0..{p['r'] - 1} (goal <= {GOAL:g}):",
+             f"  {'shipped loop (scenario, no w)':<78} {_fmt(shipped_ratios(name, tau, exact))}"]
+    for v in VARIANTS[name]:
+        lines.append(f"  {v.label:<64} L = {v.gain(name):<9.4g} "
+                     f"{_fmt(ratios(known_input_sups(name, tau, v), exact))}")
+        bare = without_input(name, v)
+        if bare is not None:
+            lines.append(f"  {bare.label:<64} L = {bare.lipschitz:<9.4g} "
+                         f"{_fmt(ratios(known_input_sups(name, tau, bare, gn=0.0), exact))}")
+    chosen = CHOSEN[name]
+    margin = margin_table(name, tau, exact, margins)
+    lines.append(f"  L choices, {chosen.label.split(', L =')[0]} (L_rule = "
+                 f"{chosen.gain(name) / chosen.factor:.4g}):")
+    lines += [f"    L / L_rule = {m:<5g} L = {lip:<9.4g} {_fmt(rs)}" for m, lip, rs in margin]
+    robust = robustness_table(name, tau, exact, gain_ratios)
+    lines.append(f"  g_n off, L kept at {chosen.gain(name):.4g} (goal <= {ROBUST_GOAL:g} for "
+                 f"g_n / g in 0.8, 1.25):")
+    lines += [f"    g_n / g = {q:<5g} {_fmt(rs, ROBUST_GOAL)}" for q, rs in robust]
+    return lines, margin, robust
+
+
+def figure(data, path):
+    """Ratio to exact per sigma^(j) of the chosen variants: against L / L_rule and against
+    g_n / g (``data``: {(name, tau): (margin, robust)})."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(data), 2, figsize=(10, 3.2 * len(data)), squeeze=False)
+    for row, ((name, tau), (margin, robust)) in zip(axes, data.items()):
+        for ax, pts, xlabel in ((row[0], [(m, rs) for m, _, rs in margin], "L / L_rule"),
+                                (row[1], robust, "g_n / g")):
+            r = PLANTS[name]["r"]
+            for j in range(r):
+                xs = [x for x, rs in pts if rs is not None]
+                ys = [rs[j] for _, rs in pts if rs is not None]
+                ax.loglog(xs, ys, "o-", label=f"sigma^({j})")
+            ax.axhline(GOAL, color="k", lw=0.8, ls="--")
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel("ratio to exact")
+            ax.set_title(f"{name}, tau = {tau:g}, {CHOSEN[name].label}", fontsize=9)
+            ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m hosm.studies.known_input",
+                                description=__doc__.split("\n")[0])
+    p.add_argument("--out", default="out/known_input", help="folder of the figure")
+    p.add_argument("--quick", action="store_true",
+                   help="the larger tau of each case only (1e-2, 1e-3); the full run adds "
+                        "1e-4 and 2e-5 (about 1.5e6 steps per car3 run)")
+    a = p.parse_args(argv)
+    data = {}
+    for name in TAUS:
+        for tau in TAUS[name][:1] if a.quick else TAUS[name]:
+            lines, margin, robust = case_report(name, tau)
+            print("\n".join(lines), flush=True)
+            print()
+            data[(name, tau)] = (margin, robust)
+    print(f"wrote {figure(data, Path(a.out) / 'known_input.png')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
