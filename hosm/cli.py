@@ -211,7 +211,7 @@ def cmd_tune(args):
     return run(r=args.r, C=args.C, Km=args.Km, KM=args.KM, alpha=args.alpha,
                margin=args.margin, plant=args.plant, measure=args.measure or (),
                tau=args.tau, discretization=args.discretization,
-               filtering_order=args.filtering_order)
+               filtering_order=args.filtering_order, input_gain=args.input_gain)
 
 
 def cmd_init_scenario(args):

@@ -553,3 +553,31 @@ def test_car_gain_off_by_25_percent_within_3x():
     exact = study.exact_sups(name, tau)
     for q, rs in study.robustness_table(name, tau, exact, (0.8, 1.25)):
         assert study.meets(rs, study.ROBUST_GOAL), (q, rs)
+
+
+def test_tune_rule_with_input_gain():
+    """hosm tune --input-gain: L_rule = C + max(K_M - g_n, g_n - K_m) alpha (car3: 1.56 +
+    1.7 * 20 = 35.56), 0 gives today's rule, a negative gain is refused."""
+    from hosm.studies import tuning
+    p = tuning.PLANTS["car3"]
+    rec = tuning.suggest(p["r"], p["C"], p["Km"], p["KM"], alpha=20.0, input_gain=21.6)
+    assert rec["L_rule"] == pytest.approx(1.56 + 1.7 * 20.0, rel=1e-12)
+    assert rec["L_rule"] == study.lipschitz_rule("car3-output", 2)
+    assert tuning.suggest(3, 1.56, 19.9, 23.3, alpha=20.0, input_gain=0.0)["L_rule"] == \
+        tuning.suggest(3, 1.56, 19.9, 23.3, alpha=20.0)["L_rule"] == 1.56 + 23.3 * 20.0
+    text = tuning.format_suggestion(rec)
+    assert "L_rule      = C + max(K_M - g_n, g_n - K_m) alpha = 35.56" in text
+    assert tuning.MEASURED_KNOWN_MARGIN in text
+    with pytest.raises(ParameterError, match=r"input_gain = -1.0: expected a finite number >= 0"):
+        tuning.suggest(3, 1.56, 19.9, 23.3, alpha=20.0, input_gain=-1.0)
+
+
+def test_measured_known_margin_is_what_the_study_measures():
+    """The quote of hosm tune --input-gain (MEASURED_KNOWN_MARGIN): car3-output at tau = 1e-3,
+    L / L_rule 0.5, 1, 2 within 1.5x of exact; 8 beyond it but within 1.9x."""
+    name, tau = "car3-output", 1e-3
+    exact = study.exact_sups(name, tau)
+    rows = study.margin_table(name, tau, exact, (0.5, 1.0, 2.0, 8.0))
+    for m, _, rs in rows[:3]:
+        assert study.meets(rs, study.GOAL), (m, rs)
+    assert not study.meets(rows[3][2], study.GOAL) and study.meets(rows[3][2], 1.9), rows[3]

@@ -45,6 +45,13 @@ MEASURED_MARGIN = ("L / L_rule 0.5 to 0.85: lost; 1: at the edge (more than 10x 
                    "sup |sigma|); 1.5 to 8: within 2x of the best (best at 2); 16: coarser "
                    "(car3-output, tau = 0.001, window [25, 30], Euler, in process)")
 
+#: What the known-input study measures of the L choices (python -m hosm.studies.known_input
+#: --quick, the "L choices" table of car3-output; re-measured by tests/test_known_input.py).
+MEASURED_KNOWN_MARGIN = ("L / L_rule 0.5 to 2: every sup |sigma^(j)| within 1.5x of the "
+                         "exact-derivative loop; 4: up to 1.5x; 8: up to 1.9x (car3-output, "
+                         "g_n = 21.6, order 2, implicit, tau = 0.001, window [25, 30], in "
+                         "process)")
+
 LT0 = DEFAULT_GAINS[1][0]
 """``lt_0`` (1.1 at every order): the implicit scheme's dead zone is ``|f^(n+1)| <= lt_0 L``."""
 
@@ -92,7 +99,8 @@ def car_bounds(v=10.0, l=5.0, amplitude=10.0, wavenumber=0.05, offset=5.0, headi
     return max(hs), min(gs), max(gs)
 
 
-def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_order=0):
+def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_order=0,
+            input_gain=0.0):
     """The tuning rule: alpha, the differentiator order and L for a plant's bounds.
 
     Parameters
@@ -115,6 +123,12 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_
         filtering one (``differentiator = 2``, Levant & Livne 2020). ``L`` is the same rule
         (it bounds ``sigma^(r)``, the (order+1)-th derivative of the filtered signal, whatever
         ``n_f``); the gains become those of order ``order + n_f``.
+    input_gain : float
+        ``g_n >= 0``, the nominal gain fed with the applied control into the differentiator
+        (the controller's ``input_gain``; docs/design/known-input.md). 0 (default): none, and
+        ``L_rule = C + K_M |alpha|``. Otherwise ``L`` bounds only the unknown part of
+        ``sigma^(r) = g_n u + [h + (g - g_n) u]``:
+        ``L_rule = C + max(K_M - g_n, g_n - K_m) |alpha|``.
 
     Returns
     -------
@@ -123,7 +137,7 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_
         (= C + K_M |alpha|), ``L`` (= margin L_rule), ``margin``, ``L_implicit_min``
         (= L_rule / lt_0: from there on the implicit scheme's converged loop is the same for
         every L, see the module docstring), ``differentiator`` (1 or 2), ``filtering_order``,
-        ``gains`` (``lt_0..lt_n`` of order ``order + n_f``).
+        ``gains`` (``lt_0..lt_n`` of order ``order + n_f``), ``input_gain``.
     """
     r = laws.check_order(r)
     C = as_nonnegative("C", C)
@@ -138,12 +152,13 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_
     if alpha is None:
         alpha = a_r * max(C, 1.0) / Km
     alpha = laws.check_alpha(alpha)
-    L_rule = C + KM * abs(alpha)
+    gn = as_nonnegative("input_gain", input_gain)
+    L_rule = C + (max(KM - gn, gn - Km) if gn else KM) * abs(alpha)
     order = max(r - 1, 1)
     return dict(r=r, C=C, Km=Km, KM=KM, alpha=alpha, alpha_min=alpha_min, order=order,
                 L_rule=L_rule, L=margin * L_rule, margin=margin, L_implicit_min=L_rule / LT0,
                 differentiator=2 if nf else 1, filtering_order=nf,
-                gains=FILTERING_GAINS[order + nf])
+                gains=FILTERING_GAINS[order + nf], input_gain=gn)
 
 
 def for_plant(name, margin=MARGIN, filtering_order=0):
@@ -316,14 +331,29 @@ def format_suggestion(rec):
         "larger converges faster)",
         f"order       = {rec['order']}   (differentiator_order = r - 1, differentiator = "
         f"{rec['differentiator']})",
-        f"L_rule      = C + K_M alpha = {rec['L_rule']:.4g}   (= sup |sigma^(r)| in the loop)",
-        f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain)",
-        f"margin      measured: {MEASURED_MARGIN}",
-        f"implicit    (discretization = 2): every L >= L_rule / {LT0:g} = "
-        f"{rec['L_implicit_min']:.4g} gives the same converged loop (dead zone); larger L only "
-        "shortens the transient",
+        *_rule_lines(rec),
+        *([] if rec.get("input_gain") else [
+            f"implicit    (discretization = 2): every L >= L_rule / {LT0:g} = "
+            f"{rec['L_implicit_min']:.4g} gives the same converged loop (dead zone); larger L "
+            "only shortens the transient"]),
         _filtering_line(rec),
     ])
+
+
+def _rule_lines(rec):
+    gn = rec.get("input_gain", 0.0)
+    if not gn:
+        return [f"L_rule      = C + K_M alpha = {rec['L_rule']:.4g}   (= sup |sigma^(r)| in the "
+                "loop)",
+                f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain)",
+                f"margin      measured: {MEASURED_MARGIN}"]
+    return [f"input_gain  = g_n = {gn:g}   (the controller feeds g_n u into the "
+            "differentiator)",
+            f"L_rule      = C + max(K_M - g_n, g_n - K_m) alpha = {rec['L_rule']:.4g}   (bounds "
+            "only the unknown part h + (g - g_n) u of sigma^(r))",
+            f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain; "
+            "discretization = 2, implicit)",
+            f"margin      measured: {MEASURED_KNOWN_MARGIN}"]
 
 
 def _filtering_line(rec):
@@ -389,6 +419,10 @@ def add_arguments(p):
     p.add_argument("--alpha", type=float, help="alpha if already chosen")
     p.add_argument("--margin", type=float, default=MARGIN, help="L / L_rule (default %(default)s)")
     p.add_argument("--plant", choices=sorted(PLANTS), help="the bounds of a project plant")
+    p.add_argument("--input-gain", type=float, default=0.0, metavar="G",
+                   help="g_n, the nominal g fed with the applied control into the "
+                        "differentiator: L bounds only |h| + max|g - g_n| alpha (default 0: "
+                        "none)")
     p.add_argument("--measure", action="append", choices=sorted(PLANTS), metavar="PLANT",
                    help="also run the margin sweep of car3 or chain4 in process (repeatable)")
     p.add_argument("--tau", type=float, help="tau of the sweep (default: the scenario's)")
@@ -401,7 +435,7 @@ def add_arguments(p):
 
 
 def run(r=None, C=None, Km=None, KM=None, alpha=None, margin=MARGIN, plant=None, measure=(),
-        tau=None, discretization=None, filtering_order=0):
+        tau=None, discretization=None, filtering_order=0, input_gain=0.0):
     """``hosm tune``: print the rule's suggestion for the bounds (or for ``plant``, one of
     :data:`PLANTS`) and, for each name in ``measure``, the margin sweep. Returns 0.
 
@@ -420,12 +454,14 @@ def run(r=None, C=None, Km=None, KM=None, alpha=None, margin=MARGIN, plant=None,
     filtering_order : int
         0: the arbitrary-order differentiator; n_f > 0: the filtering one of that order (its
         gains of order r - 1 + n_f), in the suggestion and in the sweep.
+    input_gain : float
+        ``g_n`` of :func:`suggest` (the suggestion only; the sweep is that of the scenario).
     """
     if plant:
         p = PLANTS[plant]
         rec = suggest(p["r"], p["C"], p["Km"], p["KM"],
                       alpha=alpha if alpha is not None else p["alpha"], margin=margin,
-                      filtering_order=filtering_order)
+                      filtering_order=filtering_order, input_gain=input_gain)
     elif None in (r, C, Km, KM):
         if not measure:
             raise ParameterError("--r, --C, --Km and --KM: expected all four (or --plant "
@@ -433,7 +469,7 @@ def run(r=None, C=None, Km=None, KM=None, alpha=None, margin=MARGIN, plant=None,
         rec = None
     else:
         rec = suggest(r, C, Km, KM, alpha=alpha, margin=margin,
-                      filtering_order=filtering_order)
+                      filtering_order=filtering_order, input_gain=input_gain)
     if rec:
         print(format_suggestion(rec))
     for name in measure or ():
