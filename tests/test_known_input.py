@@ -16,8 +16,9 @@ What is asserted:
   NaN), states round-trip bit for bit;
 - the C twin (fmu_src/native/hosm_differentiator.c through tests/native/known_check.c) equals
   Python bit for bit over random orders, schemes, gains, degrees, signals and inputs;
-- the study's figures (hosm.studies.known_input): the chosen variants within 1.5x of the
-  exact-derivative loop, within 3x with g_n off by 25 %.
+- the study's figures (hosm.studies.known_input) at the larger paper taus: the chosen variants
+  within 1.5x of the exact-derivative loop, car3 within 3x with g_n off by 25 %, and the
+  margin that hosm tune --input-gain quotes.
 """
 import hashlib
 import math
