@@ -29,7 +29,10 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.integration
+from hosm import cmaster
+from hosm.builder import native
+
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "chost" / "host.c"
@@ -45,7 +48,8 @@ LINE = re.compile(r"ok (\w+) steps=(\d+) outputs=(\d+) sum=(\S+)")
 def compile_host(dest):
     """``tests/chost/host.c`` compiled with the project's C flags into ``dest/host``."""
     exe = Path(dest) / "host"
-    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", str(SOURCE),
+    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I",
+           str(cmaster.HOST_LIBRARY.parent), "-I", str(native.fmi_headers_dir()), str(SOURCE),
            "-ldl", "-lm", "-o", str(exe)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -155,5 +159,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(HERE.parent))
     sys.exit(main())
