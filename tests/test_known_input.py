@@ -272,8 +272,8 @@ def test_implicit_known_input_is_the_differentiator_of_the_unknown_part(n, degre
 
 
 @pytest.mark.parametrize("disc", [TAYLOR, IMPLICIT])
-@pytest.mark.parametrize("n", [1, pytest.param(2, marks=pytest.mark.integration),
-                               pytest.param(3, marks=pytest.mark.integration)])
+@pytest.mark.parametrize("n", [1, pytest.param(2, marks=pytest.mark.slow),
+                               pytest.param(3, marks=pytest.mark.slow)])
 def test_sampling_law_with_a_known_input(n, disc):
     """sup |y_i - f^(i)| ~ tau^(n+1-i) within 0.1 (i >= 1 for the implicit scheme, whose y_0
     is f(t_k) to round-off) with a switching known input of amplitude 20 and L = 1 bounding
@@ -303,7 +303,7 @@ def test_misuse_fails_loudly(make):
     with pytest.raises(SimulationError, match="expected hold\\(\\) for the previous sample"):
         d.estimate(0.6, 1e-2)
     with pytest.raises(SimulationError, match="state between estimate\\(\\) and hold\\(\\)"):
-        d.state
+        _ = d.state
     d.hold(2.0)
     before = d.state.tobytes()
     with pytest.raises(MeasurementError, match="w = nan: expected a finite measurement"):
@@ -431,7 +431,7 @@ def _c_lines(exe, text):
     return [" ".join(float.fromhex(x).hex() for x in line.split()) for line in out[1:]]
 
 
-@pytest.mark.integration
+@pytest.mark.tools  # gcc
 def test_c_twin_bit_for_bit(known_check):
     """hosm_red/hosm_rfd _estimate + _hold against estimate + hold over 120 random
     configurations of 700 steps: the same doubles at every step; every scheme, the standard
@@ -453,7 +453,7 @@ def test_c_twin_bit_for_bit(known_check):
     assert any(key[2] is None for key in seen)  # no known input at all
 
 
-@pytest.mark.integration
+@pytest.mark.tools  # gcc
 def test_c_update_without_input_is_the_python_advance(known_check):
     """hosm_*_update (the call the FMUs make today) equals advance(f, tau) bit for bit."""
     for cfg, rows in list(_c_cases(count=30, steps=500)):
@@ -462,7 +462,7 @@ def test_c_update_without_input_is_the_python_advance(known_check):
             _python_lines(cfg, rows, update=True), cfg
 
 
-@pytest.mark.integration
+@pytest.mark.tools  # gcc
 def test_c_twin_fails_as_python(known_check):
     """The same message for a bad degree, w without an input, and calls out of turn."""
     text = "red 3 0 0x1p+0 5\n"
@@ -485,7 +485,7 @@ SANITIZERS = ["-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recove
               "-fno-omit-frame-pointer"]
 
 
-@pytest.mark.integration
+@pytest.mark.tools  # gcc
 def test_c_twin_under_sanitizers(tmp_path):
     """The known-input paths of the C twin under AddressSanitizer (leaks on) and
     UndefinedBehaviorSanitizer: no report, and still Python's doubles (24 random
@@ -546,6 +546,7 @@ def test_known_input_beats_the_shipped_loop_on_the_top_estimate():
     assert shipped[2] > 3.0 and known[2] <= study.GOAL, (shipped, known)
 
 
+@pytest.mark.slow  # car3 runs of 30000 steps
 def test_car_gain_off_by_25_percent_within_3x():
     """car3-output at tau = 1e-3, g_n / g = 0.8 and 1.25 with L kept: every ratio <= 3
     (measured 0.71 0.77 1.38 and 1.42 1.36 1.07). chain4's order-4 variant does not hold it
@@ -573,6 +574,7 @@ def test_tune_rule_with_input_gain():
         tuning.suggest(3, 1.56, 19.9, 23.3, alpha=20.0, input_gain=-1.0)
 
 
+@pytest.mark.slow  # car3 runs of 30000 steps
 def test_measured_known_margin_is_what_the_study_measures():
     """The quote of hosm tune --input-gain (MEASURED_KNOWN_MARGIN): car3-output at tau = 1e-3,
     L / L_rule 0.5, 1, 2 within 1.5x of exact; 8 beyond it but within 1.9x."""
