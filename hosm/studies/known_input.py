@@ -563,6 +563,8 @@ def figure(data, path):
                 ys = [rs[j] for _, rs in pts if rs is not None]
                 ax.loglog(xs, ys, "o-", label=f"sigma^({j})")
             ax.axhline(GOAL, color="k", lw=0.8, ls="--")
+            ax.tick_params(axis="x", which="minor", bottom=False, labelbottom=False)
+            ax.set_xticks([x for x, _ in pts], [f"{x:g}" for x, _ in pts])
             ax.set_xlabel(xlabel)
             ax.set_ylabel("ratio to exact")
             ax.set_title(f"{name}, tau = {tau:g}, {CHOSEN[name].label}", fontsize=9)
