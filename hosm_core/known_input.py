@@ -308,7 +308,7 @@ class SplitStep:
         ``w`` a finite float, 0 without a known input): ``estimate`` then ``hold``.
 
         The per-sample path of a component that has checked its inputs once at its own
-        boundary (:class:`hosm_core.components.ControllerCore`); the arithmetic of
+        boundary (:class:`hosm_core.component.Component`); the arithmetic of
         ``update``, which calls it after the checks.
 
         Parameters

@@ -23,6 +23,7 @@ What is asserted:
 import hashlib
 import math
 import random
+import re
 import shutil
 import struct
 import subprocess
@@ -478,7 +479,14 @@ def test_c_twin_fails_as_python(known_check):
         d = RobustExactDifferentiator(2, 1.0, TAYLOR)
         d.estimate(0.5, 2.0**-7)
         d.hold(3.0)
-    assert out[1] == f"ERROR {err.value}"
+    assert _numbers_as_floats(out[1]) == _numbers_as_floats(f"ERROR {err.value}")
+
+
+def _numbers_as_floats(text):
+    """The text with each number written as Python's float repr: C prints the shortest %g
+    ("3"), Python the repr ("3.0") since the native messages use hosm_num."""
+    return re.sub(r"(?<![\w.])-?\d+(\.\d+)?(e[-+]?\d+)?(?![\w.])",
+                  lambda m: repr(float(m.group())), text)
 
 
 SANITIZERS = ["-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",

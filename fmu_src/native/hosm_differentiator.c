@@ -150,17 +150,18 @@ static int hosm_known_valid(const hosm_known *k, int n)
 /* input_degree: 0 (none) or 1..n+1, as differentiators._input_degree */
 static int hosm_known_check(hosm_err *e, int degree, int n)
 {
-    if (degree == 0) return 1;
-    return hosm_check_int(e, "input_degree", degree, 1, n + 1);
+    if (degree == 0 || (degree >= 1 && degree <= n + 1)) return 1;
+    hosm_fail(e, "input_degree = %d: expected an integer in 1..%d", degree, n + 1);
+    return 0;
 }
 
 /* differentiators._check_turn: estimate(f) refuses a sample while one awaits its hold */
 static int hosm_known_turn(hosm_err *e, const hosm_known *k, double f)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     if (!k->pending) return 1;
     hosm_fail(e, "sample f = %s: expected hold() for the previous sample first (f = %s)",
-              py_repr(f, b1), py_repr(k->pending_f, b2));
+              hosm_num(f, b1), hosm_num(k->pending_f, b2));
     return 0;
 }
 
@@ -176,14 +177,14 @@ static void hosm_known_pending(hosm_known *k, double f, double tau)
    then w is held and the sample taken (1), or 0 after hosm_fail */
 static int hosm_known_take(hosm_err *e, hosm_known *k, int n, double w)
 {
-    char b1[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE];
     if (!k->pending) {
-        hosm_fail(e, "hold(w = %s): expected a sample first (estimate())", py_repr(w, b1));
+        hosm_fail(e, "hold(w = %s): expected a sample first (estimate())", hosm_num(w, b1));
         return 0;
     }
     if (k->degree == 0 && w != 0.0) {
         hosm_fail(e, "w = %s: expected 0 (this differentiator has no known input: "
-                  "input_degree = None)", py_repr(w, b1));
+                  "input_degree = None)", hosm_num(w, b1));
         return 0;
     }
     if (k->degree) hosm_known_hold(k, n, w);
@@ -240,14 +241,14 @@ static double hosm_implicit_scale(double lip, double tau, int n)
    `name` is the parameter named in the message */
 HOSM_HELPER static void hosm_red_retune(hosm_err *e, hosm_red *d, double lip, const char *name)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     double scale;
     if (d->disc == HOSM_IMPLICIT && d->h > 0.0) {
         scale = hosm_implicit_scale(lip, d->h, d->n);
         if (!(1e-300 < scale && scale < 1e300)) {
             hosm_fail(e, "%s = %s: expected 1e-300 < L tau^(n+1) < 1e300 for the implicit "
-                      "scheme at the current step (tau = %s, n = %d)", name, py_repr(lip, b1),
-                      py_repr(d->h, b2), d->n);
+                      "scheme at the current step (tau = %s, n = %d)", name, hosm_num(lip, b1),
+                      hosm_num(d->h, b2), d->n);
             return;
         }
     }
@@ -337,15 +338,15 @@ HOSM_HELPER static void hosm_red_estimate(hosm_err *e, hosm_red *d, double f, do
     double *z = d->z;
     if (!hosm_known_turn(e, &d->known, f)) return;
     if (d->disc == HOSM_IMPLICIT) {
-        char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+        char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
         double h, r[HOSM_RED_MAX + 1];
         int has_r = 0;
         if (tau != d->h) { /* _check_implicit_step */
             double scale = hosm_implicit_scale(d->lipschitz, tau, n);
             if (!(1e-300 < scale && scale < 1e300)) {
                 hosm_fail(e, "tau = %s: expected a step with 1e-300 < L tau^(n+1) < 1e300 for "
-                          "the implicit scheme (L = %s, n = %d)", py_repr(tau, b1),
-                          py_repr(d->lipschitz, b2), n);
+                          "the implicit scheme (L = %s, n = %d)", hosm_num(tau, b1),
+                          hosm_num(d->lipschitz, b2), n);
                 return;
             }
         }
@@ -489,7 +490,7 @@ HOSM_HELPER static void hosm_rfd_set_input(hosm_err *e, hosm_rfd *d, int degree)
    hosm_red_retune; `name` is the parameter named in the message */
 HOSM_HELPER static void hosm_rfd_retune(hosm_err *e, hosm_rfd *d, double lip, const char *name)
 {
-    char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+    char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
     int n = d->nd + d->nf, m;
     const double *lt = hosm_rfd_gains(n);
     if (d->disc == HOSM_IMPLICIT && d->h > 0.0) {
@@ -500,7 +501,7 @@ HOSM_HELPER static void hosm_rfd_retune(hosm_err *e, hosm_rfd *d, double lip, co
         if (!(1e-300 < scale && scale < 1e300)) {
             hosm_fail(e, "%s = %s: expected 1e-300 < L tau^(n+1) < 1e300 for the implicit "
                       "scheme at the current step (tau = %s, n = n_d + n_f = %d)", name,
-                      py_repr(lip, b1), py_repr(d->h, b2), n);
+                      hosm_num(lip, b1), hosm_num(d->h, b2), n);
             return;
         }
     }
@@ -581,7 +582,7 @@ HOSM_HELPER static void hosm_rfd_estimate(hosm_err *e, hosm_rfd *d, double f, do
     double *x = d->x, *z = d->x + nf;
     if (!hosm_known_turn(e, &d->known, f)) return;
     if (d->disc == HOSM_IMPLICIT) {
-        char b1[HOSM_REPR_SIZE], b2[HOSM_REPR_SIZE];
+        char b1[HOSM_NUM_SIZE], b2[HOSM_NUM_SIZE];
         double h, r[HOSM_RED_MAX + 1];
         int has_r = 0;
         if (tau != d->h) { /* _check_implicit_step */
@@ -591,8 +592,8 @@ HOSM_HELPER static void hosm_rfd_estimate(hosm_err *e, hosm_rfd *d, double f, do
             scale = d->lipschitz * hosm_rfd_pow(&ignore, tau, (double)(n + 1));
             if (!(1e-300 < scale && scale < 1e300)) {
                 hosm_fail(e, "tau = %s: expected a step with 1e-300 < L tau^(n+1) < 1e300 for "
-                          "the implicit scheme (L = %s, n = n_d + n_f = %d)", py_repr(tau, b1),
-                          py_repr(d->lipschitz, b2), n);
+                          "the implicit scheme (L = %s, n = n_d + n_f = %d)", hosm_num(tau, b1),
+                          hosm_num(d->lipschitz, b2), n);
                 return;
             }
         }

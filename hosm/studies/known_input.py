@@ -152,9 +152,10 @@ class KnownInputController:
     (a study-local component; in process only).
 
     The law (:class:`hosm_core.controller.SlidingController`, from the scenario's
-    ``ControllerCore``) is fed ``sigma`` and the estimates as the core feeds them (the
-    filtered ``z_0`` too for the filtering differentiator). Per sample: the differentiator's
-    :meth:`~hosm_core.differentiators.RobustExactDifferentiator.estimate` at ``t_k``, the
+    ``HosmController`` component) is fed ``sigma`` and the estimates as that component
+    feeds them (the filtered ``z_0`` too for the filtering differentiator). Per sample: the
+    differentiator's :meth:`~hosm_core.differentiators.RobustExactDifferentiator.estimate` at
+    ``t_k``, the
     law's output ``v`` (``u^(k)`` with ``k`` control integrators), the applied ``u``, then
     :meth:`~hosm_core.differentiators.RobustExactDifferentiator.hold` of the known input over
     ``[t_k, t_k + tau)``: ``g_n v`` at degree r (``feed = "law"``), or ``g_n u`` at degree
@@ -162,8 +163,9 @@ class KnownInputController:
 
     Parameters
     ----------
-    core : hosm_core.components.ControllerCore
-        The scenario's controller (its law, t_enable).
+    core : HosmController
+        The scenario's controller component (fmu_src/HosmController/model.py: its law,
+        t_enable, the derivatives it uses).
     order : int
         The differentiator's order n.
     lipschitz : float
