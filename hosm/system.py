@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from hosm_core.errors import ParameterError, ScenarioError
 from hosm_core.interface import parse_value, variables as table_variables
+from hosm_core.validation import one_of
 
 
 @dataclass(frozen=True)
@@ -77,15 +78,24 @@ def _as_fmi2_type(v):
     return v
 
 
+#: the causalities a variable in each role may have, for the list of an unknown one's message
+ROLE_CAUSALITIES = {"connection source": ("output",), "connection target": ("input",),
+                    "start value": ("parameter", "input")}
+
+
 def _variable(variables, inst, var, role, error, where="", models=None):
     if inst not in variables:
         raise error(f"{where}{role} '{inst}.{var}' names an unknown instance '{inst}': "
-                    f"expected one of {', '.join(variables)}")
+                    f"{one_of(variables, inst)}")
     v = variables[inst].get(var)
     if v is None:
         model = f" in {models[inst]}" if models and inst in models else ""
-        raise error(f"{where}unknown variable '{inst}.{var}' ({role}){model}: expected one of "
-                    f"{', '.join(sorted(variables[inst]))}")
+        causalities = ROLE_CAUSALITIES.get(role)
+        names = sorted(n for n, x in variables[inst].items()
+                       if causalities is None or x.causality in causalities)
+        what = "" if causalities is None else f" ({' or '.join(c + 's' for c in causalities)})"
+        raise error(f"{where}unknown variable '{inst}.{var}' ({role}){model}: "
+                    f"{one_of(names, var)}{what}")
     return v
 
 

@@ -173,3 +173,21 @@ def finite_measurement(name, value):
     if not math.isfinite(value):
         _fail(name, value, "a finite measurement", MeasurementError)
     return value
+
+
+def one_of(allowed, name=None):
+    """The end of a message about an unknown name: ``expected one of a, b, c``, preceded by
+    ``did you mean 'b'? `` when ``name`` is close to one of ``allowed`` (difflib's ratio).
+
+    Parameters
+    ----------
+    allowed : iterable of str
+        The names that are allowed, in the order to list them.
+    name : str, optional
+        The name that came.
+    """
+    import difflib
+    allowed = [str(a) for a in allowed]
+    near = difflib.get_close_matches(str(name), allowed, n=1) if name is not None else []
+    return (f"did you mean {near[0]!r}? " if near else "") + "expected one of " + \
+        ", ".join(allowed)

@@ -17,7 +17,8 @@ def test_a_good_system_is_typed_and_ordered():
 
 @pytest.mark.parametrize("kw, match", [
     (dict(connections=[("plant", "sigmaa", "ctrl", "sigma")]),
-     r"unknown variable 'plant\.sigmaa' \(connection source\): expected one of"),
+     r"unknown variable 'plant\.sigmaa' \(connection source\): did you mean 'sigma'\? "
+     r"expected one of sigma, "),
     (dict(connections=[("brake", "y", "ctrl", "sigma")]),
      r"connection source 'brake\.y' names an unknown instance 'brake'"),
     (dict(connections=[("plant", "sigma", "ctrl", "u")]),
@@ -42,3 +43,27 @@ def test_the_error_class_is_the_callers():
         pass
     with pytest.raises(Mine, match="expected at least one"):
         check_system(VARS, CONNS, record=[], error=Mine, require_record=True)
+
+
+def test_an_unknown_variable_lists_what_its_role_allows_and_the_nearest():
+    """A connection's source lists the outputs only, its target the inputs only, a start
+    value the parameters and inputs: never a name that the role would refuse next."""
+    outputs = {n for n, v in VARS["plant"].items() if v.causality == "output"}
+    inputs = {n for n, v in VARS["ctrl"].items() if v.causality == "input"}
+    settable = {n for n, v in VARS["plant"].items() if v.causality in ("parameter", "input")}
+    cases = [(dict(connections=[("plant", "sigmaa", "ctrl", "sigma")]), outputs,
+              "'sigma'", "(outputs)"),
+             (dict(connections=[("plant", "sigma", "ctrl", "sigmaa"), ("ctrl", "u", "plant",
+                                                                         "u")]), inputs,
+              "'sigma'", "(inputs)"),
+             (dict(start_values={"plant": {"noise_ampltude": 1.0}}), settable, "'noise_amplitude'",
+              "(parameters or inputs)")]
+    for kw, allowed, near, what in cases:
+        args = dict(connections=CONNS)
+        args.update(kw)
+        with pytest.raises(ScenarioError) as e:
+            check_system(VARS, **args)
+        message = str(e.value)
+        assert f"did you mean {near}? " in message and message.endswith(what), message
+        listed = set(message.split("expected one of ")[1][:-len(what) - 1].split(", "))
+        assert listed == allowed, message
