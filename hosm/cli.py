@@ -10,6 +10,7 @@ may come before or after it.
 """
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -22,6 +23,7 @@ EXAMPLES = """examples:
   hosm run chain4 --tau 1e-4                  co-simulate a scenario, print its accuracy
   hosm run car3 --set controller.alpha=25 --out out/car3
   hosm reproduce --json out/reproduce.json    every row of the paper's table (and beyond it)
+  hosm fmu msd/MassSpringDamper.py            your pythonfmu plant script as a self-contained FMU
   hosm init-scenario msd/MassSpringDamper.fmu --sigma x --u F --r 2 --C 5 --Km 0.8 --KM 1.25
                                               a scenario for your own plant FMU
   hosm run msd/MassSpringDamper.toml          ... and run it
@@ -29,6 +31,28 @@ EXAMPLES = """examples:
   hosm plot out/car3/result.csv               figures from a saved result
   hosm bench                                  microseconds per communication step
 """
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, taking ``-1e-3`` for a value: argparse reads a word that starts
+    with ``-`` as an option unless it looks like a negative number, and its test for one
+    knows no exponent, so ``--tau -1e-3`` ended in "expected one argument" instead of the
+    check of tau. An unrecognized argument is reported with the usage of the command it
+    was given to, not the top-level one."""
+
+    NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NUMBER
+
+    def parse_args(self, args=None, namespace=None):
+        args, extra = self.parse_known_args(args, namespace)
+        if extra:
+            command = getattr(args, "command", None)
+            where = self._commands.choices.get(command, self) if command else self
+            where.error(f"unrecognized arguments: {' '.join(extra)}")
+        return args
 
 
 def _scenario_help(default=None):
@@ -40,7 +64,8 @@ def _scenario_help(default=None):
 def _scenario(args):
     from . import scenario as sc
     s = sc.load(args.scenario)
-    return s.with_overrides(tau=args.tau, stop=args.stop, sets=args.set or ())
+    return s.with_overrides(tau=args.tau, stop=args.stop, sets=args.set or (),
+                            converged_below=getattr(args, "converged_below", None))
 
 
 _ENSURED = {}  # (build_dir, backend) -> FMU paths, checked once per command
@@ -100,27 +125,60 @@ def cmd_build(args):
     backends = args.backend or tuple(builder.BACKENDS)
     built = builder.build(args.build_dir, names=args.models or None, backends=backends,
                         force=args.force, quiet=args.quiet, platforms=args.platforms)
-    for backend, paths in built.items():
-        for name, p in paths.items():
-            print(f"{name:<22} {backend:<7} {p}")
-    if not args.models:
-        for p in build_extras(args.build_dir, backends=backends):
+    extras = build_extras(args.build_dir, backends=backends) if not args.models else []
+    if not args.quiet:   # the table of the files; --quiet: errors only
+        for backend, paths in built.items():
+            for name, p in paths.items():
+                print(f"{name:<22} {backend:<7} {p}")
+        for p in extras:
             print(f"{p.stem + ' (SSP)':<22} {'':<7} {p}")
     return 0
 
 
-def _fmus_label(args):
-    """"FMUs", "native FMUs" or "native FMI 3.0 FMUs" for the run's header line."""
-    if args.backend != "native":
-        return "FMUs"
-    return "native FMUs" if (args.fmi or 2) == 2 else f"native FMI {args.fmi}.0 FMUs"
+def cmd_fmu(args):
+    from .pythonfmu_support import build, check_standalone
+    from .userfmu import describe
+    path = build(args.script, dest=args.out, extra=args.with_ or ())
+    md = describe(path)
+    kinds = {}
+    for v in md.modelVariables:
+        kinds.setdefault(v.causality, []).append(v.name)
+    print(f"wrote {path}: model {md.modelName}, FMI {md.fmiVersion} co-simulation; "
+          + "; ".join(f"{k}s {', '.join(kinds[k])}" for k in ("input", "output", "parameter")
+                      if k in kinds))
+    if not args.no_check:
+        failed = check_standalone(path)
+        if failed:
+            raise HosmError(f"{path} was built but fails to run where hosm is not installed "
+                            f"(python -S, fmpy): {failed.splitlines()[-1]}")
+        print("checked: it instantiates and steps in a Python where hosm cannot be imported")
+    print(f"next: hosm init-scenario {path} --sigma OUTPUT --u INPUT --r R --C C --Km KM "
+          "--KM KM")
+    return 0
+
+
+def _fmus_label(args, scenario):
+    """What the run's header line says it ran through: "the FMUs", "the native FMUs" or
+    "the native FMI 3.0 FMUs" of the project's models, and each user's FMU by its file and
+    FMI version ("our native FMI 3.0 FMU (controller) and your FMI 2.0 FMU MSD.fmu
+    (plant)")."""
+    from . import userfmu
+    kind = ("FMUs" if args.backend != "native" else "native FMUs" if (args.fmi or 2) == 2
+            else f"native FMI {args.fmi}.0 FMUs")
+    if not scenario.fmu_files:
+        return f"the {kind}"
+    ours = [i for i in scenario.models if scenario.is_ours(i)]
+    parts = [f"our {kind if len(ours) > 1 else kind[:-1]} ({', '.join(ours)})"] if ours else []
+    parts += [f"your FMI {userfmu.fmi_version(p)} FMU {Path(p).name} ({i})"
+              for i, p in scenario.fmu_files.items()]
+    return " and ".join(parts)
 
 
 def cmd_run(args):
     from . import scenario as sc
     from .figures import write_run
     from .progress import every
-    from .report import case_record, format_table
+    from .report import case_record, convergence_line, format_table
     s = _scenario(args)
     out = Path(args.out or Path("out") / s.name)
     out.mkdir(parents=True, exist_ok=True)
@@ -135,17 +193,18 @@ def cmd_run(args):
             print(f"hosm: results up to t = {partial['time'][-1]:.9g} saved in {path}",
                   file=sys.stderr)
         raise
-    rec = case_record(s, sc.accuracy(mon, s), seconds, sc.sigma_convergence_time(mon, s))
+    rec = case_record(s, sc.accuracy(mon, s), seconds, sc.convergence(mon, s))
     print(f"{s.name}: tau = {s.tau:g} s, horizon [0, {s.stop:g}] s, window "
           f"[{s.window[0]:g}, {s.window[1]:g}] s, {s.ordering}"
           + (", in process" if args.in_process else
-             f", through the {_fmus_label(args)}")
+             f", through {_fmus_label(args, s)}")
           + f", {seconds:.1f} s wall")
     print(format_table([rec]))
+    print(convergence_line(rec))
     step, paths = write_run(s, result, rec, out, args.csv_rows)
     print(f"wrote {paths[0]} ({every(step)}), {paths[1]}, "
           + ", ".join(p.name for p in paths[2:]))
-    return 0
+    return 1 if args.expect_converged and not rec["converged"] else 0
 
 
 #: the settings of ``hosm reproduce``, for its measurement file's metadata
@@ -211,7 +270,7 @@ def cmd_tune(args):
     return run(r=args.r, C=args.C, Km=args.Km, KM=args.KM, alpha=args.alpha,
                margin=args.margin, plant=args.plant, measure=args.measure or (),
                tau=args.tau, discretization=args.discretization,
-               filtering_order=args.filtering_order)
+               filtering_order=args.filtering_order, C_alpha=args.C_alpha)
 
 
 def cmd_init_scenario(args):
@@ -221,7 +280,8 @@ def cmd_init_scenario(args):
                       KM=args.KM, derivatives=_names(args.derivatives),
                       metrics=_names(args.metrics), alpha=args.alpha, tau=args.tau,
                       stop=args.stop, window=args.window, out=args.out, force=args.force)
-    print(format_suggestion(rec))
+    if not args.quiet:   # the rule's block; --quiet: the file written only
+        print(format_suggestion(rec))
     print(f"wrote {path}: next, hosm run {path}")
     return 0
 
@@ -258,7 +318,8 @@ def cmd_bench(args):
 
 def cmd_sweep(args):
     from .sweep import main
-    return main(args.scenario, grid=args.grid, samples=args.samples, perturb=args.perturb,
+    return main(args.scenario, grid=args.grid, sets=args.set or (), samples=args.samples,
+                perturb=args.perturb,
                 seed=args.seed, converged_below=args.converged_below, out=args.out,
                 scheduler=args.scheduler, workers=args.workers,
                 connect_timeout=args.connect_timeout, build_dir=args.build_dir,
@@ -293,7 +354,9 @@ def _global_options(p, defaults):
                    help="where the FMUs are (default: %s)" % DEFAULT_BUILD_DIR)
     p.add_argument("--quiet", "-q", action="store_true",
                    default=False if defaults else argparse.SUPPRESS,
-                   help="no progress (on a terminal a bar, otherwise a plain line per stage)")
+                   help="no progress (on a terminal a bar, otherwise a plain line per stage) "
+                        "and no informative blocks (build's file table, init-scenario's "
+                        "tuning block): the results, the files written and errors only")
     return p
 
 
@@ -321,6 +384,12 @@ def _add_run_and_reproduce(sub, common):
     r.add_argument("--out", help="output folder (default: out/SCENARIO)")
     r.add_argument("--csv-rows", type=int, default=50_000,
                    help="at most this many CSV rows (decimated; default %(default)s)")
+    r.add_argument("--converged-below", type=float, metavar="EPS",
+                   help="converged: |sigma| < EPS from a t_c <= the window's start to the end, "
+                        "the rule of hosm sweep (default: the scenario's converged_below, "
+                        "1e-2 without one)")
+    r.add_argument("--expect-converged", action="store_true",
+                   help="exit status 1 when the loop did not converge (for tests in CI)")
     _scenario_options(r)
     r.set_defaults(func=cmd_run)
 
@@ -387,7 +456,7 @@ def _add_init_scenario(sub, common):
 
 def _add_sweep(sub, common):
     from .backends import add_argument as backend_argument
-    from .sweep import DEFAULT_CONVERGED_BELOW, RESULTS
+    from .sweep import RESULTS
     q = sub.add_parser(
         "sweep", parents=[common], formatter_class=argparse.RawDescriptionHelpFormatter,
         help="a family of co-simulations on Dask (tau, gains, initial conditions, Monte Carlo "
@@ -414,9 +483,11 @@ some failed (see the table), 2 on bad input (one line on stderr).""")
     q.add_argument("--perturb", action="append", metavar="NAME=LOW:HIGH",
                    help="draw INSTANCE.PARAMETER uniformly in [LOW, HIGH]; repeatable")
     q.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    q.add_argument("--converged-below", type=float, default=DEFAULT_CONVERGED_BELOW,
-                   metavar="EPS", help="converged: |sigma| < EPS from a t_c <= the window's "
-                                       "start to the end (default %(default)g)")
+    q.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="the same value at every point (a --grid of one value); repeatable")
+    q.add_argument("--converged-below", type=float, metavar="EPS",
+                   help="converged: |sigma| < EPS from a t_c <= the window's start to the end "
+                        "(default: the scenario's converged_below, 1e-2 without one)")
     q.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler (tcp://HOST:PORT); default: a LocalCluster")
     q.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
@@ -473,14 +544,14 @@ def _add_toolchains(sub, common):
 def parser():
     from .backends import BACKENDS, add_argument as backend_argument
     from .models import names as model_names
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="hosm", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Levant's arbitrary-order sliding-mode controllers as FMI 2.0 and 3.0 "
                     "co-simulation FMUs, co-simulated with fmpy at a fixed step tau.",
         epilog=EXAMPLES)
     _global_options(p, defaults=True)
     common = _global_options(argparse.ArgumentParser(add_help=False), defaults=False)
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub = p._commands = p.add_subparsers(dest="command", metavar="COMMAND")
 
     b = sub.add_parser("build", parents=[common],
                        help="build the FMUs of every model folder (fmu_src/<Model>/), "
@@ -495,6 +566,18 @@ def parser():
                         "win64, darwin64), host (this machine's only: the quick build), or a "
                         "comma list of FMI 2.0 folder names or platform keys")
     b.set_defaults(func=cmd_build)
+
+    f = sub.add_parser(
+        "fmu", parents=[common],
+        help="build your own pythonfmu plant script into a self-contained FMU (the "
+             "workarounds file and its local imports inside), checked to run without hosm")
+    f.add_argument("script", help="the FMU script: a pythonfmu.Fmi2Slave subclass")
+    f.add_argument("--out", metavar="DIR", help="folder of the .fmu (default: the script's)")
+    f.add_argument("--with", dest="with_", action="append", metavar="PATH",
+                   help="one more file or folder for the FMU's resources/; repeatable")
+    f.add_argument("--no-check", action="store_true",
+                   help="skip the check that it runs in a Python without hosm")
+    f.set_defaults(func=cmd_fmu)
 
     _add_run_and_reproduce(sub, common)
     _add_init_scenario(sub, common)

@@ -13,6 +13,7 @@ y - sigma at the car's own positions.
   second panel of u zoomed on the end of the window, where it chatters.
 """
 import json
+import re
 from pathlib import Path
 
 import matplotlib
@@ -42,15 +43,34 @@ def _find(names, var):
     return next((n for n in names if n.partition(".")[2] == var), None)
 
 
+#: a power named by a parameter in a unit of ours: the chain's ``x/s^n``
+_POWER = re.compile(r"\^([A-Za-z_]\w*)")
+
+
+def _power(match, values):
+    value = values.get(match.group(1))
+    ok = isinstance(value, int) and not isinstance(value, bool)
+    return f"^{value}" if ok else match.group(0)
+
+
 def units_of(scenario):
-    """``{"inst.var": unit}`` for the figures: the declared units, and for an output of ours
-    without a unit of its own (the controller's u) the unit of the input it drives.
+    """``{"inst.var": unit}`` for the figures: the declared units, a power named by an
+    integer parameter read from it (the chain's ``x/s^n`` at n = 4: ``x/s^4``), and for an
+    output of ours without a unit of its own (the controller's u) the unit of the input it
+    drives.
 
     Parameters
     ----------
     scenario : hosm.scenario.Scenario
     """
+    from hosm_core.components import COMPONENTS
     units = scenario.units()
+    for name, unit in units.items():
+        inst = name.split(".", 1)[0]
+        if "^" in unit and scenario.is_ours(inst):
+            values = {**COMPONENTS[scenario.models[inst]].PARAMETERS,
+                      **scenario.parameters[inst]}
+            units[name] = _POWER.sub(lambda m: _power(m, values), unit)
     for si, sv, di, dv in scenario.connections:
         src, dst = f"{si}.{sv}", f"{di}.{dv}"
         if (scenario.is_ours(si) and units.get(src, "") in _GENERIC

@@ -7,8 +7,11 @@ plant outputs the derivatives sigma', ..., sigma^(r-1), those go to ``controller
 with ``derivative_source = 1``; otherwise the controller's own arbitrary-order differentiator
 (order r - 1) estimates them from sigma alone. alpha and the differentiator's L come from the
 tuning rule, :func:`hosm.studies.tuning.suggest`, on the bounds the user passes (sigma^(r) =
-h + g u, ``|h| <= C``, ``0 < K_m <= g <= K_M``). Every name is checked against the FMU's
-modelDescription by the scenario loader before the file is written.
+h + g u, ``|h| <= C``, ``0 < K_m <= g <= K_M``), which the file keeps in its ``[tuning]``
+table: with ``differentiator_gain = "rule"`` the loader computes L from alpha, so that
+``--set controller.alpha=...`` and a sweep over alpha take the rule's L at each alpha. Every
+name is checked against the FMU's modelDescription by the scenario loader before the file is
+written.
 """
 import json
 import math
@@ -16,6 +19,8 @@ import os
 from pathlib import Path
 
 from hosm_core.errors import ScenarioError
+
+from .scenario import DEFAULT_CONVERGED_BELOW, RULE
 
 
 def _toml(value):
@@ -37,7 +42,8 @@ def _toml(value):
 def controller_parameters(rec, derivatives):
     """HosmController's parameters for the rule's suggestion: measured derivatives
     (``derivative_source = 1``) or the arbitrary-order differentiator of order r - 1 with
-    gain L (``differentiator = 1``), the nested law.
+    ``differentiator_gain = "rule"`` (``differentiator = 1``: L follows alpha by the tuning
+    rule on the scenario's ``[tuning]`` bounds), the nested law.
 
     Parameters
     ----------
@@ -49,9 +55,9 @@ def controller_parameters(rec, derivatives):
     p = dict(r=rec["r"], law=0, alpha=float(rec["alpha"]))
     if derivatives:
         p["derivative_source"] = 1
-    else:
+    else:   # L follows alpha by the rule on the [tuning] bounds (hosm.scenario.RULE)
         p.update(derivative_source=0, differentiator=1, differentiator_order=rec["order"],
-                 differentiator_gain=float(f"{rec['L']:.6g}"), discretization=0)
+                 differentiator_gain=RULE, discretization=0)
     return p
 
 
@@ -121,6 +127,8 @@ def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), 
         'ordering = "gauss-seidel"',
         'order = ["controller", "plant"]     # the controller first: no extra delay',
         f"metrics = {_toml([f'plant.{m}' for m in metrics])}",
+        f"# converged_below = {DEFAULT_CONVERGED_BELOW:g}    # hosm run's verdict: abs(sigma) "
+        "below this band (sigma's units) from the window's start on",
         "connections = [",
         *[f"    {_toml(c)}," for c in conns],
         "]",
@@ -132,6 +140,14 @@ def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), 
         "[components.plant]",
         f"fmu = {_toml(Path(rel).as_posix())}     # relative to this file",
         f"parameters = {_toml(plant)}     # the FMU's start values",
+        "",
+        "# The plant's bounds, sigma^(r) = h + g u with |h| <= C, Km <= g <= KM (hosm tune):",
+        '# with differentiator_gain = "rule", L = margin (C + KM |alpha|) at every alpha.',
+        "[tuning]",
+        f"C = {_toml(float(C))}",
+        f"Km = {_toml(float(Km))}",
+        f"KM = {_toml(float(KM))}",
+        f"margin = {_toml(float(rec['margin']))}",
         "",
     ]
     return "\n".join(lines), rec
@@ -152,10 +168,9 @@ def write(fmu, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), alpha=None, t
         Replace an existing ``out``.
     """
     from . import scenario as sc
+    from . import userfmu
+    userfmu.resolve(str(fmu), ".", "init-scenario: ", relative="the current folder")
     fmu = Path(fmu)
-    if not fmu.is_file():
-        raise ScenarioError(f"init-scenario: {fmu} does not exist: expected the path of your "
-                            "plant's .fmu file")
     out = Path(out) if out else fmu.with_suffix(".toml")
     if out.suffix != ".toml":
         raise ScenarioError(f"--out {out}: expected a .toml file name")

@@ -127,3 +127,37 @@ class Progress:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+
+
+#: long work says where it is at least this often [s] (``hosm reproduce``'s rows)
+HEARTBEAT = 15.0
+
+
+class Heartbeat:
+    """A clock for status lines while long work runs: :meth:`due` is true at most once per
+    ``seconds``.
+
+    Parameters
+    ----------
+    seconds : float
+        The least time between two status lines.
+    """
+
+    def __init__(self, seconds=HEARTBEAT):
+        import time
+        self.seconds, self._clock = float(seconds), time.monotonic
+        self.t0 = self._clock()
+        self._next = self.t0 + self.seconds
+
+    @property
+    def elapsed(self):
+        """Seconds since the start."""
+        return self._clock() - self.t0
+
+    def due(self):
+        """Whether a status line is due now (and, if so, the next one ``seconds`` later)."""
+        now = self._clock()
+        if now < self._next:
+            return False
+        self._next = now + self.seconds
+        return True

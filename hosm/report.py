@@ -17,7 +17,9 @@ JSON schema (``hosm reproduce --json FILE``), version 1::
           "ratio": [1.45, ...],         # ours / paper
           "within_factor": 3.0,
           "ok": true,                   # every ratio within [1/3, 3]
-          "convergence_time": 8.1,      # first t after which |sigma| < 10 x its window sup
+          "converged": true,            # |sigma| < converged_below from t_c <= the window's
+          "converged_below": 0.01,      # start to the end (hosm.scenario.convergence)
+          "convergence_time": 8.1,      # that t_c; null when not converged
           "seconds": 4.2                # wall time of the co-simulation
         },
         {
@@ -54,14 +56,50 @@ def within(ratio, factor=FACTOR):
     return all(r is not None and math.isfinite(r) and 1 / factor <= r <= factor for r in ratio)
 
 
-def case_record(scenario, ours, seconds, conv_time):
+def case_record(scenario, ours, seconds, convergence):
+    """The record of one run: its settings, the sups beside the paper's figures and their
+    ratios, the convergence verdict and the wall time.
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+        The scenario that ran.
+    ours : sequence of float
+        sup |sigma^(j)| over the window.
+    seconds : float
+        Wall time [s].
+    convergence : (bool, float or None)
+        :func:`hosm.scenario.convergence` of the run: converged, and t_c (recorded only
+        when converged; null otherwise).
+    """
     paper = scenario.paper_values()
     r = ratios(ours, paper)
+    converged, t_c = convergence
     return dict(case=scenario.name, tau=scenario.tau, horizon=scenario.stop,
                 window=list(scenario.window), ordering=scenario.ordering,
                 signals=list(scenario.metrics), ours=list(ours),
                 paper=list(paper) if paper else None, ratio=r, within_factor=FACTOR,
-                ok=within(r) if paper else None, convergence_time=conv_time, seconds=seconds)
+                ok=within(r) if paper else None, converged=bool(converged),
+                converged_below=scenario.converged_below,
+                convergence_time=t_c if converged else None, seconds=seconds)
+
+
+def convergence_line(rec):
+    """The verdict line of ``hosm run``: converged or NOT, by the sweep's rule.
+
+    Parameters
+    ----------
+    rec : dict
+        A :func:`case_record`.
+    """
+    band = f"abs(sigma) < {rec['converged_below']:g}"
+    start = rec["window"][0]
+    if rec["converged"]:
+        return (f"converged: yes ({band} from t = {rec['convergence_time']:.4g} s on, before "
+                f"the window's start {start:g} s)")
+    return (f"converged: NO ({band} does not hold from the window's start {start:g} s to the "
+            f"end {rec['horizon']:g} s; the band is the scenario's converged_below, or "
+            "--converged-below)")
 
 
 def format_table(records):
@@ -108,12 +146,12 @@ def exact_variant(scenario):
     return replace(scenario, parameters=params, connections=tuple(conns)).validate()
 
 
-def output_record(scenario, ours, exact, seconds, conv_time):
+def output_record(scenario, ours, exact, seconds, convergence):
     """:func:`case_record` plus ``exact`` (the exact-derivative sups), ``exact_ratio``
     (ours / exact), ``goals`` (sigma at least 10x below the paper; sigma within 1.5x of the
     exact run; every derivative within 1.5x of the exact run) and ``sigma_goal`` (which of the
     first two the table shows for sigma, :data:`SIGMA_GOALS`)."""
-    rec = case_record(scenario, ours, seconds, conv_time)
+    rec = case_record(scenario, ours, seconds, convergence)
     er = [o / e if e else None for o, e in zip(ours, exact)]
     rec["exact"] = list(exact)
     rec["exact_ratio"] = er
@@ -134,17 +172,12 @@ def format_output_table(records):
     lines = [f"{'case':<14} {'tau':>6} {'j':>2} {'output fb':>10} {'paper':>9} {'/paper':>8} "
              f"{'exact der.':>10} {'/exact':>7}  goal"]
     for rec in records:
-        for j, o in enumerate(rec["ours"]):
+        for (j, o), (met, goal, _) in zip(enumerate(rec["ours"]), goal_checks(rec)):
             p = rec["paper"][j] if rec["paper"] else None
             e = rec["exact"][j]
             rp = o / p if p else None
             re_ = rec["exact_ratio"][j]
-            if j == 0 and rec.get("sigma_goal", "paper") == "paper":
-                goal = "met" if rec["goals"]["sigma_10x_below_paper"] else "MISSED"
-                goal += f" (<= paper/{SIGMA_GOAL:g})"
-            else:
-                goal = ("met" if re_ is not None and re_ <= DERIVATIVE_GOAL else "MISSED") + \
-                    f" (<= {DERIVATIVE_GOAL:g} exact)"
+            goal = f"{'met' if met else 'MISSED'} ({goal})"
             lines.append(f"{rec['case']:<14} {rec['tau']:>6.0e} {j:>2} {o:>10.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>9} {(f'{rp:.3g}' if rp else '-'):>8} "
                          f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7}  {goal}")
@@ -178,10 +211,42 @@ def worst_ratio(records):
     return worst
 
 
+def goal_checks(rec):
+    """Each figure's goal of one output-feedback record, as its row says it
+    (:data:`SIGMA_GOALS`): j = 0 sup |sigma| <= paper / 10 (``sigma_goal = "paper"``) or <=
+    1.5 x the exact-derivative loop (``"exact"``); each j >= 1 sup |sigma^(j)| <= 1.5 x the
+    exact-derivative loop. One ``(met, goal, reason)`` per j, the reason ('' when met) in the
+    words of :func:`verdict`; :func:`format_output_table` and :func:`misses` both read it.
+
+    Parameters
+    ----------
+    rec : dict
+        An :func:`output_record` record.
+    """
+    out = []
+    for j, o in enumerate(rec["ours"]):
+        if j == 0 and rec.get("sigma_goal", "paper") == "paper":
+            p = rec["paper"][0] if rec["paper"] else None
+            met = bool(rec["goals"]["sigma_10x_below_paper"])
+            how = f"{o / p:.3g}x the paper" if p else "no paper figure"
+            out.append((met, f"<= paper/{SIGMA_GOAL:g}",
+                        "" if met else f"sup |sigma| = {o:.3g} is {how} (goal <= paper / "
+                                       f"{SIGMA_GOAL:g})"))
+            continue
+        r = rec["exact_ratio"][j]
+        met = r is not None and math.isfinite(r) and r <= DERIVATIVE_GOAL
+        how = f"{r:.3g}x" if r is not None else "not comparable to"
+        out.append((met, f"<= {DERIVATIVE_GOAL:g} exact",
+                    "" if met else f"sup |{_sigma_name(j)}| is {how} the exact-derivative "
+                                   f"loop's (goal <= {DERIVATIVE_GOAL:g}x)"))
+    return out
+
+
 def misses(beyond):
-    """One short reason per output-feedback goal missed, and the number of goals: j = 0 is
-    sup |sigma| <= paper / 10, each j >= 1 sup |sigma^(j)| <= 1.5 x the exact-derivative
-    loop (the goals of :func:`output_record`, as :func:`format_output_table` flags them).
+    """One short reason per output-feedback goal missed, and the number of goals: each
+    row's goals as :func:`goal_checks` states them (the sigma row's own goal, paper / 10 or
+    1.5 x the exact loop; 1.5 x the exact loop for each derivative), the ones
+    :func:`format_output_table` flags MISSED.
 
     Parameters
     ----------
@@ -191,25 +256,21 @@ def misses(beyond):
     reasons, goals = [], 0
     for rec in beyond:
         where = f"{rec['case']} tau={rec['tau']:g}"
-        for j, o in enumerate(rec["ours"]):
+        for met, _, reason in goal_checks(rec):
             goals += 1
-            if j == 0:
-                p = rec["paper"][0] if rec["paper"] else None
-                if not rec["goals"]["sigma_10x_below_paper"]:
-                    how = f"{o / p:.3g}x the paper" if p else "no paper figure"
-                    reasons.append(f"{where}: sup |sigma| = {o:.3g} is {how} (goal <= paper / "
-                                   f"{SIGMA_GOAL:g})")
-                continue
-            r = rec["exact_ratio"][j]
-            if r is None or not math.isfinite(r) or r > DERIVATIVE_GOAL:
-                how = f"{r:.3g}x" if r is not None else "not comparable to"
-                reasons.append(f"{where}: sup |{_sigma_name(j)}| is {how} the exact-derivative "
-                               f"loop's (goal <= {DERIVATIVE_GOAL:g}x)")
+            if not met:
+                reasons.append(f"{where}: {reason}")
     return reasons, goals
 
 
+#: where the reasons of the missed output-feedback goals are measured and explained
+LIMITATIONS = "docs/limitations.md"
+
+
 def verdict(records, beyond):
-    """The closing lines of ``hosm reproduce`` and whether the paper's table holds.
+    """The closing lines of ``hosm reproduce`` and whether the paper's table holds. The last
+    line separates the claim (the paper's table, within :data:`FACTOR`) from our further
+    goals beyond the paper (the output-feedback rows), which do not decide the exit status.
 
     Parameters
     ----------
@@ -222,20 +283,24 @@ def verdict(records, beyond):
     -------
     lines : list of str
         Whether every figure is within :data:`FACTOR` of the paper (yes/no, the worst ratio),
-        and the output-feedback goals met or missed with the count, each miss with its reason.
+        the output-feedback goals met or missed with the count, each miss with its reason,
+        and the one-line verdict.
     ok : bool
         Every paper figure within the factor (True when no row has a paper figure).
     """
-    lines = []
+    lines, last = [], []
     with_paper = [r for r in records if r["paper"]]
     ok = all(r["ok"] for r in with_paper)
     if with_paper:
         figures = sum(len(r["ratio"]) for r in with_paper)
+        within_ = sum(within([x]) for r in with_paper for x in r["ratio"])
         factor, rec, j = worst_ratio(with_paper)
         lines.append(f"The paper's table within {FACTOR:g}x: {'yes' if ok else 'NO'} "
                      f"({figures} figures in {len(with_paper)} rows; worst: {rec['case']} "
                      f"tau={rec['tau']:g} sup |{_sigma_name(j)}| {rec['ratio'][j]:.3g}x the "
                      f"paper's, a factor of {factor:.3g})")
+        last.append(f"the paper's claim {'HOLDS' if ok else 'does NOT hold'} "
+                    f"({within_} of {figures} figures within {FACTOR:g}x)")
     elif records:
         lines.append("No row has a paper figure: no verdict on the paper's table")
     if beyond:
@@ -243,4 +308,10 @@ def verdict(records, beyond):
         lines.append(f"Output-feedback goals: {goals - len(reasons)} of {goals} met, "
                      f"{len(reasons)} missed" + (":" if reasons else ""))
         lines += [f"  - {x}" for x in reasons]
+        last.append(f"our further goals beyond the paper (sigma alone fed back): "
+                    f"{goals - len(reasons)} of {goals} met"
+                    + (f", {len(reasons)} missed, the reasons measured in {LIMITATIONS}"
+                       if reasons else ""))
+    if last:
+        lines.append("Verdict: " + "; ".join(last))
     return lines, ok

@@ -36,7 +36,7 @@ class Row:
         ``"paper"``, ``"output"`` (sigma alone fed back) or ``"exact"`` (its
         exact-derivative twin).
     figures : bool
-        Write the CSV and the figures of this run.
+        Write the CSV and the figures of this run (into ``DIR/<case>/tau=<tau>/``).
     """
 
     case: str
@@ -56,7 +56,7 @@ class Row:
 
 def rows_of(scenario):
     """The :class:`Row` list of one scenario: one per ``[[paper]]`` tau (its own tau when it
-    has none); the row at the scenario's own tau writes the figures.
+    has none), each writing its figures.
 
     Parameters
     ----------
@@ -66,7 +66,7 @@ def rows_of(scenario):
     from . import scenario as sc
     s = sc.load(scenario)
     taus = [t for t, _ in s.paper] or [s.tau]
-    return [Row(scenario, t, "paper", figures=t == s.tau) for t in taus]
+    return [Row(scenario, t, "paper", figures=True) for t in taus]
 
 
 def plan(scenarios=(), only=(), paper_only=False):
@@ -89,12 +89,26 @@ def plan(scenarios=(), only=(), paper_only=False):
     if not paper_only:
         for case, tau in OUTPUT_ROWS:
             if not only or case in only:
-                rows += [Row(case, tau, "output"), Row(case, tau, "exact")]
+                rows += [Row(case, tau, "output", figures=True), Row(case, tau, "exact")]
     return rows
 
 
-def run_row(job):
-    """Run one row through the FMUs (or in process); return ``sups``, ``convergence_time``,
+def figures_folder(figures_dir, scenario):
+    """Where a row writes its CSV and figures: ``DIR/<case>/tau=<tau>/``.
+
+    Parameters
+    ----------
+    figures_dir : str or Path
+        The ``--figures`` folder.
+    scenario : hosm.scenario.Scenario
+        The row's scenario, at its tau.
+    """
+    return Path(figures_dir) / scenario.name / f"tau={scenario.tau:g}"
+
+
+def run_row(job, progress=None):
+    """Run one row through the FMUs (or in process); return ``sups``, ``converged`` and
+    ``convergence_time`` (:func:`hosm.scenario.convergence`),
     ``seconds`` (wall), ``cpu`` (this process's CPU time; on a loaded machine the figure that
     says what the row costs) and the paths ``written``. The same function runs in a child process and in
     the serial loop.
@@ -104,6 +118,8 @@ def run_row(job):
     job : dict
         case, tau, kind, sets, backend, fmi, build_dir, figures_dir, csv_rows, in_process (as
         :func:`run` makes it).
+    progress : callable, optional
+        Called as ``progress(steps_done, steps)`` every few thousand steps.
     """
     from hosm_core.closed_loop import every_for, step_count
     from . import scenario as sc
@@ -115,20 +131,22 @@ def run_row(job):
     n = step_count(s.tau, s.stop)
     every = every_for(n, job.get("csv_rows") or 50_000) if figures_dir else n
     mon = sc.monitor(s)
+    steps = None if progress is None else (lambda k: progress(k, n))
     t0, c0 = time.perf_counter(), time.process_time()
     if job.get("in_process"):
-        result = sc.run_in_process(s, record_every=every, monitor=mon)
+        result = sc.run_in_process(s, record_every=every, monitor=mon, progress=steps)
     else:
         result = sc.run_fmus(s, job["build_dir"], record_every=every, monitor=mon,
-                             backend=job["backend"], fmi=job.get("fmi", 2))
+                             backend=job["backend"], fmi=job.get("fmi", 2), progress=steps)
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    converged, t_c = sc.convergence(mon, s)
     out = dict(sups=[float(v) for v in sc.accuracy(mon, s)], seconds=seconds, cpu=cpu,
-               convergence_time=sc.sigma_convergence_time(mon, s), written=[])
+               converged=converged, convergence_time=t_c, written=[])
     if figures_dir:
         from .figures import write_run
         from .report import case_record
-        rec = case_record(s, out["sups"], seconds, out["convergence_time"])
-        _, paths = write_run(s, result, rec, Path(figures_dir) / s.name, job.get("csv_rows"))
+        rec = case_record(s, out["sups"], seconds, (converged, t_c))
+        _, paths = write_run(s, result, rec, figures_folder(figures_dir, s), job.get("csv_rows"))
         out["written"] = [str(p) for p in paths]
     return out
 
@@ -148,7 +166,9 @@ def _cost(row):
 def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, csv_rows=None,
         workers=None, serial=False, quiet=False, in_process=False, fmi=2):
     """Run ``rows``; return their results in the order of ``rows`` (see :func:`run_row`) and
-    the wall time. One line on stderr per finished row (unless ``quiet``).
+    the wall time. On stderr (unless ``quiet``): one line per finished row, and while rows
+    run a status line at least every :data:`hosm.progress.HEARTBEAT` seconds (the rows
+    finished, running and waiting; serial: the running row's steps).
 
     Parameters
     ----------
@@ -182,22 +202,30 @@ def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, cs
                  build_dir=build_dir, csv_rows=csv_rows, label=r.label, in_process=in_process,
                  figures_dir=str(Path(figures_dir).resolve()) if figures_dir and r.figures
                  else None) for r in rows]
+    from .progress import Heartbeat
     results = [None] * len(rows)
     t0 = time.perf_counter()
+    beat = Heartbeat()
+
+    def say(line):
+        if not quiet:
+            print(line, file=sys.stderr, flush=True)
 
     def done(i, res):
         results[i] = res
-        if not quiet:
-            k = sum(x is not None for x in results)
-            print(f"[{k:>2}/{len(rows)}] {rows[i].label}: {res['seconds']:.1f} s wall, "
-                  f"{res['cpu']:.1f} s CPU, sup |sigma| {res['sups'][0]:.3g}", file=sys.stderr,
-                  flush=True)
+        k = sum(x is not None for x in results)
+        say(f"[{k:>2}/{len(rows)}] {rows[i].label}: {res['seconds']:.1f} s wall, "
+            f"{res['cpu']:.1f} s CPU, sup |sigma| {res['sups'][0]:.3g}")
 
     if serial:
         for i, job in enumerate(jobs):
-            done(i, run_row(job))
+            def steps(k, n, i=i):
+                if beat.due():
+                    say(f"[{beat.elapsed:.0f} s] row {i + 1} of {len(rows)} running, "
+                        f"{rows[i].label}: {k}/{n} steps; {i} finished")
+            done(i, run_row(job, progress=None if quiet else steps))
         return results, time.perf_counter() - t0
-    from distributed import as_completed
+    from distributed import TimeoutError as DaskTimeout, wait
     from .sweep import connect
     n = int(workers or os.cpu_count() or 1)
     if not quiet:
@@ -211,12 +239,33 @@ def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, cs
         for rank, i in enumerate(order):   # Dask runs a higher priority first
             futures[client.submit(_row_in_child, jobs[i], pure=False, retries=0,
                                   priority=len(order) - rank)] = i
+        pending = set(futures)
         try:
-            for f in as_completed(list(futures)):
-                done(futures[f], f.result())   # a row's error is raised here, the rest cancelled
+            while pending:
+                try:
+                    finished, pending = wait(pending, timeout=beat.seconds,
+                                             return_when="FIRST_COMPLETED")
+                except DaskTimeout:
+                    finished = ()
+                for f in finished:   # a row's error is raised here, the rest cancelled
+                    done(futures[f], f.result())
+                if pending and (beat.due() or not finished):
+                    say(_status(client, futures, pending, beat.elapsed,
+                                [r.label for r in rows]))
         finally:
             client.cancel([f for f in futures if not f.done()])
     return results, time.perf_counter() - t0
+
+
+def _status(client, futures, pending, elapsed, labels):
+    """The status line of the rows on the cluster: finished, running (by label), waiting."""
+    key_of = {f.key: f for f in pending}
+    running = [futures[key_of[k]] for keys in client.processing().values() for k in keys
+               if k in key_of]
+    labels = ", ".join(labels[i] for i in sorted(running))
+    return (f"[{elapsed:.0f} s] {len(futures) - len(pending)} of {len(futures)} rows finished, "
+            f"{len(running)} running" + (f" ({labels})" if labels else "")
+            + f", {len(pending) - len(running)} waiting")
 
 
 def records(rows, results, sets=()):
@@ -238,9 +287,10 @@ def records(rows, results, sets=()):
     for r, res in zip(rows, results):
         s = sc.load(r.case).with_overrides(tau=r.tau, sets=sets)
         if r.kind == "paper":
-            paper.append(case_record(s, res["sups"], res["seconds"], res["convergence_time"]))
+            paper.append(case_record(s, res["sups"], res["seconds"],
+                                     (res["converged"], res["convergence_time"])))
         elif r.kind == "output":
             exact = by_key[(r.case, r.tau, "exact")]
             beyond.append(output_record(s, res["sups"], exact["sups"], res["seconds"],
-                                        res["convergence_time"]))
+                                        (res["converged"], res["convergence_time"])))
     return paper, beyond

@@ -21,16 +21,31 @@ import numpy as np
 
 from hosm_core import components as core_components
 from hosm_core.closed_loop import check_ordering, simulate, step_count
-from hosm_core.errors import ParameterError, ScenarioError
+from hosm_core.errors import HosmError, ParameterError, ScenarioError
 from hosm_core.interface import parse_value
 from hosm_core.metrics import Monitor
+from hosm_core.validation import one_of
 
 from . import userfmu
 from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # checkout/build, or ./build installed
 from .system import check_system, model_variables
 
+#: the names ``--set`` and ``--grid`` take besides INSTANCE.PARAMETER
 TOP_LEVEL = ("tau", "stop", "window", "ordering")
+#: the keys of a scenario file: at its top level (those of :data:`REQUIRED` must be there), in
+#: a ``[components.INSTANCE]`` table, a ``[[paper]]`` entry and the ``[tuning]`` table
+FILE_KEYS = ("name", "description", "tau", "stop", "window", "ordering", "order", "metrics",
+             "connections", "components", "paper", "record", "converged_below", "tuning")
+REQUIRED = ("tau", "stop", "window", "metrics", "components")
 COMPONENT_KEYS = ("model", "fmu", "parameters")
+PAPER_KEYS = ("tau", "values")
+TUNING_KEYS = ("C", "Km", "KM", "margin", "C_alpha")
+TUNING_REQUIRED = ("C", "Km", "KM")
+#: ``differentiator_gain = "rule"``: L follows alpha by the tuning rule (:func:`rule_gain`)
+RULE = "rule"
+#: converged: abs(sigma) below this band from a time no later than the window's start to the
+#: end (:func:`convergence`), unless the scenario's ``converged_below`` says otherwise
+DEFAULT_CONVERGED_BELOW = 1e-2
 #: outputs of the project's models recorded for the figures beside the metrics
 FIGURE_OUTPUTS = ("u", "x", "y", "theta")
 
@@ -70,6 +85,14 @@ class Scenario:
     fmu_files : dict
         Instance -> absolute path of a user's FMU (``fmu = ...`` in the file); the other
         instances are the project's models.
+    converged_below : float
+        The band of :func:`convergence`, in sigma's units.
+    tuning : dict
+        The plant's bounds of the ``[tuning]`` table (``C``, ``Km``, ``KM``, ``margin``), or
+        empty.
+    rule_gains : tuple of str
+        The controller instances whose ``differentiator_gain`` follows alpha by the tuning
+        rule (``differentiator_gain = "rule"`` in the file, :meth:`rule_gain`).
     """
 
     name: str
@@ -88,6 +111,9 @@ class Scenario:
     source: str = ""
     overrides: tuple = field(default=())
     fmu_files: dict = field(default_factory=dict)   # instance -> absolute path (user FMUs)
+    converged_below: float = DEFAULT_CONVERGED_BELOW
+    tuning: dict = field(default_factory=dict)      # the plant's bounds: C, Km, KM, margin
+    rule_gains: tuple = ()       # instances whose differentiator_gain follows the rule
 
     # -- derived ---------------------------------------------------------------------------
     def is_ours(self, inst):
@@ -190,6 +216,29 @@ class Scenario:
         """instance -> path of each user's FMU (empty for the project's scenarios)."""
         return dict(self.fmu_files)
 
+    def rule_gain(self, inst, parameters=None):
+        """The differentiator gain L of controller ``inst`` by the tuning rule at its alpha
+        and r (:func:`hosm.studies.tuning.suggest`, the rule of ``hosm tune``, on the bounds
+        of the ``[tuning]`` table): ``L = margin (C + C_alpha |alpha| + K_M |alpha|)``.
+
+        Parameters
+        ----------
+        inst : str
+            A HosmController instance.
+        parameters : dict, optional
+            Its parameters (default: the scenario's).
+        """
+        from .studies.tuning import suggest
+        known = core_components.COMPONENTS[self.models[inst]].PARAMETERS
+        p = {**known, **(self.parameters[inst] if parameters is None else parameters)}
+        t = self.tuning
+        try:
+            return suggest(p["r"], t["C"], t["Km"], t["KM"], alpha=p["alpha"],
+                           **{k: t[k] for k in ("margin", "C_alpha") if k in t})["L"]
+        except ParameterError as e:
+            raise ScenarioError(f"scenario {self.name}: {inst}.differentiator_gain = "
+                                f"{RULE!r}: {e}") from None
+
     # -- overrides -------------------------------------------------------------------------
     def check_name(self, name, where):
         """The default value of parameter ``INSTANCE.PARAMETER`` (it gives the type), or None
@@ -207,21 +256,21 @@ class Scenario:
             inst, par = name.split(".", 1)
             if inst not in self.models:
                 raise ScenarioError(f"{where}: unknown instance '{inst}' in scenario "
-                                    f"{self.name}: expected one of {', '.join(self.models)}")
+                                    f"{self.name}: {one_of(self.models, inst)}")
             known = (core_components.COMPONENTS[self.models[inst]].PARAMETERS
                      if self.is_ours(inst) else userfmu.parameters(self.fmu_files[inst]))
             if par not in known:
                 raise ScenarioError(f"{where}: unknown parameter '{par}' of {inst} "
-                                    f"({self.models[inst]}): expected one of "
-                                    f"{', '.join(sorted(known))}")
+                                    f"({self.models[inst]}): {one_of(sorted(known), par)}")
             return known[par]
         if name not in TOP_LEVEL:
-            raise ScenarioError(f"{where}: unknown name '{name}': expected "
-                                f"INSTANCE.PARAMETER or one of {', '.join(TOP_LEVEL)}")
+            raise ScenarioError(f"{where}: unknown name '{name}': {one_of(TOP_LEVEL, name)}, "
+                                "or INSTANCE.PARAMETER")
         return None
 
-    def with_overrides(self, tau=None, stop=None, sets=()):
-        """A copy with ``tau``, ``stop`` and ``NAME=VALUE`` overrides applied.
+    def with_overrides(self, tau=None, stop=None, sets=(), converged_below=None):
+        """A copy with ``tau``, ``stop``, ``converged_below`` and ``NAME=VALUE`` overrides
+        applied.
 
         NAME is ``instance.parameter`` (for example ``controller.alpha``) or one of
         tau, stop, ordering, window (``window=10:12``).
@@ -233,8 +282,9 @@ class Scenario:
         sets : sequence of str
             ``NAME=VALUE`` overrides (``tau``, ``stop``, ``ordering``, ``window=START:END`` or
             ``INSTANCE.PARAMETER``).
+        converged_below : float, optional
+            A new band of :func:`convergence` (> 0, in sigma's units).
         """
-        s = self
         params = copy.deepcopy(dict(self.parameters))
         changes = {}
         for item in sets:
@@ -247,11 +297,18 @@ class Scenario:
             else:
                 inst, par = name.split(".", 1)
                 params[inst][par] = _parse_like(value, default, item)
+        explicit = {name.split("=", 1)[0].strip() for name in sets}
+        rule_gains = tuple(i for i in self.rule_gains
+                           if f"{i}.differentiator_gain" not in explicit)
+        for inst in rule_gains:
+            params[inst]["differentiator_gain"] = self.rule_gain(inst, params[inst])
         if tau is not None:
             changes["tau"] = tau
         if stop is not None:
             changes["stop"] = stop
         new = {}
+        if converged_below is not None:
+            new["converged_below"] = _positive(converged_below, "--converged-below")
         for key, value in changes.items():
             if key == "window":
                 new["window"] = _window(value, item="window")
@@ -259,7 +316,8 @@ class Scenario:
                 new["ordering"] = check_ordering(value)
             else:
                 new[key] = _float(value, key)
-        s = replace(self, parameters=params, overrides=self.overrides + tuple(sets), **new)
+        s = replace(self, parameters=params, overrides=self.overrides + tuple(sets),
+                    rule_gains=rule_gains, **new)
         s.validate()
         return s
 
@@ -283,6 +341,8 @@ class Scenario:
 
 
 def _float(value, name):
+    if isinstance(value, bool):
+        raise ScenarioError(f"{name} = {value!r}: expected a number")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -292,14 +352,30 @@ def _float(value, name):
     return v
 
 
+def _ordering(value, where):
+    try:
+        return check_ordering(value)
+    except HosmError as e:
+        raise ScenarioError(f"{where}{e}") from None
+
+
+def _positive(value, name):
+    v = _float(value, name)
+    if not v > 0:
+        raise ScenarioError(f"{name} = {value!r}: expected a number > 0")
+    return v
+
+
 def _window(value, item):
     if isinstance(value, str):
         parts = value.replace(",", ":").split(":")
-    else:
+    elif isinstance(value, (list, tuple)):
         parts = list(value)
+    else:
+        raise ScenarioError(f"{item} = {value!r}: expected [START, END]")
     if len(parts) != 2:
         raise ScenarioError(f"{item} = {value!r}: expected START:END")
-    return (_float(parts[0], "window start"), _float(parts[1], "window end"))
+    return (_float(parts[0], f"{item} start"), _float(parts[1], f"{item} end"))
 
 
 def _parse_like(text, default, item):
@@ -345,15 +421,40 @@ def load(name):
     return loads(text, source)
 
 
+def _check_keys(table, allowed, where, required=()):
+    """``table`` if it is a TOML table whose keys are among ``allowed`` and hold every one of
+    ``required``; ScenarioError naming the first unknown key (with the nearest allowed one)
+    or the first missing one.
+
+    Parameters
+    ----------
+    table : object
+        What the file holds there.
+    allowed, required : sequence of str
+        The keys allowed there, and those that must be there.
+    where : str
+        The message's prefix ("scenario file F: ", "... [[paper]] entry 2: ").
+    """
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}expected a table (keys {', '.join(allowed)}), got "
+                            f"{table!r}")
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(f"{where}unknown key {key!r}: {one_of(allowed, key)}")
+    for key in required:
+        if key not in table:
+            raise ScenarioError(f"{where}missing key {key!r}: expected "
+                                f"{', '.join(required)} (and optionally "
+                                f"{', '.join(k for k in allowed if k not in required)})")
+    return table
+
+
 def _component(inst, c, source, base_dir):
     """(model name, path of a user's FMU or None) of one ``[components.INST]`` table."""
     where = f"scenario file {source}: instance '{inst}': "
     if not isinstance(c, dict):
         raise ScenarioError(f"{where}expected a table with model = ... or fmu = ...")
-    unknown = sorted(set(c) - set(COMPONENT_KEYS))
-    if unknown:
-        raise ScenarioError(f"{where}unknown key {unknown[0]!r}: expected "
-                            f"{', '.join(COMPONENT_KEYS)}")
+    _check_keys(c, COMPONENT_KEYS, where)
     if "fmu" in c:
         path = userfmu.resolve(c["fmu"], base_dir, where)
         name = userfmu.describe(path, where).modelName
@@ -366,14 +467,91 @@ def _component(inst, c, source, base_dir):
                             f"{', '.join(core_components.COMPONENTS)}, or fmu = the path of "
                             "an FMU file")
     if c["model"] not in core_components.COMPONENTS:
-        raise ScenarioError(f"{where}model {c['model']!r}: expected one of "
-                            f"{', '.join(core_components.COMPONENTS)}, or fmu = the path of "
-                            "your own FMU file (relative to the scenario file)")
+        raise ScenarioError(f"{where}model {c['model']!r}: "
+                            f"{one_of(core_components.COMPONENTS, c['model'])}, or fmu = the "
+                            "path of your own FMU file (relative to the scenario file)")
     return c["model"], None
+
+
+def _names(value, key, where):
+    """A list of ``"instance.variable"`` strings (``metrics``, ``record``, ``order``'s
+    instances when ``key`` is order)."""
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ScenarioError(f"{where}{key} = {value!r}: expected a list of strings")
+    if key != "order":
+        for v in value:
+            if "." not in v:
+                raise ScenarioError(f"{where}{key} entry {v!r}: expected INSTANCE.VARIABLE")
+    return tuple(value)
+
+
+def _connections(value, where):
+    """``connections = [["src.var", "dst.var"], ...]`` as ``(src, var, dst, var)`` tuples."""
+    out = []
+    for c in value if isinstance(value, list) else [value]:
+        if (not isinstance(c, list) or len(c) != 2
+                or not all(isinstance(x, str) and "." in x for x in c)):
+            raise ScenarioError(f"{where}connection {c!r}: expected a pair "
+                                '["SOURCE.OUTPUT", "TARGET.INPUT"]')
+        s, sv = c[0].split(".", 1)
+        t, tv = c[1].split(".", 1)
+        out.append((s, sv, t, tv))
+    return tuple(out)
+
+
+def _paper(entries, where):
+    """``[[paper]]`` entries as ``((tau, (values, ...)), ...)``."""
+    if not isinstance(entries, list):
+        raise ScenarioError(f"{where}paper = {entries!r}: expected [[paper]] entries with "
+                            f"{', '.join(PAPER_KEYS)}")
+    out = []
+    for k, e in enumerate(entries, 1):
+        at = f"{where}[[paper]] entry {k}: "
+        _check_keys(e, PAPER_KEYS, at, PAPER_KEYS)
+        if not isinstance(e["values"], list):
+            raise ScenarioError(f"{at}values = {e['values']!r}: expected a list of numbers")
+        out.append((_float(e["tau"], f"{at}tau"),
+                    tuple(_float(v, f"{at}values entry") for v in e["values"])))
+    return tuple(out)
+
+
+def _tuning(table, where):
+    """The ``[tuning]`` table (the plant's bounds, :data:`TUNING_KEYS`) as floats."""
+    at = f"{where}[tuning]: "
+    _check_keys(table, TUNING_KEYS, at, TUNING_REQUIRED)
+    return {k: _float(v, f"{at}{k}") for k, v in table.items()}
+
+
+def _parameters(inst, model, c, files, tuning, where):
+    """The start values of one component, checked against its model's parameters (a user's
+    FMU: by :meth:`Scenario.validate`), and whether its ``differentiator_gain`` is
+    ``"rule"``."""
+    params = c.get("parameters", {})
+    if not isinstance(params, dict):
+        raise ScenarioError(f"{where}instance '{inst}': parameters = {params!r}: expected a "
+                            "table { NAME = VALUE, ... }")
+    params = dict(params)
+    if inst in files:   # checked against the FMU's modelDescription by validate()
+        return params, False
+    known = core_components.COMPONENTS[model].PARAMETERS
+    for key in params:
+        if key not in known:
+            raise ScenarioError(f"{where}unknown parameter '{inst}.{key}' of {model}: "
+                                f"{one_of(sorted(known), key)}")
+    rule = params.get("differentiator_gain") == RULE
+    if rule and not tuning:
+        raise ScenarioError(f"{where}{inst}.differentiator_gain = {RULE!r}: expected a "
+                            "[tuning] table with the plant's bounds C, Km, KM (hosm tune)")
+    return params, rule
 
 
 def loads(text, source="<scenario>", base_dir=None):
     """A scenario from the text of its TOML file.
+
+    Every key is checked before anything runs: an unknown key at the top level
+    (:data:`FILE_KEYS`), in a component (:data:`COMPONENT_KEYS`), a ``[[paper]]`` entry
+    (:data:`PAPER_KEYS`) or the ``[tuning]`` table (:data:`TUNING_KEYS`) is named with the
+    allowed keys and the nearest of them; a missing required key is named as missing.
 
     Parameters
     ----------
@@ -391,48 +569,45 @@ def loads(text, source="<scenario>", base_dir=None):
         Validated (:meth:`Scenario.validate`).
     """
     base_dir = Path(source).parent if base_dir is None else Path(base_dir)
+    where = f"scenario file {source}: "
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"scenario file {source}: {e}") from None
-    try:
-        models, files = {}, {}
-        for inst, c in d["components"].items():
-            models[inst], path = _component(inst, c, source, base_dir)
-            if path:
-                files[inst] = path
-        params = {inst: dict(c.get("parameters", {})) for inst, c in d["components"].items()}
-        for inst, p in params.items():
-            if inst in files:   # checked against the FMU's modelDescription by validate()
-                continue
-            known = core_components.COMPONENTS[models[inst]].PARAMETERS
-            for key in p:
-                if key not in known:
-                    raise ScenarioError(f"scenario file {source}: unknown parameter "
-                                        f"'{inst}.{key}' of {models[inst]}: expected one of "
-                                        f"{', '.join(sorted(known))}")
-        conns = []
-        for src, dst in d.get("connections", []):
-            s, sv = src.split(".", 1)
-            t, tv = dst.split(".", 1)
-            conns.append((s, sv, t, tv))
-        s = Scenario(
-            name=d.get("name", Path(source).stem),
-            description=d.get("description", "").strip(),
-            tau=float(d["tau"]), stop=float(d["stop"]),
-            window=_window(d["window"], "window"),
-            ordering=check_ordering(d.get("ordering", "gauss-seidel")),
-            order=tuple(d.get("order", list(models))),
-            metrics=tuple(d["metrics"]),
-            connections=tuple(conns), models=models, parameters=params,
-            paper=tuple((float(p["tau"]), tuple(float(v) for v in p["values"]))
-                        for p in d.get("paper", [])),
-            extra_record=tuple(d.get("record", [])),
-            source=source, fmu_files=files)
-    except (KeyError, ValueError, TypeError, AttributeError) as e:
-        if isinstance(e, ScenarioError):
-            raise
-        raise ScenarioError(f"scenario file {source}: malformed ({type(e).__name__}: {e})") from None
+        raise ScenarioError(f"{where}{e}") from None
+    _check_keys(d, FILE_KEYS, where, REQUIRED)
+    if not isinstance(d["components"], dict) or not d["components"]:
+        raise ScenarioError(f"{where}components = {d['components']!r}: expected "
+                            "[components.INSTANCE] tables")
+    tuning = _tuning(d["tuning"], where) if "tuning" in d else {}
+    models, files, params, rule_gains = {}, {}, {}, []
+    for inst, c in d["components"].items():
+        models[inst], path = _component(inst, c, source, base_dir)
+        if path:
+            files[inst] = path
+        params[inst], rule = _parameters(inst, models[inst], c, files, tuning, where)
+        if rule:
+            rule_gains.append(inst)
+    for key in ("name", "description", "ordering"):
+        if key in d and not isinstance(d[key], str):
+            raise ScenarioError(f"{where}{key} = {d[key]!r}: expected a string")
+    s = Scenario(
+        name=d.get("name", Path(source).stem),
+        description=d.get("description", "").strip(),
+        tau=_float(d["tau"], f"{where}tau"), stop=_float(d["stop"], f"{where}stop"),
+        window=_window(d["window"], f"{where}window"),
+        ordering=_ordering(d.get("ordering", "gauss-seidel"), where),
+        order=_names(d.get("order", list(models)), "order", where),
+        metrics=_names(d["metrics"], "metrics", where),
+        connections=_connections(d.get("connections", []), where),
+        models=models, parameters=params,
+        paper=_paper(d.get("paper", []), where),
+        extra_record=_names(d.get("record", []), "record", where),
+        source=source, fmu_files=files,
+        converged_below=_positive(d.get("converged_below", DEFAULT_CONVERGED_BELOW),
+                                  f"{where}converged_below"),
+        tuning=tuning, rule_gains=tuple(rule_gains))
+    for inst in s.rule_gains:
+        s.parameters[inst]["differentiator_gain"] = s.rule_gain(inst)
     return s.validate()
 
 
@@ -547,3 +722,32 @@ def sigma_convergence_time(result, scenario, threshold=None):
     if threshold is None:
         threshold = 10.0 * m.sup(name) or sys.float_info.min
     return m.convergence_time(name, threshold)
+
+
+def convergence(result, scenario, threshold=None):
+    """Whether the loop converged, and when: the rule of ``hosm sweep``'s ``conv`` column
+    and of ``hosm run``'s verdict. Converged means every sup of the window finite and
+    abs(sigma) below ``threshold`` from a time t_c no later than the window's start up to the
+    end of the horizon.
+
+    Parameters
+    ----------
+    result : numpy.ndarray or hosm_core.metrics.Monitor
+        A run's record, or its monitor (as in :func:`accuracy`).
+    scenario : Scenario
+        The scenario it ran.
+    threshold : float, optional
+        The band, in sigma's units (default: the scenario's ``converged_below``, 1e-2 when
+        the file gives none).
+
+    Returns
+    -------
+    converged : bool
+    t_c : float or None
+        The first time after which abs(sigma) stays below the band (None: it does not stay
+        there to the end); a t_c after the window's start is not converged.
+    """
+    threshold = scenario.converged_below if threshold is None else threshold
+    finite = all(math.isfinite(v) for v in accuracy(result, scenario))
+    t_c = sigma_convergence_time(result, scenario, threshold=threshold)
+    return bool(finite and t_c is not None and t_c <= scenario.window[0]), t_c

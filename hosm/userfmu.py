@@ -1,11 +1,14 @@
-"""A user's own FMU in a scenario: any FMI 2.0 co-simulation FMU named by its file.
+"""A user's own FMU in a scenario: any FMI 2.0 or 3.0 co-simulation FMU named by its file.
 
 A scenario names a component either as one of the project's models (``model =
 "KinematicCar"``, its FMU taken from the build folder of the chosen backend) or as an FMU
 file (``fmu = "msd/MassSpringDamper.fmu"``, relative to the scenario file's folder or
 absolute; see :mod:`hosm.scenario`). For such a component the FMU's own modelDescription
 (read by fmpy) is the interface: every connection, start value, record entry and override
-is checked against it by the one validator, :func:`hosm.system.check_system`.
+is checked against it by the one validator, :func:`hosm.system.check_system`. An FMI 3.0
+FMU's variables are read with their types named as FMI 2.0 names them (Float64 -> Real,
+:func:`hosm.system.fmu_variables`), and the master steps each FMU in its own version, so a
+user's FMI 3.0 plant runs beside the controller of either version.
 
 The model descriptions are read once per file version (path, size, modification time).
 """
@@ -15,13 +18,15 @@ from pathlib import Path
 from hosm_core.errors import ScenarioError
 from hosm_core.interface import parse_value
 
+from .system import fmu_variables
+
 _CACHE = {}  # (path, size, mtime_ns) -> fmpy ModelDescription
 
 #: the start value of a parameter whose modelDescription gives none, by type
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
 
 
-def resolve(text, base_dir, where=""):
+def resolve(text, base_dir, where="", relative="the scenario file's folder"):
     """The absolute path of ``fmu = TEXT``; ScenarioError if there is no such file.
 
     Parameters
@@ -32,6 +37,8 @@ def resolve(text, base_dir, where=""):
         The folder a relative path is read from (the scenario file's).
     where : str
         A prefix for the message (the scenario file and instance).
+    relative : str
+        What ``base_dir`` is, for the message.
     """
     if not isinstance(text, str) or not text.strip():
         raise ScenarioError(f"{where}fmu = {text!r}: expected the path of an .fmu file")
@@ -39,15 +46,19 @@ def resolve(text, base_dir, where=""):
     if not path.is_absolute():
         path = Path(base_dir) / path
     path = path.resolve()
+    if path.is_dir():
+        raise ScenarioError(f"{where}fmu = {text!r}: {path} is a folder: expected an FMU "
+                            "file (the zip archive with modelDescription.xml inside), not an "
+                            "unpacked one")
     if not path.is_file():
         raise ScenarioError(f"{where}fmu = {text!r}: {path} does not exist: expected an FMU "
-                            "file, relative to the scenario file's folder or absolute")
+                            f"file, relative to {relative} or absolute")
     return path
 
 
 def describe(path, where=""):
     """The fmpy ModelDescription of the FMU at ``path`` (cached); ScenarioError for a file
-    that is not an FMI 2.0 co-simulation FMU.
+    that is not an FMI 2.0 or 3.0 co-simulation FMU.
 
     Parameters
     ----------
@@ -65,25 +76,38 @@ def describe(path, where=""):
             md = read_model_description(str(path))
         except Exception as e:  # fmpy raises bare Exceptions on a corrupt file
             raise ScenarioError(f"{where}FMU {path} cannot be read ({e}): expected an FMI "
-                                "2.0 FMU (a zip with modelDescription.xml)") from None
-        if not str(md.fmiVersion).startswith("2."):
-            raise ScenarioError(f"{where}FMU {path} is FMI {md.fmiVersion}: expected FMI 2.0")
+                                "2.0 or 3.0 FMU (a zip with modelDescription.xml)") from None
+        if md.fmiVersion not in ("2.0", "3.0"):
+            raise ScenarioError(f"{where}FMU {path} is FMI {md.fmiVersion}: expected FMI 2.0 "
+                                "or 3.0")
         if md.coSimulation is None:
             raise ScenarioError(f"{where}FMU {path} has no co-simulation interface: expected "
-                                "an FMI 2.0 co-simulation FMU")
+                                f"an FMI {md.fmiVersion} co-simulation FMU")
         _CACHE[key] = md
     return _CACHE[key]
 
 
 def variables(path):
-    """``{name: ScalarVariable}`` of the FMU (``causality``, ``type``, ``start``, ``unit``).
+    """``{name: variable}`` of the FMU (``causality``, ``type``, ``start``, ``unit``), the
+    types named as FMI 2.0 names them (:func:`hosm.system.fmu_variables`).
 
     Parameters
     ----------
     path : str or Path
         The .fmu file.
     """
-    return {v.name: v for v in describe(path).modelVariables}
+    return fmu_variables({None: describe(path)})[None]
+
+
+def fmi_version(path):
+    """The FMU's fmiVersion ("2.0" or "3.0").
+
+    Parameters
+    ----------
+    path : str or Path
+        The .fmu file.
+    """
+    return describe(path).fmiVersion
 
 
 def model_name(path):

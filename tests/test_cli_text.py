@@ -56,3 +56,56 @@ def test_global_options_before_or_after_the_command():
     assert args.quiet is False and Path(args.build_dir).name == "build"
     source = (Path(cli.__file__)).read_text()
     assert "_actions" not in source   # no reading of argparse's private attributes
+
+
+@pytest.mark.parametrize("argv, value", [
+    (["run", "chain4", "--tau", "-1e-3"], -1e-3),        # argparse took -1e-3 for an option
+    (["run", "chain4", "--tau", "-1.5E+2"], -150.0),
+    (["run", "chain4", "--tau", "-2"], -2.0),
+    (["run", "chain4", "--tau=-1e-3"], -1e-3)])
+def test_a_negative_number_in_scientific_notation_is_a_value(argv, value):
+    assert cli.parser().parse_args(argv).tau == value
+
+
+def test_a_negative_tau_is_one_line_naming_it(capsys):
+    assert cli.main(["run", "chain4", "--tau", "-1e-3", "--no-build"]) == 2
+    err = capsys.readouterr().err
+    assert err == "hosm: error: tau = -0.001: expected a finite number > 0\n"
+
+
+def test_an_unknown_option_prints_the_usage_of_its_command(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.parser().parse_args(["sweep", "chain4", "--sett", "controller.alpha=3"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: hosm sweep ") and "--set NAME=VALUE" in err
+    assert err.rstrip().endswith("hosm sweep: error: unrecognized arguments: --sett "
+                                 "controller.alpha=3")
+    with pytest.raises(SystemExit):
+        cli.parser().parse_args(["--bogus"])
+    assert capsys.readouterr().err.startswith("usage: hosm [-h]")
+    assert cli.parser().parse_args(["sweep", "chain4", "--set", "controller.alpha=3",
+                                    "--grid", "tau=1e-2,5e-3"]).set == ["controller.alpha=3"]
+
+
+def test_a_heartbeat_is_due_once_per_period():
+    import time
+    from hosm.progress import HEARTBEAT, Heartbeat
+    assert HEARTBEAT <= 15.0         # issue 26: make demo's rows say where they are
+    beat = Heartbeat(0.05)
+    assert not beat.due()
+    time.sleep(0.06)
+    assert beat.due() and not beat.due()
+    time.sleep(0.06)
+    assert beat.due() and beat.elapsed >= 0.12
+
+
+def test_a_folder_named_like_an_fmu_is_called_a_folder(tmp_path):
+    from hosm import userfmu
+    from hosm_core.errors import ScenarioError
+    (tmp_path / "x.fmu").mkdir()
+    with pytest.raises(ScenarioError, match=r"x\.fmu is a folder: expected an FMU file \(the "
+                                            r"zip archive"):
+        userfmu.resolve("x.fmu", tmp_path)
+    with pytest.raises(ScenarioError, match=r"y\.fmu does not exist"):
+        userfmu.resolve("y.fmu", tmp_path)

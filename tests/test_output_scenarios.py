@@ -33,10 +33,12 @@ def test_output_scenarios_feed_sigma_alone_and_the_exact_variant_feeds_derivativ
 
 def test_output_record_fields_and_goals():
     s = sc.load("car3-output")
-    rec = output_record(s, [1e-4, 2e-2, 1.0], [1e-3, 1e-2, 0.9], 1.0, 5.0)
+    rec = output_record(s, [1e-4, 2e-2, 1.0], [1e-3, 1e-2, 0.9], 1.0, (True, 5.0))
     for key in ("case", "tau", "horizon", "window", "ordering", "signals", "ours", "paper",
-                "ratio", "within_factor", "ok", "convergence_time", "seconds", "exact"):
+                "ratio", "within_factor", "ok", "converged", "converged_below",
+                "convergence_time", "seconds", "exact"):
         assert key in rec
+    assert rec["converged"] and rec["convergence_time"] == 5.0
     assert rec["case"] == "car3-output" and rec["exact"] == [1e-3, 1e-2, 0.9]
     assert rec["goals"] == {"sigma_10x_below_paper": True, "sigma_within_1_5x_of_exact": True,
                             "derivatives_within_1_5x_of_exact": False}  # 2e-2 / 1e-2 = 2
@@ -45,7 +47,8 @@ def test_output_record_fields_and_goals():
     assert "MISSED" in table and "met (<= paper/10)" in table
     # chain4's sigma row is held to its exact-derivative loop (itself 1.5x to 1.8x the paper)
     c = output_record(sc.load("chain4-output"), [1e-4, 1e-3, 2e-2, 1.0],
-                      [1e-4, 1e-3, 2e-2, 1.0], 1.0, 5.0)
+                      [1e-4, 1e-3, 2e-2, 1.0], 1.0, (False, 11.0))
+    assert not c["converged"] and c["convergence_time"] is None  # null when not converged
     assert c["sigma_goal"] == "exact" and c["goals"]["sigma_within_1_5x_of_exact"]
     assert not c["goals"]["sigma_10x_below_paper"]
     assert format_output_table([c]).splitlines()[1].endswith("met (<= 1.5 exact)")

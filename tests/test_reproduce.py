@@ -41,13 +41,39 @@ def test_the_verdict_names_the_worst_ratio_and_every_missed_goal():
     assert lines[3].startswith("  - chain4-output tau=0.01: sup |sigma| = 0.00186 is 14.3x the "
                                "paper (goal <= paper / 10)")
     assert "chain4-output tau=0.01: sup |sigma'| is" not in "\n".join(lines)  # 0.75x: met
-    assert len(lines) == 4
+    assert lines[4] == ("Verdict: the paper's claim HOLDS (4 of 4 figures within 3x); our "
+                        "further goals beyond the paper (sigma alone fed back): 3 of 5 met, 2 "
+                        "missed, the reasons measured in docs/limitations.md")
+    assert len(lines) == 5
     # one figure beyond 3x turns the verdict
     records.append(_rec("car4", 1e-4, [4e-5], [9.6e-6]))
     lines, ok = verdict(records, [])
     assert not ok and "within 3x: NO" in lines[0] and "car4 tau=0.0001" in lines[0]
     assert math.isclose(float(lines[0].split("a factor of ")[1].rstrip(")")), 4e-5 / 9.6e-6,
                         rel_tol=1e-2)
+
+
+def test_the_verdict_holds_each_row_to_the_goal_its_table_shows():
+    """chain4-output's sigma row is held to its exact-derivative loop (sigma_goal = exact),
+    as the table flags it: the closing list names the same misses as the table's MISSED
+    cells, with the same goal (issue 26: the table said <= 1.5 exact, the list paper / 10)."""
+    from hosm import scenario as sc
+    from hosm.report import format_output_table, misses, output_record
+    s = sc.load("chain4-output")
+    # sigma 1.4x the exact loop and 14x the paper: met by its own goal; j = 3 at 3x: missed
+    rec = output_record(s, [1.82e-3, 1.0e-3, 2e-2, 3.0], [1.3e-3, 1.33e-3, 2.06e-2, 1.0],
+                        1.0, (True, 8.0))
+    table = format_output_table([rec]).splitlines()[1:]
+    assert [line.split()[-4:] for line in table] == [["met", "(<=", "1.5", "exact)"]] * 3 + \
+        [["MISSED", "(<=", "1.5", "exact)"]]
+    reasons, goals = misses([rec])
+    assert goals == 4 and reasons == ["chain4-output tau=0.01: sup |sigma'''| is 3x the "
+                                      "exact-derivative loop's (goal <= 1.5x)"]
+    assert sum("MISSED" in line for line in table) == len(reasons)
+    lines, ok = verdict([], [rec])
+    assert ok and lines[-1] == ("Verdict: our further goals beyond the paper (sigma alone fed "
+                                "back): 3 of 4 met, 1 missed, the reasons measured in "
+                                "docs/limitations.md")
 
 
 def test_the_rows_come_from_the_scenarios():
@@ -57,9 +83,10 @@ def test_the_rows_come_from_the_scenarios():
                      ("car3", 2e-5)]
     assert [(r.case, r.tau) for r in rows if r.kind == "output"] == OUTPUT_ROWS
     assert [(r.case, r.tau) for r in rows if r.kind == "exact"] == OUTPUT_ROWS
-    # the figures: each paper case at its own scenario tau
-    assert [(r.case, r.tau) for r in rows if r.figures] == [("chain4", 1e-2), ("car4", 1e-4),
-                                                           ("car3", 1e-3)]
+    # the figures: every row at each of its taus, the output-feedback rows too (not their
+    # exact twins)
+    assert [(r.case, r.tau) for r in rows if r.figures] == paper + OUTPUT_ROWS
+    assert not any(r.figures for r in rows if r.kind == "exact")
 
 
 @pytest.mark.integration

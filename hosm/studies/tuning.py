@@ -92,8 +92,15 @@ def car_bounds(v=10.0, l=5.0, amplitude=10.0, wavenumber=0.05, offset=5.0, headi
     return max(hs), min(gs), max(gs)
 
 
-def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_order=0):
+def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_order=0,
+            C_alpha=0.0):
     """The tuning rule: alpha, the differentiator order and L for a plant's bounds.
+
+    A bound of h that follows the control (``|h| <= C + C_alpha |alpha|``: h holds a state,
+    an actuator's, that follows u, and ``|u| <= |alpha|``) makes the rule
+    ``alpha >= a_r (C + C_alpha alpha) / K_m``: ``alpha >= a_r C / (K_m - a_r C_alpha)``,
+    which exists only when ``a_r C_alpha < K_m`` (docs/guides/tuning.md, "Bounds that
+    follow the control").
 
     Parameters
     ----------
@@ -115,12 +122,16 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_
         filtering one (``differentiator = 2``, Levant & Livne 2020). ``L`` is the same rule
         (it bounds ``sigma^(r)``, the (order+1)-th derivative of the filtered signal, whatever
         ``n_f``); the gains become those of order ``order + n_f``.
+    C_alpha : float
+        The part of the bound of ``|h|`` that grows with ``|alpha|`` (>= 0; 0: a fixed bound).
 
     Returns
     -------
     dict
-        ``alpha``, ``alpha_min`` (= a_r C / K_m), ``order`` (r - 1), ``L_rule``
-        (= C + K_M |alpha|), ``L`` (= margin L_rule), ``margin``, ``L_implicit_min``
+        ``alpha``, ``alpha_min`` (= a_r C / (K_m - a_r C_alpha); inf when no alpha meets
+        the rule, which is an error unless ``alpha`` is given), ``order`` (r - 1),
+        ``C_alpha``, ``C_at_alpha`` (= C + C_alpha |alpha|), ``L_rule``
+        (= C_at_alpha + K_M |alpha|), ``L`` (= margin L_rule), ``margin``, ``L_implicit_min``
         (= L_rule / lt_0: from there on the implicit scheme's converged loop is the same for
         every L, see the module docstring), ``differentiator`` (1 or 2), ``filtering_order``,
         ``gains`` (``lt_0..lt_n`` of order ``order + n_f``).
@@ -133,14 +144,24 @@ def suggest(r, C, Km, KM, alpha=None, law=laws.NESTED, margin=MARGIN, filtering_
         raise ParameterError(f"KM = {KM!r}: expected KM >= Km = {Km!r}")
     margin = as_positive("margin", margin)
     nf = as_int("filtering_order", filtering_order, 0, MAX_FILTERING_ORDER)
+    C_alpha = as_nonnegative("C_alpha", C_alpha)
     a_r = suggested_alpha(r, law)
-    alpha_min = a_r * C / Km
+    room = Km - a_r * C_alpha   # what g leaves for the fixed part of the bound
+    if room <= 0 and alpha is None:
+        raise ParameterError(f"C_alpha = {C_alpha!r}: expected a_r C_alpha < Km (a_r = "
+                             f"{a_r:g}, so {a_r * C_alpha:g} >= Km = {Km:g}): no alpha "
+                             "satisfies alpha >= a_r (C + C_alpha alpha) / Km; bound the "
+                             "states the loop visits instead (docs/guides/tuning.md, "
+                             "'Bounds that follow the control')")
+    alpha_min = a_r * C / room if room > 0 else math.inf   # inf: no alpha meets the rule
     if alpha is None:
-        alpha = a_r * max(C, 1.0) / Km
+        alpha = a_r * max(C, 1.0) / room
     alpha = laws.check_alpha(alpha)
-    L_rule = C + KM * abs(alpha)
+    C_at_alpha = C + C_alpha * abs(alpha)
+    L_rule = C_at_alpha + KM * abs(alpha)
     order = max(r - 1, 1)
     return dict(r=r, C=C, Km=Km, KM=KM, alpha=alpha, alpha_min=alpha_min, order=order,
+                C_alpha=C_alpha, C_at_alpha=C_at_alpha,
                 L_rule=L_rule, L=margin * L_rule, margin=margin, L_implicit_min=L_rule / LT0,
                 differentiator=2 if nf else 1, filtering_order=nf,
                 gains=FILTERING_GAINS[order + nf])
@@ -309,14 +330,22 @@ def format_suggestion(rec):
     -------
     str
     """
+    ca = rec.get("C_alpha", 0.0)
+    bound = (f"C = {rec['C']:g}" if not ca else
+             f"C + C_alpha |alpha| = {rec['C']:g} + {ca:g} |alpha| = {rec['C_at_alpha']:.4g} "
+             "at this alpha")
+    minimum = "a_r C / K_m" if not ca else "a_r C / (K_m - a_r C_alpha)"
     return "\n".join([
-        f"relative degree r = {rec['r']}, |h| <= C = {rec['C']:g}, "
+        f"relative degree r = {rec['r']}, |h| <= {bound}, "
         f"{rec['Km']:g} <= g <= {rec['KM']:g}",
-        f"alpha       = {rec['alpha']:g}   (minimum a_r C / K_m = {rec['alpha_min']:.3g}; "
-        "larger converges faster)",
+        f"alpha       = {rec['alpha']:g}   " + (
+            f"(minimum {minimum} = {rec['alpha_min']:.3g}; larger converges faster)"
+            if math.isfinite(rec["alpha_min"]) else
+            "(no alpha meets the rule: a_r C_alpha >= K_m; measure the loop)"),
         f"order       = {rec['order']}   (differentiator_order = r - 1, differentiator = "
         f"{rec['differentiator']})",
-        f"L_rule      = C + K_M alpha = {rec['L_rule']:.4g}   (= sup |sigma^(r)| in the loop)",
+        f"L_rule      = {'C' if not ca else '|h| bound'} + K_M alpha = {rec['L_rule']:.4g}   "
+        "(= sup |sigma^(r)| in the loop)",
         f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain)",
         f"margin      measured: {MEASURED_MARGIN}",
         f"implicit    (discretization = 2): every L >= L_rule / {LT0:g} = "
@@ -386,6 +415,10 @@ def add_arguments(p):
     p.add_argument("--C", type=float, help="bound of |h| in sigma^(r) = h + g u")
     p.add_argument("--Km", type=float, help="lower bound of g > 0")
     p.add_argument("--KM", type=float, help="upper bound of g")
+    p.add_argument("--C-alpha", type=float, default=0.0, metavar="C_ALPHA",
+                   help="the part of the bound of |h| that grows with |alpha| (|h| <= C + "
+                        "C_alpha |alpha|: h holds a state that follows the control, an "
+                        "actuator's; default 0)")
     p.add_argument("--alpha", type=float, help="alpha if already chosen")
     p.add_argument("--margin", type=float, default=MARGIN, help="L / L_rule (default %(default)s)")
     p.add_argument("--plant", choices=sorted(PLANTS), help="the bounds of a project plant")
@@ -401,13 +434,13 @@ def add_arguments(p):
 
 
 def run(r=None, C=None, Km=None, KM=None, alpha=None, margin=MARGIN, plant=None, measure=(),
-        tau=None, discretization=None, filtering_order=0):
+        tau=None, discretization=None, filtering_order=0, C_alpha=0.0):
     """``hosm tune``: print the rule's suggestion for the bounds (or for ``plant``, one of
     :data:`PLANTS`) and, for each name in ``measure``, the margin sweep. Returns 0.
 
     Parameters
     ----------
-    r, C, Km, KM, alpha, margin
+    r, C, Km, KM, alpha, margin, C_alpha
         As for :func:`suggest`.
     plant : str, optional
         One of :data:`PLANTS`: its bounds.
@@ -433,7 +466,7 @@ def run(r=None, C=None, Km=None, KM=None, alpha=None, margin=MARGIN, plant=None,
         rec = None
     else:
         rec = suggest(r, C, Km, KM, alpha=alpha, margin=margin,
-                      filtering_order=filtering_order)
+                      filtering_order=filtering_order, C_alpha=C_alpha)
     if rec:
         print(format_suggestion(rec))
     for name in measure or ():

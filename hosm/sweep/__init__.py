@@ -29,12 +29,13 @@ from .analysis import (format_monte_carlo, format_rows, format_slopes, loglog_fi
 from .execute import (SweepReport, _job, connect, describe, run_point, run_point_process,
                       run_sweep)
 from .plan import (CONTROLLER_MODEL, DEFAULT_CONVERGED_BELOW, RESULTS, Plan, Point,
-                   SchedulerError, SweepError, parse_grid, parse_perturb, plan, point_id)
+                   SchedulerError, SweepError, gain_notes, parse_grid, parse_perturb, plan,
+                   point_id)
 from .results import ResultsFile
 
 __all__ = ["CONTROLLER_MODEL", "DEFAULT_CONVERGED_BELOW", "RESULTS", "Plan",
            "Point", "ResultsFile", "SchedulerError", "SweepError", "SweepReport",
-           "connect", "describe", "format_monte_carlo", "format_rows",
+           "connect", "describe", "format_monte_carlo", "format_rows", "gain_notes",
            "format_slopes", "loglog_figure", "main", "monte_carlo", "parse_grid", "parse_perturb",
            "plan", "point_id", "run_point", "run_point_process", "run_sweep", "tau_slopes",
            "write_outputs"]
@@ -42,17 +43,16 @@ __all__ = ["CONTROLLER_MODEL", "DEFAULT_CONVERGED_BELOW", "RESULTS", "Plan",
 
 # --- the command -------------------------------------------------------------------------
 
-def main(scenario, grid=(), samples=0, perturb=(), seed=0,
-         converged_below=DEFAULT_CONVERGED_BELOW, out=None, scheduler=None, workers=None,
-         connect_timeout=10.0, build_dir=None, resume=False, timeout=None, quiet=False,
-         backend="python", table_rows=40, fmi=2):
+def main(scenario, grid=(), samples=0, perturb=(), seed=0, converged_below=None, out=None,
+         scheduler=None, workers=None, connect_timeout=10.0, build_dir=None, resume=False,
+         timeout=None, quiet=False, backend="python", table_rows=40, fmi=2, sets=()):
     """``hosm sweep``: plan (:func:`plan`), run on Dask (:func:`run_sweep`), print the table
     and the figures of merit, write the figures. Returns the exit status: 0 when every point
     ran ok, 1 when some failed.
 
     Parameters
     ----------
-    scenario, grid, samples, perturb, seed, converged_below
+    scenario, grid, samples, perturb, seed, converged_below, sets
         As for :func:`plan`.
     out : str or Path, optional
         Output folder (default ``out/sweep-<scenario>``).
@@ -64,7 +64,9 @@ def main(scenario, grid=(), samples=0, perturb=(), seed=0,
         The FMUs' FMI version (as for :func:`run_sweep`).
     """
     p = plan(scenario, grid=grid, samples=samples, perturb=perturb, seed=seed,
-             converged_below=converged_below)
+             converged_below=converged_below, sets=sets)
+    for line in gain_notes(p):
+        print(line, flush=True)
     out = Path(out or Path("out") / f"sweep-{p.scenario.name}")
     report = run_sweep(p, out, scheduler=scheduler, workers=workers,
                        connect_timeout=connect_timeout, build_dir=build_dir, resume=resume,

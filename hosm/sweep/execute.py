@@ -75,7 +75,7 @@ def run_point(job):
         sc.run_fmus(s, job["build_dir"], record_every=step_count(s.tau, s.stop), monitor=mon)
         seconds = time.perf_counter() - t0
         sup = [float(v) for v in sc.accuracy(mon, s)]
-        t_c = sc.sigma_convergence_time(mon, s, threshold=job["threshold"])
+        converged, t_c = sc.convergence(mon, s, threshold=job["threshold"])
     except HosmError as e:
         return _row(job, "failed", _one_line(e))
     except Exception as e:  # not a user's mistake: name it, the sweep goes on
@@ -83,9 +83,7 @@ def run_point(job):
     finite = all(math.isfinite(v) for v in sup)
     return _row(job, "ok", None if finite else "non-finite sigma in the window",
                 signals=list(s.metrics), sup=[v if math.isfinite(v) else None for v in sup],
-                r=r, convergence_time=t_c,
-                converged=bool(finite and t_c is not None and t_c <= s.window[0]),
-                seconds=seconds)
+                r=r, convergence_time=t_c, converged=converged, seconds=seconds)
 
 
 def _one_line(e):

@@ -12,8 +12,9 @@ import numpy as np
 from hosm_core.errors import HosmError
 from hosm_core.interface import parse_value
 
+from ..scenario import DEFAULT_CONVERGED_BELOW  # noqa: F401 (the band's one default)
+
 RESULTS = "results.jsonl"
-DEFAULT_CONVERGED_BELOW = 1e-2
 CONTROLLER_MODEL = "HosmController"
 TOP_LEVEL_FLOAT = ("tau", "stop")
 
@@ -166,7 +167,7 @@ def _canonical(name, text, default, flag):
     return number(text)
 
 
-def parse_grid(scenario, items):
+def parse_grid(scenario, items, flags=()):
     """``["NAME=V1,V2,...", ...]`` -> {NAME: [values]} (canonical values, in order).
 
     Parameters
@@ -175,24 +176,34 @@ def parse_grid(scenario, items):
         The base scenario (names are checked against it).
     items : sequence of str
         The ``--grid`` values.
+    flags : sequence of str
+        The option of each item, for the messages (default ``--grid``); an item of
+        ``--set`` holds one value.
     """
-    grid = {}
-    for item in items or ():
-        name, rhs = _split_assignment(item, "--grid", "V1,V2,...")
-        default = _check_name(scenario, name, "--grid")
+    grid, given = {}, {}
+    flags = list(flags) + ["--grid"] * (len(items or ()) - len(flags))
+    for item, flag in zip(items or (), flags):
+        one = flag == "--set"
+        name, rhs = _split_assignment(item, flag, "VALUE" if one else "V1,V2,...")
+        default = _check_name(scenario, name, flag)
         texts = [t.strip() for t in rhs.split(",")]
+        if one and len(texts) != 1:
+            raise SweepError(f"--set {item!r}: expected one value (several: --grid "
+                             f"{name}={rhs})")
         if not rhs or any(not t for t in texts):
-            raise SweepError(f"--grid {item!r}: expected NAME=V1,V2,... with at least one "
-                             "value and no empty ones")
+            raise SweepError(f"{flag} {item!r}: expected NAME={'VALUE' if one else 'V1,V2,...'}"
+                             " with at least one value and no empty ones")
         if name in grid:
-            raise SweepError(f"--grid {name}: given twice: expected each NAME once")
-        values = [_canonical(name, t, default, "--grid") for t in texts]
+            twice = ("given twice: expected each NAME once" if given[name] == flag else
+                     f"both in {given[name]} and {flag}: expected it in one")
+            raise SweepError(f"{flag} {name}: {twice}")
+        values = [_canonical(name, t, default, flag) for t in texts]
         seen = set()
         for t, v in zip(texts, values):
             if v in seen:
-                raise SweepError(f"--grid {item!r}: value {t} appears twice")
+                raise SweepError(f"{flag} {item!r}: value {t} appears twice")
             seen.add(v)
-        grid[name] = values
+        grid[name], given[name] = values, flag
     return grid
 
 
@@ -248,8 +259,7 @@ def point_id(scenario_name, scenario_text, threshold, overrides):
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
-def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
-         converged_below=DEFAULT_CONVERGED_BELOW):
+def plan(scenario, grid=(), samples=0, perturb=(), seed=0, converged_below=None, sets=()):
     """Validate a sweep and list its points.
 
     Parameters
@@ -265,8 +275,13 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
         ``INSTANCE.PARAMETER=LOW:HIGH``, drawn uniformly; the same draws for every grid point.
     seed : int
         Seed of ``numpy.random.default_rng``.
-    converged_below : float
-        The convergence threshold eps on ``|sigma|`` (units of sigma), > 0.
+    converged_below : float, optional
+        The convergence threshold eps on ``|sigma|`` (units of sigma), > 0 (default: the
+        scenario's ``converged_below``, :data:`hosm.scenario.DEFAULT_CONVERGED_BELOW` when
+        it gives none).
+    sets : sequence of str
+        ``NAME=VALUE``: the same value at every point (``hosm sweep --set``; a grid of one
+        value, listed before the grids).
 
     Returns
     -------
@@ -283,7 +298,7 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
     id_text = text + "".join(  # a rebuilt user FMU is another sweep
         f"\n# fmu {inst} sha256 {hashlib.sha256(Path(path).read_bytes()).hexdigest()}"
         for inst, path in sorted(base.user_fmus().items()))
-    g = parse_grid(base, grid)
+    g = parse_grid(base, [*(sets or ()), *(grid or ())], flags=["--set"] * len(sets or ()))
     p = parse_perturb(base, perturb)
     samples = int(samples or 0)
     if samples < 0:
@@ -300,6 +315,8 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
     if not g and not samples:
         raise SweepError("nothing to sweep: expected at least one --grid NAME=V1,V2,... or "
                          "--samples N --perturb NAME=LOW:HIGH")
+    if converged_below is None:
+        converged_below = base.converged_below
     try:
         threshold = float(converged_below)
     except (TypeError, ValueError):
@@ -340,3 +357,42 @@ def _check_point(base, point):
         if msg.startswith("--set "):          # with_overrides names its own flag
             msg = msg.split(": ", 1)[-1]
         raise SweepError(f"point {point.label()}: {msg}") from None
+
+
+def gain_notes(plan_):
+    """One line for each controller whose alpha the sweep changes while its differentiator's
+    L is in use: L follows alpha by the tuning rule (``differentiator_gain = "rule"``), or L
+    stays fixed at the scenario's value (tuned for one alpha; the rule's L grows with it).
+
+    Parameters
+    ----------
+    plan_ : Plan
+        The sweep's plan.
+
+    Returns
+    -------
+    list of str
+    """
+    from hosm_core.components import COMPONENTS
+    s, lines = plan_.scenario, []
+    changed = {**{n: v for n, v in plan_.grid.items()}, **plan_.perturb}
+    for inst, model in s.models.items():
+        if model != CONTROLLER_MODEL or not s.is_ours(inst):
+            continue
+        p = {**COMPONENTS[model].PARAMETERS, **s.parameters[inst]}
+        alpha, gain = f"{inst}.alpha", f"{inst}.differentiator_gain"
+        if (alpha not in changed or gain in changed or p["derivative_source"] != 0
+                or p["differentiator"] not in (1, 2)):
+            continue
+        if inst in s.rule_gains:
+            t = s.tuning
+            lines.append(f"{gain} follows {alpha} by the tuning rule: L = "
+                         f"{t.get('margin', 2.0):g} (C + K_M |alpha|), C = {t['C']:g}, "
+                         f"K_M = {t['KM']:g} ([tuning] of the scenario)")
+        else:
+            lines.append(f"note: {alpha} changes while {gain} stays L = "
+                         f"{p['differentiator_gain']:g}, the scenario's value for alpha = "
+                         f"{p['alpha']:g} (the tuning rule's L = 2 (C + K_M alpha) grows with "
+                         f"alpha): to make L follow it, write differentiator_gain = \"rule\" "
+                         "and a [tuning] table with the plant's C, Km, KM in the scenario")
+    return lines
