@@ -27,7 +27,7 @@ from hosm_core.metrics import Monitor
 from hosm_core.validation import one_of
 
 from . import userfmu
-from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # checkout/build, or ./build installed
+from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # noqa: F401 (the commands' default)
 from .system import check_system, model_variables
 
 #: the names ``--set`` and ``--grid`` take besides INSTANCE.PARAMETER

@@ -24,25 +24,21 @@ import math
 import re
 import struct
 import subprocess
-import sys
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-import cross  # noqa: E402
-from test_native_equal import BAD_PARAMETERS, BAD_STEPS  # noqa: E402
-from test_native_fmi import FMI2_CS  # noqa: E402
+from helpers import cross
+from helpers.native_cases import BAD_PARAMETERS, BAD_STEPS, FMI2_CS
 
 from hosm import models  # noqa: E402
 from hosm import scenario as sc  # noqa: E402
 from hosm.builder import native, platforms  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # wine, qemu, llvm-lipo
 
 MODELS = models.names("native")
 RUN_HERE = ("x86_64-linux", "aarch64-linux", "x86_64-windows")
@@ -77,9 +73,10 @@ def test_folders_and_validation(model, all_platforms_dir):
 
 
 def test_reproducible_and_host_binary_is_the_same(all_platforms_dir, fmu_dir, tmp_path):
-    """A second build for all platforms is byte-identical; the quick build's (--platforms
-    host) binary is the all-platform build's, and the GUID is the same."""
-    again = native.build(tmp_path / "again", names=["HosmController"], quiet=True)
+    """A second build for all platforms (afresh: ``force``, not from the FMU cache) is
+    byte-identical; the quick build's (--platforms host) binary is the all-platform build's,
+    and the GUID is the same."""
+    again = native.build(tmp_path / "again", names=["HosmController"], quiet=True, force=True)
     assert again["HosmController"].read_bytes() == \
         (all_platforms_dir / "HosmController.fmu").read_bytes()
     host = platforms.host()
