@@ -12,6 +12,7 @@ y - sigma at the car's own positions.
 - ``control.png``: the steering angle theta(t) (car), the control u(t) over the run and a
   second panel of u zoomed on the end of the window, where it chatters.
 """
+import functools
 import json
 import re
 from pathlib import Path
@@ -70,7 +71,7 @@ def units_of(scenario):
         if "^" in unit and scenario.is_ours(inst):
             values = {**COMPONENTS[scenario.models[inst]].PARAMETERS,
                       **scenario.parameters[inst]}
-            units[name] = _POWER.sub(lambda m: _power(m, values), unit)
+            units[name] = _POWER.sub(functools.partial(_power, values=values), unit)
     for si, sv, di, dv in scenario.connections:
         src, dst = f"{si}.{sv}", f"{di}.{dv}"
         if (scenario.is_ours(si) and units.get(src, "") in _GENERIC
