@@ -26,8 +26,10 @@ fmus: $(STAMP)
 docs: $(STAMP)
 	$(PY) tools/build_docs.py --out build/docs
 
+# the demo needs this machine's binaries only; hosm build (make fmus) and the release files
+# build every platform
 demo: $(STAMP)
-	$(HOSM) build --quiet
+	$(HOSM) build --quiet --platforms host
 	$(HOSM) reproduce --backend $(BACKEND) --no-build --json out/reproduce.json --figures out
 
 # the tiers and marks: tests/conftest.py. make test runs every test on every core
