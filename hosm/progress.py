@@ -141,11 +141,13 @@ class Heartbeat:
     ----------
     seconds : float
         The least time between two status lines.
+    clock : callable, optional
+        The clock [s] (default :func:`time.monotonic`).
     """
 
-    def __init__(self, seconds=HEARTBEAT):
+    def __init__(self, seconds=HEARTBEAT, clock=None):
         import time
-        self.seconds, self._clock = float(seconds), time.monotonic
+        self.seconds, self._clock = float(seconds), clock or time.monotonic
         self.t0 = self._clock()
         self._next = self.t0 + self.seconds
 

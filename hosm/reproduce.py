@@ -164,11 +164,11 @@ def _cost(row):
 
 
 def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, csv_rows=None,
-        workers=None, serial=False, quiet=False, in_process=False, fmi=2):
+        workers=None, serial=False, quiet=False, in_process=False, fmi=2, heartbeat=None):
     """Run ``rows``; return their results in the order of ``rows`` (see :func:`run_row`) and
     the wall time. On stderr (unless ``quiet``): one line per finished row, and while rows
-    run a status line at least every :data:`hosm.progress.HEARTBEAT` seconds (the rows
-    finished, running and waiting; serial: the running row's steps).
+    run a status line at least every ``heartbeat`` seconds (the rows finished, running and
+    waiting; serial: the running row's steps).
 
     Parameters
     ----------
@@ -181,7 +181,7 @@ def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, cs
     build_dir : str or Path, optional
         The build folder.
     figures_dir : str or Path, optional
-        Where the rows that write figures write them (``DIR/<case>/``).
+        Where the rows that write figures write them (``DIR/<case>/tau=<tau>/``).
     csv_rows : int, optional
         At most this many CSV rows.
     workers : int, optional
@@ -194,6 +194,8 @@ def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, cs
         Run hosm_core's components, no FMUs.
     fmi : int
         The FMUs' FMI version (2, or 3 with the native backend).
+    heartbeat : float, optional
+        The longest silence [s] while rows run (default :data:`hosm.progress.HEARTBEAT`).
     """
     from .scenario import DEFAULT_BUILD_DIR
     build_dir = str(Path(build_dir or DEFAULT_BUILD_DIR).resolve())
@@ -205,7 +207,7 @@ def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, cs
     from .progress import Heartbeat
     results = [None] * len(rows)
     t0 = time.perf_counter()
-    beat = Heartbeat()
+    beat = Heartbeat(heartbeat) if heartbeat else Heartbeat()
 
     def say(line):
         if not quiet:
@@ -257,10 +259,16 @@ def run(rows, *, sets=(), backend="python", build_dir=None, figures_dir=None, cs
     return results, time.perf_counter() - t0
 
 
+def _executing(dask_worker):
+    """The keys of the tasks a Dask worker is executing now (run on each worker by
+    :func:`_status`): not those it holds queued, which ``Client.processing`` counts too."""
+    return [ts.key for ts in dask_worker.state.executing]
+
+
 def _status(client, futures, pending, elapsed, labels):
     """The status line of the rows on the cluster: finished, running (by label), waiting."""
     key_of = {f.key: f for f in pending}
-    running = [futures[key_of[k]] for keys in client.processing().values() for k in keys
+    running = [futures[key_of[k]] for keys in client.run(_executing).values() for k in keys
                if k in key_of]
     labels = ", ".join(labels[i] for i in sorted(running))
     return (f"[{elapsed:.0f} s] {len(futures) - len(pending)} of {len(futures)} rows finished, "

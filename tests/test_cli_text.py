@@ -89,15 +89,27 @@ def test_an_unknown_option_prints_the_usage_of_its_command(capsys):
 
 
 def test_a_heartbeat_is_due_once_per_period():
-    import time
     from hosm.progress import HEARTBEAT, Heartbeat
     assert HEARTBEAT <= 15.0         # issue 26: make demo's rows say where they are
-    beat = Heartbeat(0.05)
-    assert not beat.due()
-    time.sleep(0.06)
-    assert beat.due() and not beat.due()
-    time.sleep(0.06)
-    assert beat.due() and beat.elapsed >= 0.12
+    now = [100.0]
+    beat = Heartbeat(15.0, clock=lambda: now[0])
+    due = []
+    for _ in range(40):              # 40 looks 1 s apart
+        now[0] += 1.0
+        due.append(beat.due())
+    assert [k + 1 for k, d in enumerate(due) if d] == [15, 30]
+    assert beat.elapsed == 40.0
+
+
+def test_make_demo_builds_this_machines_binaries_only():
+    """make demo needs the host's native FMUs only (all five platforms took 6 min 10 s on a
+    loaded machine, the host 22 s); make fmus keeps every platform."""
+    import subprocess
+    repo = Path(cli.__file__).resolve().parent.parent
+    out = subprocess.run(["make", "-n", "-o", ".venv/.installed",
+                          "demo", "fmus"], cwd=repo, capture_output=True, text=True, check=True)
+    builds = [line.split() for line in out.stdout.splitlines() if " build" in line]
+    assert [b[1:] for b in builds] == [["build", "--quiet", "--platforms", "host"], ["build"]]
 
 
 def test_a_folder_named_like_an_fmu_is_called_a_folder(tmp_path):

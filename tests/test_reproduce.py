@@ -2,6 +2,7 @@
 same doubles as one after the other in one process; the verdict says what the rows say."""
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -105,8 +106,8 @@ def test_parallel_rows_equal_the_serial_rows_bit_for_bit(tmp_path, fmu_dir):
         assert p.returncode in (0, 1), p.stderr
         reports[how] = json.loads(path.read_text())["cases"]
         outs[how] = p.stdout
-        progress = [x for x in p.stderr.splitlines() if x.startswith("[")]
-        assert len(progress) == 6, p.stderr     # one line per row
+        progress = [x for x in p.stderr.splitlines() if re.match(r"\[\s*\d+/6\]", x)]
+        assert len(progress) == 6, p.stderr     # one line per row (beside the status lines)
     serial, parallel = reports["--serial"], reports["--workers=2"]
     assert len(serial) == 4
     for a, b in zip(serial, parallel):
@@ -116,3 +117,25 @@ def test_parallel_rows_equal_the_serial_rows_bit_for_bit(tmp_path, fmu_dir):
         return [x for x in out.splitlines() if "co-simulations" not in x and "wrote" not in x]
     assert table(outs["--serial"]) == table(outs["--workers=2"])
     assert any(x.startswith("Output-feedback goals: ") for x in table(outs["--serial"]))
+
+
+@pytest.mark.slow
+def test_while_rows_run_on_dask_a_status_line_names_those_running(capsys):
+    """A status line at least every heartbeat while rows run (issue 26: make demo printed
+    nothing for about 5 minutes while its longest rows ran): the rows finished, the ones
+    running by label, the ones waiting. One worker runs one row at a time, so never more
+    than one is called running, though Dask queues a second on the worker."""
+    rows = [reproduce.Row("chain4", 1e-3, "paper"), reproduce.Row("chain4", 2e-3, "paper")]
+    results, _ = reproduce.run(rows, in_process=True, workers=1, heartbeat=0.2,
+                               sets=["stop=4", "window=3:4"])
+    assert [len(r["sups"]) for r in results] == [4, 4]
+    err = capsys.readouterr().err.splitlines()
+    status = [x for x in err if re.match(r"\[\d+ s\] \d of 2 rows finished", x)]
+    assert status, err
+    pattern = (r"\[\d+ s\] (\d) of 2 rows finished, (\d) running( \(chain4 tau=0\.00[12]\))?, "
+               r"(\d) waiting$")
+    counts = [re.match(pattern, x) for x in status]
+    assert all(counts), status
+    assert all(int(m[2]) <= 1 and int(m[1]) + int(m[2]) + int(m[4]) == 2 for m in counts), status
+    assert any(m[2] == "1" for m in counts), status
+
