@@ -20,7 +20,7 @@ What the script does, as a user would:
 3. A bound of h on the sliding set: there y = y_ref, so the input that the plant sees is
    G^-1 applied to y_ref, and h = -g u_eq gives |h| <= |g| (|d| + |y_ref| / |G(j w_ref)|).
    Twice that, for the transient, is C; alpha and the differentiator's L from the project's
-   rule (hosm.studies.tuning.suggest).
+   rule (hosm.tuning.suggest).
 4. The closed loop with fmpy's FMU2Slave, Gauss-Seidel (controller first), the derivatives
    sigma' .. sigma^(r-1) measured from the plant (exact functions of its state), or with
    --sigma-only from sigma alone through the controller's differentiator.
@@ -130,7 +130,7 @@ def main():
     args = ap.parse_args()
     from scipy.signal import freqs
 
-    from hosm.studies.tuning import suggest
+    from hosm.tuning import suggest
 
     fmu_dir = Path(args.build_dir) / ("native" if args.native else "")
     A, B, C = from_transfer_function(NUM, DEN)

@@ -7,7 +7,7 @@ Run after `hosm build` (which writes build/HosmController.fmu):
 This file is both the example and the plant's FMU script: the class DcMotorArm below is the
 plant, and main() builds it with `pythonfmu build` into OUT/DcMotorArm.fmu (bundling
 hosm.pythonfmu_support.WORKAROUNDS, which the script's one keep_alive call uses), derives r, alpha
-and the differentiator's L from the plant's bounds with hosm.studies.tuning.suggest, couples
+and the differentiator's L from the plant's bounds with hosm.tuning.suggest, couples
 the plant to HosmController.fmu (Gauss-Seidel, controller first, as
 examples/car3_plain_fmpy.py), prints sup |sigma|, sup |sigma'| over the second half of the
 horizon at each tau and writes OUT/own_plant.png.
@@ -80,7 +80,7 @@ class DcMotorArm(Fmi2Slave):
 
 def tuning():
     """r, then the bounds of sigma^(r) = h + g u in the operating region, then the rule."""
-    from hosm.studies.tuning import suggest
+    from hosm.tuning import suggest
     p = PLANT
     # sigma' = theta' - cos t has no u; sigma'' = theta'' + sin t has: r = 2, and
     # sigma'' = h + g u with g = K / (J R) and

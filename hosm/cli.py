@@ -3,7 +3,7 @@ paper's table, sweep, plot, bench.
 
 Every user mistake ends in one line on stderr and exit status 2, never a traceback. The
 handlers here are thin: each reads its options and calls a library function with typed
-arguments (:func:`hosm.sweep.main`, :func:`hosm.studies.tuning.run`,
+arguments (:func:`hosm.sweep.main`, :func:`hosm.tuning.run`,
 :func:`hosm.toolchains.compare.crosscheck`, :func:`hosm.reproduce.run`, ...). The global
 options (``--build-dir``, ``--quiet``) are one parent parser shared by every command, so they
 may come before or after it.
@@ -266,7 +266,7 @@ def cmd_reproduce(args):
 
 
 def cmd_tune(args):
-    from .studies.tuning import run
+    from .tuning import run
     return run(r=args.r, C=args.C, Km=args.Km, KM=args.KM, alpha=args.alpha,
                margin=args.margin, plant=args.plant, measure=args.measure or (),
                tau=args.tau, discretization=args.discretization,
@@ -275,7 +275,7 @@ def cmd_tune(args):
 
 def cmd_init_scenario(args):
     from .init_scenario import write
-    from .studies.tuning import format_suggestion
+    from .tuning import format_suggestion
     path, rec = write(args.fmu, sigma=args.sigma, u=args.u, r=args.r, C=args.C, Km=args.Km,
                       KM=args.KM, derivatives=_names(args.derivatives),
                       metrics=_names(args.metrics), alpha=args.alpha, tau=args.tau,
@@ -582,7 +582,7 @@ def parser():
     _add_run_and_reproduce(sub, common)
     _add_init_scenario(sub, common)
 
-    from .studies.tuning import add_arguments as tune_arguments
+    from .tuning import add_arguments as tune_arguments
     tu = sub.add_parser("tune", parents=[common],
                         help="suggest alpha and the differentiator gain L from the plant's "
                              "bounds (|h| <= C, Km <= g <= KM), with the measured margin")

@@ -6,7 +6,7 @@ FMU (instance ``plant``, named by its file): the plant output the user names as 
 plant outputs the derivatives sigma', ..., sigma^(r-1), those go to ``controller.sigma_d1..``
 with ``derivative_source = 1``; otherwise the controller's own arbitrary-order differentiator
 (order r - 1) estimates them from sigma alone. alpha and the differentiator's L come from the
-tuning rule, :func:`hosm.studies.tuning.suggest`, on the bounds the user passes (sigma^(r) =
+tuning rule, :func:`hosm.tuning.suggest`, on the bounds the user passes (sigma^(r) =
 h + g u, ``|h| <= C``, ``0 < K_m <= g <= K_M``), which the file keeps in its ``[tuning]``
 table: with ``differentiator_gain = "rule"`` the loader computes L from alpha, so that
 ``--set controller.alpha=...`` and a sweep over alpha take the rule's L at each alpha. Every
@@ -48,7 +48,7 @@ def controller_parameters(rec, derivatives):
     Parameters
     ----------
     rec : dict
-        :func:`hosm.studies.tuning.suggest`'s result.
+        :func:`hosm.tuning.suggest`'s result.
     derivatives : sequence of str
         The plant's derivative outputs (empty: estimated from sigma).
     """
@@ -64,7 +64,7 @@ def controller_parameters(rec, derivatives):
 def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), alpha=None,
                   tau=1e-3, stop=10.0, window=None, name=None):
     """The TOML text of the starting scenario (see the module docstring) and the rule's
-    suggestion (a dict of :func:`hosm.studies.tuning.suggest`).
+    suggestion (a dict of :func:`hosm.tuning.suggest`).
 
     Parameters
     ----------
@@ -94,7 +94,7 @@ def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), 
         The scenario's name (default: the file's stem).
     """
     from . import userfmu
-    from .studies.tuning import suggest
+    from .tuning import suggest
     fmu = Path(fmu).resolve()
     md = userfmu.describe(fmu, f"init-scenario {fmu}: ")
     rec = suggest(r, C, Km, KM, alpha=alpha)

@@ -218,7 +218,7 @@ class Scenario:
 
     def rule_gain(self, inst, parameters=None):
         """The differentiator gain L of controller ``inst`` by the tuning rule at its alpha
-        and r (:func:`hosm.studies.tuning.suggest`, the rule of ``hosm tune``, on the bounds
+        and r (:func:`hosm.tuning.suggest`, the rule of ``hosm tune``, on the bounds
         of the ``[tuning]`` table): ``L = margin (C + C_alpha |alpha| + K_M |alpha|)``.
 
         Parameters
@@ -228,7 +228,7 @@ class Scenario:
         parameters : dict, optional
             Its parameters (default: the scenario's).
         """
-        from .studies.tuning import suggest
+        from .tuning import suggest
         known = core_components.COMPONENTS[self.models[inst]].PARAMETERS
         p = {**known, **(self.parameters[inst] if parameters is None else parameters)}
         t = self.tuning

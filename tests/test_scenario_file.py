@@ -11,7 +11,7 @@ import pytest
 from hosm import scenario as sc
 from hosm import sweep
 from hosm.report import case_record
-from hosm.studies.tuning import suggest
+from hosm.tuning import suggest
 from hosm_core.errors import ScenarioError
 
 CHAIN4 = sc._find("chain4")[0]

@@ -1,11 +1,11 @@
-"""The tuning rule (hosm.studies.tuning): L = 2 (C + K_M alpha) keeps the output-feedback loop
+"""The tuning rule (hosm.tuning): L = 2 (C + K_M alpha) keeps the output-feedback loop
 converged where L well below C + K_M alpha loses it, on the car, the chain and a third-order
 plant the rule was not fitted on."""
 import math
 
 import pytest
 
-from hosm.studies import tuning
+from hosm import tuning
 from hosm_core.closed_loop import simulate
 from hosm_core.components import ControllerCore
 from hosm_core.metrics import sup_abs
@@ -22,6 +22,19 @@ def test_rule_formula_and_bad_input():
         tuning.suggest(3, C=1.0, Km=1.0, KM=0.5)
     with pytest.raises(ValueError, match="Km = 0.0: expected a finite number > 0"):
         tuning.suggest(3, C=1.0, Km=0.0, KM=1.0)
+
+
+def test_hosm_tune_is_its_own_module_and_the_old_name_is_the_same_module():
+    import subprocess
+    import sys
+
+    import hosm.studies.tuning as old
+    from hosm.studies.tuning import suggest
+    assert old is tuning and suggest is tuning.suggest and tuning.__name__ == "hosm.tuning"
+    for module in ("hosm.tuning", "hosm.studies.tuning"):
+        out = subprocess.run([sys.executable, "-m", module, "--r", "2", "--C", "1", "--Km",
+                              "0.5", "--KM", "2"], capture_output=True, text=True, check=True)
+        assert out.stdout.splitlines()[1].startswith("alpha       = 10 "), out.stdout
 
 
 def test_rule_with_the_filtering_differentiator():

@@ -22,7 +22,7 @@ import pytest
 
 from helpers import user_plants
 from hosm import cli
-from hosm.studies.tuning import suggest
+from hosm.tuning import suggest
 
 pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc, libcosim, Ecos
 

@@ -41,7 +41,7 @@ API_MODULES = (
        "hosm.builder", "hosm.builder.common", "hosm.builder.pythonfmu", "hosm.builder.native",
        "hosm.builder.model_description", "hosm.builder.fmu_docs",
        "hosm.sweep", "hosm.sweep.plan", "hosm.sweep.execute", "hosm.sweep.results",
-       "hosm.sweep.analysis", "hosm.studies.tuning"])
+       "hosm.sweep.analysis", "hosm.tuning"])
 
 #: the API reference's sections: title -> module prefix
 API_SECTIONS = {"The numerical core (hosm_core)": "hosm_core.",
@@ -49,7 +49,7 @@ API_SECTIONS = {"The numerical core (hosm_core)": "hosm_core.",
                                                              "hosm.scenario", "hosm.backends"),
                 "Models and the build": ("hosm.models", "hosm.builder"),
                 "Sweeps on Dask": ("hosm.sweep",),
-                "Tuning": ("hosm.studies.tuning",)}
+                "Tuning": ("hosm.tuning",)}
 
 
 def _title(text, char="="):

@@ -231,7 +231,7 @@ def format_errors(rows):
 
 
 #: 2 K_M alpha: the jump of sigma^(r) when u switches from -alpha to alpha (the bounds of
-#: hosm.studies.tuning.PLANTS)
+#: hosm.tuning.PLANTS)
 JUMPS = {"car3-output": 2 * 23.3 * 20.0, "chain4-output": 2 * 1.0 * 40.0}
 
 
