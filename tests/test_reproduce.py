@@ -139,3 +139,28 @@ def test_while_rows_run_on_dask_a_status_line_names_those_running(capsys):
     assert all(int(m[2]) <= 1 and int(m[1]) + int(m[2]) + int(m[4]) == 2 for m in counts), status
     assert any(m[2] == "1" for m in counts), status
 
+
+
+def test_the_readme_says_which_goals_are_missed_and_links_the_reason():
+    """Issue 26: "5 of 14 met, 9 missed" with exit status 0 and a README silent on the
+    missed goals read as a partial failure. The README's counts and the rows it names are
+    those of the committed report (docs/measurements/reproduce.json) by misses(), and it
+    links the measured reason, a heading of docs/limitations.md."""
+    from pathlib import Path
+
+    from hosm.report import LIMITATIONS, misses
+    repo = Path(reproduce.__file__).resolve().parent.parent
+    readme = " ".join((repo / "README.md").read_text(encoding="utf-8").split())
+    cases = json.loads((repo / "docs" / "measurements" / "reproduce.json").read_text())["cases"]
+    reasons, goals = misses([c for c in cases if "exact" in c])
+    m = re.search(r"\*\*Of their (\d+) figures, (\d+) meet the goal and (\d+) miss it\*\*",
+                  readme)
+    assert m and [int(g) for g in m.groups()] == [goals, goals - len(reasons), len(reasons)]
+    assert f"{goals - len(reasons)} of {goals} met, {len(reasons)} missed" in readme
+    for case in {r.split()[0] for r in reasons}:
+        assert f"{case}'s" in readme, case
+    link = re.search(r"\]\((docs/limitations\.md)#([a-z0-9-]+)\)", readme)
+    assert link and link[1] == LIMITATIONS
+    headings = [re.sub(r"[^a-z0-9 -]", "", h.lower()).replace(" ", "-") for h in
+                re.findall(r"^#+ (.+)$", (repo / LIMITATIONS).read_text(), re.M)]
+    assert link[2] in headings and "missed" in link[2]
