@@ -37,7 +37,9 @@ exclude_patterns = ["_build", "_examples", "**/GALLERY_HEADER.rst",
 #: no request leaves the machine when a page is opened: no web fonts, no MathJax
 html_theme = "furo"
 html_title = f"hosm {release}"
-html_static_path = []
+html_static_path = ["_static"]
+#: the variable tables' layout (docs/_ext/hosm_docs.py, meaning_below)
+html_css_files = ["hosm.css"]
 html_show_sourcelink = False
 html_copy_source = False
 html_theme_options = {"navigation_with_keys": True}

@@ -99,6 +99,69 @@ def test_the_pages_render_in_a_real_browser_with_their_figures(site):
     assert len(list(SCREENSHOTS.glob("*.png"))) >= len(PAGES)
 
 
+#: the viewport widths at which a model page's variable table must fit its column (issue 26:
+#: at 1280 px the HosmController table was 898 px wide in a 742 px column)
+WIDTHS = (1280, 1920)
+
+#: per variable table of the open page: its width, its wrapper's scroll width and width (the
+#: page's column), the number of meaning rows and the narrowest of them [px]
+_MEASURE = """() => [...document.querySelectorAll('article table.variable-table')].map(t => {
+    const box = t.closest('.table-wrapper') || t.parentElement;
+    const m = [...t.querySelectorAll('td.variable-meaning')].map(
+        c => c.getBoundingClientRect().width);
+    return {table: t.getBoundingClientRect().width, scroll: box.scrollWidth,
+            column: box.clientWidth, meanings: m.length, narrowest: Math.min(...m)};
+})"""
+
+
+def variable_tables(html, widths=WIDTHS):
+    """``{(model, viewport width): [table measures]}`` of every model page of the built
+    site ``html``, measured in Chromium (:data:`_MEASURE`)."""
+    from playwright.sync_api import sync_playwright
+
+    from hosm import models
+    out = {}
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync"])
+        try:
+            for width in widths:
+                page = browser.new_page(viewport={"width": width, "height": 900})
+                for name in models.names():
+                    page.goto((Path(html) / "models" / f"{name}.html").as_uri())
+                    page.wait_for_load_state("load")
+                    out[name, width] = page.evaluate(_MEASURE)
+                page.close()
+        finally:
+            browser.close()
+    return out
+
+
+@pytest.mark.fmus
+@pytest.mark.tools  # Chromium
+def test_each_variable_table_fits_the_page_column_with_its_meanings_below(site):
+    """Measured in Chromium at 1280 and 1920 px: no model page's variable table is wider
+    than the page's column (nothing to scroll sideways), and each variable's meaning is a
+    row of its own across the whole table (docs/_ext/hosm_docs.py, meaning_below)."""
+    status, html = site
+    if not Path(CHROMIUM).is_file():
+        pytest.fail(f"{CHROMIUM} is missing: run tools/install_chromium.sh (Debian's chromium)")
+    from hosm import models
+    from hosm_core import interface
+    measured = variable_tables(html)
+    for (name, width), tables in sorted(measured.items()):
+        described = sum(bool(v.description.strip()) for v in interface.variables(name))
+        assert len(tables) == 1, (name, width, tables)
+        t = tables[0]
+        print(f"{name} at {width} px: table {t['table']:.0f} px, column {t['column']} px, "
+              f"{t['meanings']} meanings at least {t['narrowest']:.0f} px wide")
+        assert t["scroll"] <= t["column"], (name, width, t)
+        assert t["meanings"] == described, (name, width, t)
+        assert t["narrowest"] >= 0.99 * t["table"], (name, width, t)
+    assert {n for n, _ in measured} == set(models.names())
+
+
 def test_the_link_checker_finds_a_broken_link_and_a_missing_anchor(tmp_path):
     (tmp_path / "a.html").write_text('<a href="b.html#here">ok</a> <a href="b.html#gone">x</a>'
                                      '<img src="missing.png"> <a href="https://example.org">e</a>')

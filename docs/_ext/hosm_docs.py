@@ -9,6 +9,10 @@ project writes them.
   pipes of prose are escaped before docutils sees them (never inside literals, literal
   blocks, directives' content or tables), for autodoc's docstrings (after numpydoc) and for
   the gallery's pages.
+- :func:`meaning_below`: a model page's variable table (generated into each model's README
+  by ``python -m hosm.modeldocs``, eight columns) gets each variable's meaning on a row of
+  its own under the variable, across the table, so that the table fits the page's column
+  and a meaning reads as a sentence (tests/test_docs_site.py measures it in Chromium).
 """
 import os
 import re
@@ -114,7 +118,45 @@ def _source(app, docname, source):
         source[0] = "\n".join(escape_pipes(lines))
 
 
+#: the header of the generated variable tables (hosm.modeldocs.variable_table)
+VARIABLE_HEADER = ["name", "causality", "variability", "type", "start", "unit", "range",
+                   "meaning"]
+
+
+def meaning_below(app, doctree, docname):
+    """Rewrite each variable table of ``doctree`` (the header :data:`VARIABLE_HEADER`) into
+    seven columns, each variable's row followed by a row holding its meaning across all
+    seven (an entry with ``morecols = 6``, docutils' column span), marked with the class
+    ``variable-meaning``."""
+    from docutils import nodes
+    for table in list(doctree.findall(nodes.table)):
+        group = next(iter(table.findall(nodes.tgroup)), None)
+        head = next(iter(group.findall(nodes.thead)), None) if group else None
+        if head is None or [e.astext().strip() for e in head.findall(nodes.entry)] != \
+                VARIABLE_HEADER:
+            continue
+        width = len(VARIABLE_HEADER) - 1
+        specs = [c for c in group.children if isinstance(c, nodes.colspec)]
+        group.remove(specs[-1])
+        group["cols"] = width
+        for row in head.findall(nodes.row):
+            row.remove(row.children[-1])
+        body = next(iter(group.findall(nodes.tbody)))
+        rows = list(body.children)
+        body.clear()
+        for row in rows:
+            meaning = row.children[-1]
+            row.remove(meaning)
+            body += row
+            if meaning.astext().strip():
+                meaning["morecols"] = width - 1
+                meaning["classes"].append("variable-meaning")
+                body += nodes.row("", meaning)
+        table["classes"].append("variable-table")
+
+
 def setup(app):
+    app.connect("doctree-resolved", meaning_below)
     app.connect("autodoc-process-docstring", _docstring, priority=900)
     app.connect("source-read", _source)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
