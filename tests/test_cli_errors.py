@@ -42,3 +42,40 @@ def test_bad_input_is_one_line(tmp_path, capsys, args, pattern):
                                                     else []))
     one_line_error(rc, err, pattern)
     assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_a_misspelt_key_of_a_scenario_file_is_one_line_before_anything_runs(tmp_path, capsys):
+    """Issue 26: ``odering = "jacobi"`` ran Gauss-Seidel with exit status 0 and no word."""
+    from hosm import scenario
+    text = scenario._find("chain4")[0].replace('ordering = "gauss-seidel"',
+                                                'odering = "jacobi"', 1)
+    (tmp_path / "my.toml").write_text(text)
+    rc, out, err = hosm_in_process(capsys, "run", str(tmp_path / "my.toml"), "--out",
+                                   str(tmp_path / "out"))
+    one_line_error(rc, err, r"my\.toml: unknown key 'odering': did you mean 'ordering'\? "
+                            r"expected one of name, description, tau")
+    assert not (tmp_path / "out").exists() and out == ""
+
+
+@pytest.mark.parametrize("args, pattern", [
+    # a user's FMU script that imports hosm without a fallback: refused before pythonfmu runs
+    (["fmu", "{tmp}/Bad.py"], r"Bad\.py:1: imports hosm, which an FMU does not carry: .* "
+                              r"with hosm\.pythonfmu_support only as the `except ImportError` "
+                              r"fallback"),
+    (["fmu", "{tmp}/missing.py"], r"missing\.py: the script does not exist"),
+    (["fmu", "{tmp}/x.fmu"], r"x\.fmu: expected a Python script \(\.py\)"),
+    (["init-scenario", "{tmp}/x.fmu", "--sigma", "x", "--u", "F", "--r", "3", "--C", "1",
+      "--Km", "1", "--KM", "1"], r"x\.fmu is a folder: expected an FMU file"),
+    (["sweep", "chain4", "--set", "controller.alpha=1,2"],
+     r"--set 'controller\.alpha=1,2': expected one value \(several: --grid"),
+    (["tune", "--r", "3", "--C", "2", "--Km", "16", "--KM", "25", "--C-alpha", "25"],
+     r"C_alpha = 25\.0: expected a_r C_alpha < Km \(a_r = 10, so 250 >= Km = 16\)"),
+])
+def test_a_new_users_mistakes_are_one_line(tmp_path, capsys, args, pattern):
+    (tmp_path / "Bad.py").write_text("from hosm.pythonfmu_support import keep_alive\n"
+                                     "from pythonfmu import Fmi2Slave\n")
+    (tmp_path / "x.fmu").mkdir()
+    before = sorted(tmp_path.iterdir())
+    rc, out, err = hosm_in_process(capsys, *[a.format(tmp=tmp_path) for a in args])
+    one_line_error(rc, err, pattern)
+    assert sorted(tmp_path.iterdir()) == before    # nothing built or written
