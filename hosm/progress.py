@@ -118,9 +118,12 @@ class Progress:
         if self.bar is not None:
             self.bar.update(n)
         elif self.lines and self.total:
+            crossed = False   # one line however many marks this update passed
             while self._next <= self.lines and self.done * self.lines >= self._next * self.total:
-                self._say(f"{self.desc}: {self.done}/{self.total} {self.unit}s")
                 self._next += 1
+                crossed = True
+            if crossed:
+                self._say(f"{self.desc}: {self.done}/{self.total} {self.unit}s")
 
     def close(self):
         """End the bar (nothing to do for plain lines)."""

@@ -102,6 +102,22 @@ def convergence_line(rec):
             "--converged-below)")
 
 
+def format_tau(tau):
+    """tau in the tables, in as few digits of an exponent form as give it back exactly (at
+    most 4): ``1e-03``, ``2.5e-04`` (``.0e`` printed 2.5e-4 as ``3e-04``).
+
+    Parameters
+    ----------
+    tau : float
+        The step [s].
+    """
+    for digits in range(4):
+        text = f"{tau:.{digits}e}"
+        if float(text) == tau:
+            return text
+    return f"{tau:.3e}"
+
+
 def format_table(records):
     """One line per case and derivative: case, tau, j, ours, paper, ratio."""
     w = max([8] + [len(rec["case"]) for rec in records])
@@ -112,7 +128,7 @@ def format_table(records):
             p = rec["paper"][j] if rec["paper"] else None
             r = rec["ratio"][j]
             flag = "" if r is None or 1 / FACTOR <= r <= FACTOR else "  (> 3x)"
-            lines.append(f"{rec['case']:<{w}} {rec['tau']:>8.0e} {j:>2} {o:>15.3e} "
+            lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {o:>15.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>10} "
                          f"{(f'{r:.2f}' if r is not None else '-'):>7}  "
                          f"[{rec['window'][0]:g}, {rec['window'][1]:g}]{flag}")
@@ -178,7 +194,7 @@ def format_output_table(records):
             rp = o / p if p else None
             re_ = rec["exact_ratio"][j]
             goal = f"{'met' if met else 'MISSED'} ({goal})"
-            lines.append(f"{rec['case']:<14} {rec['tau']:>6.0e} {j:>2} {o:>10.3e} "
+            lines.append(f"{rec['case']:<14} {format_tau(rec['tau']):>6} {j:>2} {o:>10.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>9} {(f'{rp:.3g}' if rp else '-'):>8} "
                          f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7}  {goal}")
     return "\n".join(lines)

@@ -338,7 +338,7 @@ def format_suggestion(rec):
         f"relative degree r = {rec['r']}, |h| <= {bound}, "
         f"{rec['Km']:g} <= g <= {rec['KM']:g}",
         f"alpha       = {rec['alpha']:g}   " + (
-            f"(minimum {minimum} = {rec['alpha_min']:.3g}; larger converges faster)"
+            f"(minimum {minimum} = {rec['alpha_min']:.4g}; larger converges faster)"
             if math.isfinite(rec["alpha_min"]) else
             "(no alpha meets the rule: a_r C_alpha >= K_m; measure the loop)"),
         f"order       = {rec['order']}   (differentiator_order = r - 1, differentiator = "

@@ -88,6 +88,26 @@ def test_an_unknown_option_prints_the_usage_of_its_command(capsys):
                                     "--grid", "tau=1e-2,5e-3"]).set == ["controller.alpha=3"]
 
 
+def test_progress_lines_say_each_count_once():
+    """A sweep of 3 runs printed "1/3 runs" three times: one update passed several of the
+    ten marks."""
+    log = io.StringIO()
+    bar = Progress(3, "sweep msd", "run", lines=10, stream=log)
+    for _ in range(3):
+        bar.update()
+    assert log.getvalue().splitlines() == ["sweep msd: 3 runs ...", "sweep msd: 1/3 runs",
+                                           "sweep msd: 2/3 runs", "sweep msd: 3/3 runs"]
+
+
+def test_tau_is_printed_as_it_is():
+    from hosm.report import format_table, format_tau
+    assert [format_tau(t) for t in (1e-3, 2.5e-4, 2e-5, 1.25e-4, 1e-2, 1 / 3)] == [
+        "1e-03", "2.5e-04", "2e-05", "1.25e-04", "1e-02", "3.333e-01"]
+    rec = dict(case="msd", tau=2.5e-4, ours=[2.719e-6], paper=None, ratio=[None],
+               window=[5.0, 10.0])
+    assert format_table([rec]).splitlines()[1].split()[:2] == ["msd", "2.5e-04"]   # was 3e-04
+
+
 def test_a_heartbeat_is_due_once_per_period():
     from hosm.progress import HEARTBEAT, Heartbeat
     assert HEARTBEAT <= 15.0         # issue 26: make demo's rows say where they are
