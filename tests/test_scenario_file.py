@@ -129,7 +129,15 @@ def test_a_sweep_over_alpha_says_whether_L_follows_it():
         "the scenario's value for alpha = 40")
     # L swept too, or no differentiator in use, or alpha not swept: nothing to say
     assert sweep.gain_notes(_plan(base, {"controller.alpha": [20.0],
-                                         "controller.differentiator_gain": [50.0]})) == []
+                                         "controller.differentiator_gain": [50.0, 90.0]})) == []
+    # L given one value (--set, a grid of one) stays fixed too, at that value, even where the
+    # scenario's L follows the rule
+    for scenario in (base, load(RULED)):
+        assert sweep.gain_notes(_plan(scenario, {"controller.alpha": [20.0, 40.0],
+                                                 "controller.differentiator_gain": [50.0]})) \
+            == ["note: controller.alpha changes while controller.differentiator_gain stays "
+                "L = 50 at every point (the tuning rule's L = 2 (C + K_M alpha) grows with "
+                "alpha)"]
     assert sweep.gain_notes(_plan(load(CHAIN4), {"controller.alpha": [20.0, 40.0]})) == []
     assert sweep.gain_notes(_plan(base, {"tau": [1e-2, 5e-3]})) == []
     ruled = sweep.gain_notes(_plan(load(RULED), {"controller.alpha": [20.0, 40.0]}))

@@ -362,7 +362,8 @@ def _check_point(base, point):
 def gain_notes(plan_):
     """One line for each controller whose alpha the sweep changes while its differentiator's
     L is in use: L follows alpha by the tuning rule (``differentiator_gain = "rule"``), or L
-    stays fixed at the scenario's value (tuned for one alpha; the rule's L grows with it).
+    stays fixed, at the scenario's value (tuned for one alpha; the rule's L grows with it) or
+    at the one value the sweep gives it (``--set``). Nothing when the sweep varies L too.
 
     Parameters
     ----------
@@ -381,10 +382,14 @@ def gain_notes(plan_):
             continue
         p = {**COMPONENTS[model].PARAMETERS, **s.parameters[inst]}
         alpha, gain = f"{inst}.alpha", f"{inst}.differentiator_gain"
-        if (alpha not in changed or gain in changed or p["derivative_source"] != 0
-                or p["differentiator"] not in (1, 2)):
+        given = plan_.grid.get(gain)     # one value (--set): L fixed all the same
+        if (alpha not in changed or gain in plan_.perturb or (given and len(given) > 1)
+                or p["derivative_source"] != 0 or p["differentiator"] not in (1, 2)):
             continue
-        if inst in s.rule_gains:
+        if given:
+            lines.append(f"note: {alpha} changes while {gain} stays L = {given[0]:g} at every "
+                         "point (the tuning rule's L = 2 (C + K_M alpha) grows with alpha)")
+        elif inst in s.rule_gains:
             t = s.tuning
             lines.append(f"{gain} follows {alpha} by the tuning rule: L = "
                          f"{t.get('margin', 2.0):g} (C + K_M |alpha|), C = {t['C']:g}, "
