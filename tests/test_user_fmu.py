@@ -63,7 +63,9 @@ def test_init_run_and_a_tau_by_L_sweep_of_a_users_plant(plant, fmu_dir):
 
     rc, out, err = hosm(fmu_dir, "run", "MassSpringDamper.toml", "--no-build", "-q", cwd=work)
     assert rc == 0, err
-    assert "through the FMUs" in out and "(every step)" in out
+    assert ("through our FMU (controller) and your FMI 2.0 FMU MassSpringDamper.fmu (plant)"
+            in out and "(every step)" in out)
+    assert "\nconverged: yes (abs(sigma) < 0.01 from t = " in out
     summary = json.loads((work / "out" / "MassSpringDamper" / "summary.json").read_text())
     # tau = 1e-3, horizon 6 s, window [3, 6], x(0) = 1 m: sliding, |x| ~ tau^2, |v| ~ tau
     assert summary["ours"][0] < 1e-3 and summary["ours"][1] < 0.3, summary["ours"]
@@ -102,9 +104,15 @@ def test_init_scenario_writes_the_rule_and_the_connections(tmp_path, fmu_dir):
     assert ctrl["model"] == "HosmController"
     assert ctrl["parameters"] == dict(r=2, law=0, alpha=rec["alpha"], derivative_source=0,
                                       differentiator=1, differentiator_order=1,
-                                      differentiator_gain=float(f"{rec['L']:.6g}"),
-                                      discretization=0)
+                                      differentiator_gain="rule", discretization=0)
     assert rec["alpha"] == 31.25 and rec["L"] == 88.125   # a_2 C / K_m, 2 (C + K_M alpha)
+    # L follows alpha by the rule on the file's [tuning] bounds
+    assert d["tuning"] == {"C": B["C"], "Km": B["Km"], "KM": B["KM"], "margin": 2.0}
+    from hosm import scenario as sc
+    s = sc.load(str(work / "MassSpringDamper.toml"))
+    assert s.parameters["controller"]["differentiator_gain"] == rec["L"]
+    assert s.with_overrides(sets=["controller.alpha=20"]).parameters["controller"][
+        "differentiator_gain"] == 2 * (B["C"] + B["KM"] * 20)
     assert d["components"]["plant"] == {"fmu": "MassSpringDamper.fmu",
                                         "parameters": user_plants.PARAMETERS}
     assert d["connections"] == [["plant.x", "controller.sigma"], ["controller.u", "plant.F"]]
@@ -153,7 +161,7 @@ def test_a_users_fmu_mistakes_are_one_line(tmp_path, fmu_dir, capsys):
                          r"fmu = 'nope/Msd.fmu': .*nope/Msd\.fmu does not exist"),
         "typo_key.toml": (text.replace('fmu = "MassSpringDamper.fmu"',
                                        'fmu_path = "MassSpringDamper.fmu"'),
-                          "unknown key 'fmu_path': expected model, fmu, parameters"),
+                          "unknown key 'fmu_path': expected one of model, fmu, parameters"),
         "start_on_output.toml": (text.replace("x0 = 1.0", "x = 1.0"),
                                  r"'plant\.x' is an output: start values may be set on "
                                  "parameters and inputs only"),
