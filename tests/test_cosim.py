@@ -53,7 +53,9 @@ def test_unknown_variable_is_named(fmu_dir):
     s = sc.load("chain4")
     fmus = s.fmus(fmu_dir)
     with pytest.raises(ScenarioError, match=r"unknown variable 'plant\.sigmaa' \(connection "
-                                            r"source\) in FMU IntegratorChain: expected one of"):
+                                            r"source\) in FMU IntegratorChain: did you mean "
+                                            r"'sigma'\? expected one of sigma, sigma_d1, .*"
+                                            r"sigma_measured \(outputs\)$"):
         cosimulate(fmus, [("plant", "sigmaa", "controller", "sigma")], 1e-2, 1.0)
 
 
