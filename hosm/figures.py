@@ -64,12 +64,12 @@ def units_of(scenario):
     ----------
     scenario : hosm.scenario.Scenario
     """
-    from hosm_core.components import COMPONENTS
+    from . import models
     units = scenario.units()
     for name, unit in units.items():
         inst = name.split(".", 1)[0]
         if "^" in unit and scenario.is_ours(inst):
-            values = {**COMPONENTS[scenario.models[inst]].PARAMETERS,
+            values = {**models.component(scenario.models[inst]).PARAMETERS,
                       **scenario.parameters[inst]}
             units[name] = _POWER.sub(functools.partial(_power, values=values), unit)
     for si, sv, di, dv in scenario.connections:

@@ -1,6 +1,8 @@
 """The hosm command's bad input, in process (the fast tier): ``hosm.cli.main(argv)`` gives one
 line naming the thing, the value and what is allowed, and exit status 2, before any FMU is
 built or run (tests/test_cli.py runs the command in a subprocess on built FMUs)."""
+import re
+
 import pytest
 
 from helpers.cli import one_line_error
@@ -79,3 +81,25 @@ def test_a_new_users_mistakes_are_one_line(tmp_path, capsys, args, pattern):
     rc, out, err = hosm_in_process(capsys, *[a.format(tmp=tmp_path) for a in args])
     one_line_error(rc, err, pattern)
     assert sorted(tmp_path.iterdir()) == before    # nothing built or written
+
+
+@pytest.mark.parametrize("sets, message", [
+    (["controller.alpha=nan"], "controller.alpha = nan: expected a finite nonzero number"),
+    (["controller.alpha=0"], "controller.alpha = 0.0: expected a finite nonzero number"),
+    (["plant.n=9"], "plant.n = 9: expected an integer in 1..8"),
+    (["controller.differentiator_gain=-inf"],
+     "controller.differentiator_gain = -inf: expected a finite positive number"),
+])
+@pytest.mark.parametrize("backend", [[], ["--backend", "native"], ["--in-process"]])
+def test_a_value_the_table_refuses_stops_the_run_before_any_fmu(tmp_path, capsys, sets,
+                                                                 message, backend):
+    """The scenario checks every value against the interface tables before anything is built,
+    extracted or written: one line, exit 2, and neither the build folder nor the output
+    folder exists afterwards (the FMUs would refuse it only at ExitInitializationMode)."""
+    build, out = tmp_path / "build", tmp_path / "out"
+    argv = ["--build-dir", str(build), "run", "chain4", "--out", str(out), *backend]
+    for s in sets:
+        argv += ["--set", s]
+    rc, _, err = hosm_in_process(capsys, *argv)
+    one_line_error(rc, err, "^hosm: error: " + re.escape(message) + "$")
+    assert not build.exists() and not out.exists()

@@ -374,13 +374,13 @@ def gain_notes(plan_):
     -------
     list of str
     """
-    from hosm_core.components import COMPONENTS
+    from .. import models
     s, lines = plan_.scenario, []
     changed = {**{n: v for n, v in plan_.grid.items()}, **plan_.perturb}
     for inst, model in s.models.items():
         if model != CONTROLLER_MODEL or not s.is_ours(inst):
             continue
-        p = {**COMPONENTS[model].PARAMETERS, **s.parameters[inst]}
+        p = {**models.component(model).PARAMETERS, **s.parameters[inst]}
         alpha, gain = f"{inst}.alpha", f"{inst}.differentiator_gain"
         given = plan_.grid.get(gain)     # one value (--set): L fixed all the same
         if (alpha not in changed or gain in plan_.perturb or (given and len(given) > 1)
