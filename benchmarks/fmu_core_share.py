@@ -71,7 +71,7 @@ def stubbed_row(stub_dir):
     :func:`hosm.bench.car3_fmu_row`: its check that the FMUs match the sources would
     rebuild them)."""
     def factory(steps, build_dir):
-        s = bench._car3(steps)
+        s = bench.car3_scenario(steps)
         return lambda: sc.run_fmus(s, stub_dir, record_every=steps)
     return factory
 

@@ -21,10 +21,11 @@ def _execution(fmus, scenario):
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    from hosm.toolchains.masters import _describe
+    from hosm.toolchains.common import check_fmus
 
     log_output_level(CosimLogLevel.WARNING)
-    desc = _describe(fmus)
+    desc = check_fmus(fmus, scenario.connections, scenario.parameters,
+                      scenario.record).variables
     execution = CosimExecution.from_step_size(round(scenario.tau * 1e9))
     slaves, index, refs = [], {}, {}
     for inst, path in fmus.items():

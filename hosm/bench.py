@@ -181,7 +181,7 @@ def car3_pure(steps, tau=TAU):
     return (*sigma, u)
 
 
-def _car3(steps):
+def car3_scenario(steps):
     from . import scenario as sc
     return sc.load("car3").with_overrides(stop=steps * TAU, sets=[f"window=0:{steps * TAU}"])
 
@@ -195,7 +195,7 @@ def row_car3_pure(steps, build_dir):
 
 
 def row_car3_in_process(steps, build_dir):
-    s = _car3(steps)
+    s = car3_scenario(steps)
     return lambda: simulate(s.components(), s.connections, s.tau, s.stop, order=s.order,
                             record=s.record, record_every=steps)
 
@@ -215,7 +215,7 @@ def car3_fmu_row(backend, fmi=2):
         from . import scenario as sc
         from .backends import ensure
         ensure(build_dir, backend, quiet=True, fmi=fmi)
-        s = _car3(steps)
+        s = car3_scenario(steps)
         return lambda: sc.run_fmus(s, build_dir, record_every=steps, backend=backend, fmi=fmi)
     return factory
 

@@ -4,7 +4,7 @@ paper's table, sweep, plot, bench.
 Every user mistake ends in one line on stderr and exit status 2, never a traceback. The
 handlers here are thin: each reads its options and calls a library function with typed
 arguments (:func:`hosm.sweep.main`, :func:`hosm.studies.tuning.run`,
-:func:`hosm.toolchains.compare.crosscheck`, :func:`hosm.reproduce.run`, ...). The global
+:func:`hosm.toolchains.crosscheck.crosscheck`, :func:`hosm.reproduce.run`, ...). The global
 options (``--build-dir``, ``--quiet``) are one parent parser shared by every command, so they
 may come before or after it.
 """
@@ -96,7 +96,7 @@ def _simulate(s, args, desc=None):
 
 def cmd_build(args):
     from . import builder
-    from .toolchains.compare import build_extras
+    from .toolchains.ssp import build_extras
     backends = args.backend or tuple(builder.BACKENDS)
     built = builder.build(args.build_dir, names=args.models or None, backends=backends,
                         force=args.force, quiet=args.quiet, platforms=args.platforms)
@@ -267,14 +267,14 @@ def cmd_sweep(args):
 
 
 def cmd_crosscheck(args):
-    from .toolchains.compare import crosscheck
+    from .toolchains.crosscheck import crosscheck
     return crosscheck(args.out, build_dir=args.build_dir, backend=args.backend,
                       validate=not args.no_validate, masters=args.masters,
                       scenarios=args.scenarios, quiet=args.quiet)
 
 
 def cmd_ssp(args):
-    from .toolchains.compare import scenario_ssp
+    from .toolchains.ssp import scenario_ssp
     print(scenario_ssp(args.scenario, out=args.out, tau=args.tau, stop=args.stop,
                        sets=args.set or (), backend=args.backend, build_dir=args.build_dir,
                        quiet=args.quiet))

@@ -3,7 +3,7 @@
 An FMU runs native code inside its host, and pythonfmu's or a C++ master's failure can kill
 that host (SIGSEGV, SIGABRT). Whatever must survive such a crash runs its risky part here:
 a sweep point (:func:`hosm.sweep.execute.run_point_process`), a row of ``hosm reproduce``
-(:mod:`hosm.reproduce`), an Ecos run (:func:`hosm.toolchains.masters.run_ecos`) and each
+(:mod:`hosm.reproduce`), an Ecos run (:func:`hosm.toolchains.ecos.run_ecos`) and each
 run of the misuse soak (``tests/fmu_misuse.py``). The crash then becomes an
 :class:`Outcome` that names the signal (or the exit status, or the timeout), which the
 caller turns into a failed row or one :class:`ChildFailed` exception.

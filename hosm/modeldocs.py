@@ -4,7 +4,7 @@ reference result.
 ``python -m hosm.modeldocs`` rewrites, in every model folder (:mod:`hosm.models`), the block
 between the two markers below in ``README.md`` from ``interface.csv``, and
 ``<Model>_ref.csv``, the reference result of the model's cross-check experiment computed in
-process (:func:`hosm.toolchains.compare.cross_check_reference`); ``--check`` only reports the
+process (:func:`hosm.toolchains.crosscheck.cross_check_reference`); ``--check`` only reports the
 files that differ (exit status 1), which is what the tests run. Output start values are the
 component's outputs at the parameter defaults, as in the built FMUs.
 """
@@ -56,7 +56,7 @@ def models():
 def reference_text(model):
     """``<model>_ref.csv``: time and the cross-check outputs at every communication point,
     each value as its shortest round-trip decimal (so the file holds the doubles exactly)."""
-    from .toolchains.compare import cross_check_reference
+    from .toolchains.crosscheck import cross_check_reference
     ref, _, _ = cross_check_reference(model)
     names = list(ref)
     lines = [",".join(names)]

@@ -10,7 +10,7 @@ A model folder holds everything that declares the model:
 - ``model.c``, the C equations of the native FMU (a model without it has no native FMU);
 - ``README.md``, the equations and the generated variable table (:mod:`hosm.modeldocs`);
 - ``<Model>_ref.csv``, the reference result of the cross-check experiment, computed in
-  process (:func:`hosm.toolchains.compare.cross_check_reference`; a test holds it current).
+  process (:func:`hosm.toolchains.crosscheck.cross_check_reference`; a test holds it current).
 
 The pythonfmu build, the native build, the components table, the cross-check, the model
 docs and the tests all iterate over :func:`names`. Adding a model is adding a folder (and its

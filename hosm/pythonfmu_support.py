@@ -23,9 +23,9 @@ runs where hosm is not installed::
 :func:`repair_failed_call` on its slave first; then a host that frees the instance after
 the failure survives it.
 
-hosm's own masters (:mod:`hosm.master`, and ``run_libcosim`` / ``run_ecos`` of
-:mod:`hosm.toolchains.masters`) apply :class:`HostRepairs` to every pythonfmu FMU they load,
-so an FMU without the call also runs there; a C or C++ host (the Ecos command-line tool, the
+hosm's own masters (:mod:`hosm.master`, :func:`hosm.toolchains.libcosim.run_libcosim` and
+:func:`hosm.toolchains.ecos.run_ecos`) apply :class:`HostRepairs` to every pythonfmu FMU they
+load, so an FMU without the call also runs there; a C or C++ host (the Ecos command-line tool, the
 FMU Compliance Checker, any tool that is not a Python process) runs only what the FMU does
 itself.
 """

@@ -1,11 +1,11 @@
 """One validator of a co-simulation system: instances, connections, start values, record, order.
 
 A system is checked against the variables of its models, wherever they come from: the FMUs'
-model descriptions (:func:`fmu_variables`, used by :mod:`hosm.master` and the other tools'
-wrappers in :mod:`hosm.toolchains.masters`) or the interface tables (:func:`model_variables`,
-used by :mod:`hosm.scenario` before any FMU is built). Each variable needs ``causality`` and
-``type`` attributes (fmpy's ``ScalarVariable`` and :class:`hosm_core.interface.Variable`
-both have them). Every message names the thing, the value and what is allowed; the caller
+model descriptions (:func:`fmu_variables`, used by :mod:`hosm.master` and by the other
+tools' wrappers through :func:`hosm.toolchains.common.check_fmus`) or the interface tables
+(:func:`model_variables`, used by :mod:`hosm.scenario` before any FMU is built). Each
+variable needs ``causality`` and ``type`` attributes (fmpy's ``ScalarVariable`` and
+:class:`hosm_core.interface.Variable` both have them). Every message names the thing, the value and what is allowed; the caller
 chooses the exception class.
 """
 import copy

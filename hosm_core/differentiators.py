@@ -42,15 +42,16 @@ from fractions import Fraction
 
 import numpy as np
 
-from .errors import MeasurementError, ParameterError
+from .errors import ParameterError
 from .gains import first_order_gains, implicit_scale, nonrecursive_gains  # noqa: F401
 from .powers import ipow, rpow
 from .validation import (
     as_choice,
     as_int,
     as_positive,
-    finite_measurement,
+    check_sample,
     positive_vector,
+    state_vector,
 )
 
 EULER = 0
@@ -64,7 +65,8 @@ IMPLICIT = 2
 _DISCRETIZATIONS = (EULER, TAYLOR, IMPLICIT, "euler", "taylor", "implicit")
 _CODES = {EULER: EULER, TAYLOR: TAYLOR, IMPLICIT: IMPLICIT, "euler": EULER, "taylor": TAYLOR,
           "implicit": IMPLICIT}
-_NAMES = {EULER: "EULER", TAYLOR: "TAYLOR", IMPLICIT: "IMPLICIT"}
+#: discretization code -> its name
+DISCRETIZATION_NAMES = {EULER: "EULER", TAYLOR: "TAYLOR", IMPLICIT: "IMPLICIT"}
 
 IMPLICIT_MAX_ITER = 50
 """Cap on the Newton iterations of :func:`implicit_root`. Measured: at most 9 evaluations of
@@ -87,35 +89,23 @@ DEFAULT_GAINS = {
 first, so for ``n = 2`` the ``z_0`` equation uses 2 and the ``z_1`` equation 2.12.
 """
 
-_INF = math.inf
-
 
 def _fail(name, value, allowed):
     raise ParameterError(f"{name} = {value!r}: expected {allowed}")
 
 
-def _discretization(value):
+def discretization_code(value):
+    """The code (:data:`EULER`, :data:`TAYLOR` or :data:`IMPLICIT`) of a discretization given
+    by its code or its name, in any case (ParameterError for anything else).
+
+    Parameters
+    ----------
+    value : int or str
+        A code, or ``"euler"``, ``"taylor"``, ``"implicit"``.
+    """
     if isinstance(value, str):
         value = value.lower()
     return _CODES[as_choice("discretization", value, _DISCRETIZATIONS)]
-
-
-def _check_sample(f, tau):
-    """Return ``(f, tau)`` as floats, raising before anything is mutated.
-
-    Plain finite floats take the fast path; anything else goes through the helpers of
-    :mod:`hosm_core.validation`, which convert it or raise with the parameter's name.
-    """
-    if f.__class__ is not float or f - f != 0.0:  # f - f is nan for nan and +-inf
-        try:
-            f = finite_measurement("f", f)
-        except MeasurementError:
-            raise
-        except (TypeError, ValueError):
-            raise MeasurementError(f"f = {f!r}: expected a finite measurement") from None
-    if tau.__class__ is not float or not 0.0 < tau < _INF:
-        tau = as_positive("tau", tau)
-    return f, tau
 
 
 def nonrecursive_step(z, f, tau, k, c=None):
@@ -438,21 +428,6 @@ def cascade_step(z, f, tau, gains):
     return tuple(out), new
 
 
-def _state_vector(state, length, what):
-    """Validate a saved state: ``length`` finite floats, the last (the flag) 0 or 1."""
-    try:
-        arr = np.asarray(state, dtype=float)
-    except (TypeError, ValueError):
-        _fail("state", state, f"{length} finite numbers ({what})")
-    if arr.shape != (length,):
-        _fail("state", state, f"{length} finite numbers ({what}), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        _fail("state", state, f"{length} finite numbers ({what})")
-    if arr[-1] not in (0.0, 1.0):
-        _fail("state[-1]", float(arr[-1]), "0.0 or 1.0 (the 'initialised' flag)")
-    return arr.tolist()
-
-
 class RobustExactDifferentiator:
     """Arbitrary-order robust exact differentiator of order n (1..7), non-recursive form.
 
@@ -505,7 +480,7 @@ class RobustExactDifferentiator:
     def __init__(self, order, lipschitz, discretization=TAYLOR, gains=None):
         n = as_int("order", order, 1, MAX_ORDER)
         lip = as_positive("lipschitz", lipschitz)
-        code = _discretization(discretization)
+        code = discretization_code(discretization)
         lt = DEFAULT_GAINS[n] if gains is None else positive_vector("gains", gains, n + 1)
         self.order = n
         self.lipschitz = lip
@@ -593,7 +568,7 @@ class RobustExactDifferentiator:
         ParameterError
             If ``tau`` is not a finite number ``> 0`` (the state is left unchanged).
         """
-        f, tau = _check_sample(f, tau)
+        f, tau = check_sample(f, tau)
         return self.advance(f, tau)
 
     def advance(self, f, tau):
@@ -652,17 +627,17 @@ class RobustExactDifferentiator:
         """
         n = self.order
         if self.discretization == IMPLICIT:
-            values = _state_vector(state, n + 3, "z_0..z_n, the step tau and the flag")
+            values = state_vector(state, n + 3, "z_0..z_n, the step tau and the flag")
             if values[-1] == 1.0 and not values[-2] > 0.0:
                 _fail(f"state[{n + 1}]", values[-2], "the step tau > 0 of an initialised state")
             self._h = values[-2]
         else:
-            values = _state_vector(state, n + 2, "z_0..z_n and the 'initialised' flag")
+            values = state_vector(state, n + 2, "z_0..z_n and the 'initialised' flag")
         self._z = values[:n + 1]
         self._initialised = values[-1] == 1.0
 
     def __repr__(self):
-        name = _NAMES[self.discretization]
+        name = DISCRETIZATION_NAMES[self.discretization]
         return (
             f"RobustExactDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
             f"discretization={name}, gains={self.gains!r})"
@@ -744,7 +719,7 @@ class CascadeDifferentiator:
         MeasurementError, ParameterError
             As :meth:`RobustExactDifferentiator.update`; the state is left unchanged.
         """
-        f, tau = _check_sample(f, tau)
+        f, tau = check_sample(f, tau)
         return self.advance(f, tau)
 
     def advance(self, f, tau):
@@ -788,7 +763,7 @@ class CascadeDifferentiator:
         state : numpy.ndarray
             A value of :attr:`state`.
         """
-        values = _state_vector(state, 2 * self.order + 1, "(z_j, z1_j) per stage and the flag")
+        values = state_vector(state, 2 * self.order + 1, "(z_j, z1_j) per stage and the flag")
         self._z = values[:-1]
         self._initialised = values[-1] == 1.0
 

@@ -57,7 +57,7 @@ from . import differentiators as diff
 from .differentiators import EULER, IMPLICIT, TAYLOR
 from .errors import ParameterError
 from .powers import ipow, rpow
-from .validation import as_int, as_positive, positive_vector
+from .validation import as_int, as_positive, check_sample, positive_vector, state_vector
 
 MAX_ORDER = diff.MAX_ORDER
 """The largest differentiation order ``n_d`` (7, as the standard differentiator)."""
@@ -269,7 +269,7 @@ class FilteringDifferentiator:
         nd = as_int("order", order, 1, MAX_ORDER)
         nf = as_int("filtering_order", filtering_order, 1, MAX_FILTERING_ORDER)
         lip = as_positive("lipschitz", lipschitz)
-        code = diff._discretization(discretization)
+        code = diff.discretization_code(discretization)
         n = nd + nf
         lt = GAINS[n] if gains is None else positive_vector("gains", gains, n + 1)
         self.order = nd
@@ -364,7 +364,7 @@ class FilteringDifferentiator:
         tau : float
             ``t_{k+1} - t_k`` [s], > 0.
         """
-        f, tau = diff._check_sample(f, tau)
+        f, tau = check_sample(f, tau)
         return self.advance(f, tau)
 
     def advance(self, f, tau):
@@ -425,20 +425,21 @@ class FilteringDifferentiator:
         nd, nf = self.order, self.filtering_order
         size = nd + nf + 1
         if self.discretization == IMPLICIT:
-            values = diff._state_vector(state, size + 2, "z_0..z_nd, w_1..w_nf, the step tau "
+            values = state_vector(state, size + 2, "z_0..z_nd, w_1..w_nf, the step tau "
                                                          "and the flag")
             if values[-1] == 1.0 and not values[-2] > 0.0:
                 _fail(f"state[{size}]", values[-2], "the step tau > 0 of an initialised state")
             self._h = values[-2]
         else:
-            values = diff._state_vector(state, size + 1, "z_0..z_nd, w_1..w_nf and the flag")
+            values = state_vector(state, size + 1, "z_0..z_nd, w_1..w_nf and the flag")
         self._x = values[nd + 1:size] + values[:nd + 1]
         self._initialised = values[-1] == 1.0
 
     def __repr__(self):
         return (f"FilteringDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
                 f"filtering_order={self.filtering_order}, "
-                f"discretization={diff._NAMES[self.discretization]}, gains={self.gains!r})")
+                f"discretization={diff.DISCRETIZATION_NAMES[self.discretization]}, "
+                f"gains={self.gains!r})")
 
 
 def make_differentiator(order, lipschitz, filtering_order=0, discretization=TAYLOR):

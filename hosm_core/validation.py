@@ -7,6 +7,8 @@ Each helper returns the converted value or raises :class:`~hosm_core.errors.Para
 import math
 import numbers
 
+import numpy as np
+
 from .errors import MeasurementError, ParameterError
 
 
@@ -173,3 +175,53 @@ def finite_measurement(name, value):
     if not math.isfinite(value):
         _fail(name, value, "a finite measurement", MeasurementError)
     return value
+
+
+def check_sample(f, tau):
+    """Return ``(f, tau)`` as floats, raising before anything is mutated.
+
+    Plain finite floats take the fast path; anything else goes through the helpers of
+    :mod:`hosm_core.validation`, which convert it or raise with the parameter's name.
+
+    Parameters
+    ----------
+    f : float
+        The measured sample (finite).
+    tau : float
+        The sampling step [s] (positive, finite).
+    """
+    if f.__class__ is not float or f - f != 0.0:  # f - f is nan for nan and +-inf
+        try:
+            f = finite_measurement("f", f)
+        except MeasurementError:
+            raise
+        except (TypeError, ValueError):
+            raise MeasurementError(f"f = {f!r}: expected a finite measurement") from None
+    if tau.__class__ is not float or not 0.0 < tau < math.inf:
+        tau = as_positive("tau", tau)
+    return f, tau
+
+
+def state_vector(state, length, what):
+    """Validate a saved state: ``length`` finite floats, the last (the flag) 0 or 1.
+
+    Parameters
+    ----------
+    state : array-like
+        The saved state.
+    length : int
+        The number of floats expected.
+    what : str
+        What they are, for the message.
+    """
+    try:
+        arr = np.asarray(state, dtype=float)
+    except (TypeError, ValueError):
+        _fail("state", state, f"{length} finite numbers ({what})")
+    if arr.shape != (length,):
+        _fail("state", state, f"{length} finite numbers ({what}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        _fail("state", state, f"{length} finite numbers ({what})")
+    if arr[-1] not in (0.0, 1.0):
+        _fail("state[-1]", float(arr[-1]), "0.0 or 1.0 (the 'initialised' flag)")
+    return arr.tolist()

@@ -12,7 +12,7 @@ def test_car3_lean_equals_the_in_process_loop_bit_for_bit():
     """2000 steps of tau = 1e-3 from the scenario's initial state, past t_enable = 0.5 s:
     sigma, its three derivatives and u are the same doubles."""
     steps = 2000
-    s = bench._car3(steps)
+    s = bench.car3_scenario(steps)
     out = simulate(s.components(), s.connections, s.tau, s.stop, order=s.order,
                    record_every=steps)
     ref = [out[f][-1] for f in ("plant.sigma", "plant.sigma_d1", "plant.sigma_d2",

@@ -90,7 +90,7 @@ def summary(results):
 
 
 def python_env():
-    from hosm.toolchains.masters import embedded_python_env
+    from hosm.toolchains.common import embedded_python_env
     return embedded_python_env()
 
 

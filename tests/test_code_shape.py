@@ -1,5 +1,6 @@
-"""The shape the code keeps (fast tier): no import cycle among the project's modules, no module
-over 800 lines, no function over 120 lines, and no XML assembled from strings."""
+"""The shape the code keeps (fast tier): no import cycle among the project's modules, no private
+name of one module used by another, no module over 800 lines, no function over 120 lines, and no
+XML assembled from strings."""
 import ast
 import re
 from pathlib import Path
@@ -69,6 +70,83 @@ def test_no_import_cycle():
         if n not in state:
             visit(n, [n])
     assert cycles == []
+
+
+def _private(name):
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def _project_module(name, known):
+    """``name`` as a project module: itself, or an FMU's bundled top-level module (the files of
+    ``fmu_src/`` are imported by their bare names inside an FMU)."""
+    if name in known:
+        return name
+    return name if f"fmu_src.{name}" not in known else f"fmu_src.{name}"
+
+
+def _private_uses(path, name, known):
+    """Every ``from M import _x`` and ``M._x`` in ``path`` with M another project module (at
+    any depth, deferred imports included)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    bound, uses = {}, []  # local name -> the project module it is bound to
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = _project_module(node.module or "", known)
+            if mod not in known and mod.split(".")[0] not in PACKAGES:
+                continue
+            for a in node.names:
+                if f"{mod}.{a.name}" in known:
+                    bound[a.asname or a.name] = f"{mod}.{a.name}"
+                elif _private(a.name) and mod != name:
+                    uses.append(f"line {node.lineno}: from {mod} import {a.name}")
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                mod = _project_module(a.name, known)
+                if mod in known or mod.split(".")[0] in PACKAGES:
+                    bound[a.asname or a.name.split(".")[0]] = mod if a.asname else \
+                        mod.split(".")[0]
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.Attribute) and _private(node.attr)):
+            continue
+        chain, value = [], node.value
+        while isinstance(value, ast.Attribute):
+            chain.insert(0, value.attr)
+            value = value.value
+        if isinstance(value, ast.Name) and value.id in bound:
+            mod = ".".join([bound[value.id], *chain])
+            if mod in known and mod != name:
+                uses.append(f"line {node.lineno}: {mod}.{node.attr}")
+    return uses
+
+
+def test_no_private_name_crosses_a_module():
+    """A name with a leading underscore is its module's own: no other project module imports
+    it or reaches it through the module (``mod._helper``). What two modules share gets a
+    public name, or moves to the module both import."""
+    names = {_name(p): p for p in _modules()}
+    found = {n: uses for n, p in names.items() if (uses := _private_uses(p, n, set(names)))}
+    assert found == {}
+
+
+def test_the_private_name_check_sees_both_forms(tmp_path):
+    """The check above finds ``from M import _x`` and ``M._x``, deferred or not."""
+    path = tmp_path / "probe.py"
+    path.write_text("from hosm.toolchains import ssp\n"
+                    "def f():\n"
+                    "    from hosm.toolchains.common import _describe\n"
+                    "    import hosm_core.differentiators as d\n"
+                    "    return ssp._tag, d._helper, hosm_core_public\n")
+    known = {"hosm.toolchains.ssp", "hosm.toolchains.common", "hosm_core.differentiators",
+             "hosm.toolchains"}
+    assert _private_uses(path, "hosm.probe", known) == [
+        "line 3: from hosm.toolchains.common import _describe",
+        "line 5: hosm.toolchains.ssp._tag", "line 5: hosm_core.differentiators._helper"]
 
 
 @pytest.mark.parametrize("path", list(_modules()), ids=lambda p: str(p.relative_to(REPO)))

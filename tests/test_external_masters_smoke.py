@@ -1,9 +1,10 @@
-"""Smoke test of hosm.toolchains.masters on two trivial pythonfmu FMUs.
+"""Smoke test of the independent masters (hosm.toolchains.libcosim, .ecos, .ssp) on two
+trivial pythonfmu FMUs.
 
 A plain Jacobi loop on fmpy.fmi2.FMU2Slave is the reference. libcosim, Ecos (Python API),
 the Ecos command-line tool on an SSP file and fmpy's simulate_ssp must agree with it to
-1e-12, each with its documented offsets (see the module docstring of
-hosm.toolchains.masters). libcosimpy and ecospy are installed by `make test`
+1e-12, each with its documented offsets (see the module docstrings of hosm.toolchains.libcosim,
+.ecos and .fmpy_ssp). libcosimpy and ecospy are installed by `make test`
 (tools/install_external_masters.sh); where they are missing these tests fail, naming the
 install script.
 """
@@ -23,7 +24,7 @@ if str(ROOT) not in sys.path:  # so that `pytest` works without installing the p
     sys.path.insert(0, str(ROOT))
 
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
-from hosm.toolchains import masters as em  # noqa: E402
+from hosm.toolchains import common, ecos, libcosim  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
@@ -110,11 +111,11 @@ class hosm_xm_gain(Fmi2Slave):
 
 
 def _usable(module):
-    """True if the project's own loader (:func:`hosm.toolchains.masters._import_optional`,
+    """True if the project's own loader (:func:`hosm.toolchains.common.import_optional`,
     the way every master is loaded) imports ``module``."""
     try:
-        em._import_optional(module, module)
-    except em.ExternalMasterUnavailable:
+        common.import_optional(module, module, "(any)")
+    except common.ExternalMasterUnavailable:
         return False
     return True
 
@@ -237,7 +238,7 @@ def test_reference_loop_is_the_documented_jacobi_loop(reference):
 
 @needs_libcosim
 def test_libcosim_matches_reference(fmus, reference):
-    res = em.run_libcosim(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
+    res = libcosim.run_libcosim(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
     assert set(res) == {"time"} | {f"{i}.{v}" for i, v in RECORD}
     np.testing.assert_array_equal(res["time"], np.arange(N + 1) * TAU)
     for name in OUTPUTS:
@@ -250,7 +251,7 @@ def test_libcosim_matches_reference(fmus, reference):
 
 @needs_ecos
 def test_ecos_matches_reference(fmus, reference):
-    res = em.run_ecos(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
+    res = ecos.run_ecos(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
     np.testing.assert_array_equal(res["time"], np.arange(N + 1) * TAU)
     for name, _ in reference.items():
         _close(res[name], reference[name])
@@ -268,7 +269,7 @@ def test_ecos_cli_on_ssp_matches_reference(fmus, reference, tmp_path, parameters
                        parameters=parameters, start=0.0, stop=STOP)
     for stop in (STOP, 0.5):  # 0.5: fewer than 10 steps, which the bare CLI dies on
         n = round(stop / TAU)
-        res = em.run_ecos_cli_ssp(ssp, TAU, stop, tmp_path / f"out_{n}", RECORD)
+        res = ecos.run_ecos_cli_ssp(ssp, TAU, stop, tmp_path / f"out_{n}", RECORD)
         np.testing.assert_array_equal(res["time"], np.arange(n + 1) * TAU)
         for name in ("src.y", "g.u", "g.y"):
             _close(res[name], _six_decimals(reference[name][: n + 1]))
@@ -359,12 +360,12 @@ def test_failing_fmu_is_an_error_not_a_crash(fmus, tmp_path):
     from hosm.pythonfmu_support import build_args
     subprocess.run(build_args(script, tmp_path), check=True, capture_output=True, timeout=120)
     bad = {"src": fmus["src"], "g": str(tmp_path / "hosm_xm_raising.fmu")}
-    with pytest.raises(em.ExternalMasterError, match="boom"):
-        em.run_libcosim(bad, CONNECTIONS, {}, TAU, 1.0, [("g", "y")], log_level="fatal")
+    with pytest.raises(common.ExternalMasterError, match="boom"):
+        libcosim.run_libcosim(bad, CONNECTIONS, {}, TAU, 1.0, [("g", "y")], log_level="fatal")
     # Ecos's behaviour, not ours: it ignores the fmi2Fatal of doStep and keeps stepping, so
     # the failed FMU's output stops changing. (Without the reference give-back above, the
     # pythonfmu bug made the process crash instead.)
-    res = em.run_ecos(bad, CONNECTIONS, {}, TAU, 1.0, [("g", "y")])
+    res = ecos.run_ecos(bad, CONNECTIONS, {}, TAU, 1.0, [("g", "y")])
     after = res["g.y"][res["time"] > 0.25 + 2 * TAU]
     assert len(after) > 5 and np.all(after == after[0])
 
@@ -373,22 +374,23 @@ def test_missing_package_raises_clear_error(fmus, monkeypatch):
     from hosm_core.errors import HosmError
 
     monkeypatch.setitem(sys.modules, "libcosimpy", None)
-    with pytest.raises(em.ExternalMasterUnavailable, match="libcosimpy.*install_external_masters"):
-        em.run_libcosim(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
+    with pytest.raises(common.ExternalMasterUnavailable,
+                       match="libcosimpy.*install_external_masters"):
+        libcosim.run_libcosim(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
     monkeypatch.setitem(sys.modules, "ecospy", None)
     with pytest.raises(HosmError, match="ecospy.*libtbb.so.12.*install_external_masters"):
-        em.run_ecos(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
-    assert issubclass(em.ExternalMasterUnavailable, RuntimeError)
+        ecos.run_ecos(fmus, CONNECTIONS, START_VALUES, TAU, STOP, RECORD)
+    assert issubclass(common.ExternalMasterUnavailable, RuntimeError)
 
 
 def test_invalid_arguments_are_rejected_before_running(fmus):
-    with pytest.raises(em.ExternalMasterError, match="nanoseconds"):
-        em.run_libcosim(fmus, CONNECTIONS, START_VALUES, 1.0 / 3.0, 1.0, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="divides the horizon"):
-        em.run_ecos(fmus, CONNECTIONS, START_VALUES, 0.1, 0.25, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="unknown variable"):
-        em.run_ecos(fmus, [("src", "nope", "g", "u")], {}, TAU, STOP, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="expected an output to an input"):
-        em.run_libcosim(fmus, [("src", "y", "g", "y")], {}, TAU, STOP, RECORD)
-    with pytest.raises(em.ExternalMasterError, match="expected an integer"):
-        em.run_ecos(fmus, CONNECTIONS, {"src": {"n0": 1.5}}, TAU, STOP, RECORD)
+    with pytest.raises(common.ExternalMasterError, match="nanoseconds"):
+        libcosim.run_libcosim(fmus, CONNECTIONS, START_VALUES, 1.0 / 3.0, 1.0, RECORD)
+    with pytest.raises(common.ExternalMasterError, match="divides the horizon"):
+        ecos.run_ecos(fmus, CONNECTIONS, START_VALUES, 0.1, 0.25, RECORD)
+    with pytest.raises(common.ExternalMasterError, match="unknown variable"):
+        ecos.run_ecos(fmus, [("src", "nope", "g", "u")], {}, TAU, STOP, RECORD)
+    with pytest.raises(common.ExternalMasterError, match="expected an output to an input"):
+        libcosim.run_libcosim(fmus, [("src", "y", "g", "y")], {}, TAU, STOP, RECORD)
+    with pytest.raises(common.ExternalMasterError, match="expected an integer"):
+        ecos.run_ecos(fmus, CONNECTIONS, {"src": {"n0": 1.5}}, TAU, STOP, RECORD)

@@ -101,10 +101,10 @@ for i in range(5):
 
 OTHER = '''
 import json, sys
-from hosm.toolchains import masters as em
+from hosm.toolchains import ecos, libcosim
 fmu, tool = sys.argv[1], sys.argv[2]
-run = em.run_libcosim if tool == "libcosim" else \\
-    (lambda *a: em.run_ecos(*a, isolate=False))
+run = libcosim.run_libcosim if tool == "libcosim" else \\
+    (lambda *a: ecos.run_ecos(*a, isolate=False))
 ys = []
 for _ in range(6):  # two instances of the same FMU in each run
     r = run({"a": fmu, "b": fmu}, [("a", "y", "b", "u")], {"a": {"T": 0.25, "y0": 2.0}},

@@ -20,7 +20,7 @@ import scipy.linalg
 
 from hosm import scenario as sc
 from hosm.studies import linear_plant as study
-from hosm.toolchains.compare import cross_check_reference
+from hosm.toolchains.crosscheck import cross_check_reference
 from hosm_core import linear
 from hosm_core.components import COMPONENTS, LinearPlantCore
 from hosm_core.errors import MeasurementError, ParameterError, SimulationError

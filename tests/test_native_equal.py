@@ -31,7 +31,7 @@ from harness import (Failure, NativeComponent, PyComponent, max_rel_diff,  # noq
                      random_config, random_linear_config, same_bits)
 
 from hosm import models, scenario as sc  # noqa: E402
-from hosm.toolchains import compare  # noqa: E402
+from hosm.toolchains import common, crosscheck  # noqa: E402
 from hosm_core.closed_loop import simulate  # noqa: E402
 
 pytestmark = pytest.mark.integration
@@ -166,14 +166,14 @@ def test_linear_plant_changing_step_sizes_bit_equal(native_dir):
     assert same_bits(runs[0], runs[1]), max_rel_diff(runs[0], runs[1])
 
 
-@pytest.mark.parametrize("model", compare.cross_check_models("native"))
+@pytest.mark.parametrize("model", crosscheck.cross_check_models("native"))
 def test_cross_check_input_bit_equal(model, native_dir):
     """The cross-check experiment (fmpy's step times (k+1) h - k h, the inputs sampled and
     held): the native FMU gives the in-process reference bit for bit (the pythonfmu FMU does,
     by tests/test_toolchains.py)."""
-    ref, inputs, opts = compare.cross_check_reference(model)
+    ref, inputs, opts = crosscheck.cross_check_reference(model)
     n = len(ref["time"]) - 1
-    tk, hk = compare.step_times("fmpy", opts["step"], n)
+    tk, hk = common.step_times("fmpy", opts["step"], n)
     c = NativeComponent(native_dir / f"{model}.fmu", {})
     try:
         outputs = models.get(model).crosscheck["outputs"]

@@ -236,12 +236,12 @@ def test_ecos_runs_them(fmu_dir, tmp_path):
     tool, in a bare environment, on native/fmi3/Car3.ssp writes the CSV it writes for the
     FMI 2.0 native/Car3.ssp, but for the time columns FMI 3.0 adds (1 s)."""
     from hosm import scenario as sc
-    from hosm.toolchains import compare as tc
-    from hosm.toolchains import masters as em
+    from hosm.toolchains import ecos
+    from hosm.toolchains.ssp import write_car3_ssp
     s = sc.load("car3").with_overrides(stop=2.0, sets=["window=0:2", "ordering=jacobi"])
     rec = [("plant", "sigma"), ("plant", "sigma_d1"), ("controller", "u")]
     fmus = s.fmus(fmu_dir, "native", 3)
-    theirs = em.run_ecos(fmus, s.connections, s.parameters, s.tau, s.stop, rec)
+    theirs = ecos.run_ecos(fmus, s.connections, s.parameters, s.tau, s.stop, rec)
     ours = sc.run_fmus(s, fmu_dir, backend="native", fmi=3)
     for inst, var in rec:
         assert same_bits(theirs[f"{inst}.{var}"], ours[f"{inst}.{var}"]), var
@@ -249,8 +249,8 @@ def test_ecos_runs_them(fmu_dir, tmp_path):
     for label, folder in (("fmi2", fmu_dir / "native"), ("fmi3", fmu_dir / "native" / "fmi3")):
         out = tmp_path / label
         out.mkdir()
-        tc.write_car3_ssp(folder)
-        cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(em._ecos_executable()), "simulate",
+        write_car3_ssp(folder)
+        cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(ecos.ecos_executable()), "simulate",
                "--path", str(folder / "Car3.ssp"), "--stepSize", "0.001", "--startTime", "0",
                "--stopTime", "1.0005", "--parameterSet", "initialValues", "--noParallel"]
         proc = subprocess.run(cmd, cwd=out, stdin=subprocess.DEVNULL, capture_output=True,

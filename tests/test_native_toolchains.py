@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from hosm import scenario as sc
-from hosm.toolchains import masters as em
-from hosm.toolchains.compare import run_system, write_scenario_ssp
+from hosm.toolchains import ecos
+from hosm.toolchains.registry import run_system
+from hosm.toolchains.ssp import parameter_set_names, write_scenario_ssp
 
 pytestmark = pytest.mark.integration
 
@@ -41,15 +42,15 @@ def test_ecos_cli_clean_environment(name, fmu_dir, tmp_path):
     s = _short(name)
     ssp = write_scenario_ssp(s, fmu_dir / "native", tmp_path / f"{name}.ssp")
     n = round(s.stop / s.tau)
-    cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(em._ecos_executable()), "simulate",
+    cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(ecos.ecos_executable()), "simulate",
            "--path", str(ssp), "--stepSize", repr(s.tau), "--startTime", "0",
            "--stopTime", repr(n * s.tau + 0.5 * s.tau), "--logLevel", "warn", "--noParallel"]
-    sets = em._ssp_parameter_set_names(ssp)
+    sets = parameter_set_names(ssp)
     if sets:
         cmd += ["--parameterSet", next(iter(sets))]
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    got = em._read_ecos_csv(tmp_path / f"{ssp.stem}.csv", n, s.tau, s.record)
+    got = ecos.read_ecos_csv(tmp_path / f"{ssp.stem}.csv", n, s.tau, s.record)
     ref = sc.run_fmus(s.with_overrides(sets=["ordering=jacobi"]), fmu_dir / "native")
     for k in (f"{i}.{v}" for i, v in s.record):
         assert np.max(np.abs(got[k] - ref[k])) <= 5.0000001e-7, k

@@ -97,7 +97,7 @@ def test_bad_specifications_say_what_was_expected(kw, match):
 def test_a_failing_point_is_a_failed_row(tmp_path):
     """No FMUs where the job says: the task returns a failed row, it does not raise."""
     p = sweep.plan("chain4", grid=["tau=1e-2"])
-    row = sweep.run_point_process(sweep._job(p, p.points[0], tmp_path))
+    row = sweep.run_point_process(sweep.point_job(p, p.points[0], tmp_path))
     assert row["status"] == "failed" and "missing" in row["message"]
     assert row["id"] == p.points[0].id and row["sup"] is None
 

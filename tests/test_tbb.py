@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hosm.toolchains import masters
+from hosm.toolchains import ecos
 
 pytestmark = pytest.mark.integration
 
@@ -22,17 +22,17 @@ def _libtbb_line(ldd_output):
 
 
 def test_the_venv_has_pypi_libtbb():
-    assert masters.tbb_library_dir() == Path(sys.prefix) / "lib", \
+    assert ecos.tbb_library_dir() == Path(sys.prefix) / "lib", \
         "run tools/install_external_masters.sh"
 
 
 @pytest.mark.parametrize("name", ["ecos", "libecosc.so"])
 def test_ecospy_elf_files_resolve_the_venv_libtbb_in_a_clean_environment(name):
-    elf = masters._ecos_executable().parent / name
+    elf = ecos.ecos_executable().parent / name
     ldd = subprocess.run([*CLEAN, "ldd", str(elf)], capture_output=True, text=True,
                          check=True).stdout
     line = _libtbb_line(ldd)
-    assert str(masters.tbb_library_dir().resolve()) in str(Path(line.split("=>")[1].split()[0])
+    assert str(ecos.tbb_library_dir().resolve()) in str(Path(line.split("=>")[1].split()[0])
                                                            .resolve()), line
 
 
@@ -44,13 +44,13 @@ def test_import_ecospy_in_a_clean_environment_maps_only_the_venv_libtbb():
             "print(sorted({p for p in maps if 'libtbb.so' in p}))\n")
     out = subprocess.run([*CLEAN, sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.splitlines()
-    assert out[0].startswith("v" + masters.ECOSPY_VERSION)
+    assert out[0].startswith("v" + ecos.ECOSPY_VERSION)
     mapped = eval(out[1], {})  # a list of str
-    d = masters.tbb_library_dir().resolve()
+    d = ecos.tbb_library_dir().resolve()
     assert mapped and all(Path(p).resolve().parent == d for p in mapped), mapped
 
 
 def test_the_ecos_binary_runs_in_a_clean_environment():
-    out = subprocess.run([*CLEAN, str(masters._ecos_executable()), "--version"],
+    out = subprocess.run([*CLEAN, str(ecos.ecos_executable()), "--version"],
                          capture_output=True, text=True)
-    assert out.returncode == 0 and masters.ECOSPY_VERSION in out.stdout, out.stderr
+    assert out.returncode == 0 and ecos.ECOSPY_VERSION in out.stdout, out.stderr

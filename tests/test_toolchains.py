@@ -1,4 +1,4 @@
-"""The project's FMUs in tools we did not write (hosm.toolchains.compare; docs/guides/toolchains.md).
+"""The project's FMUs in tools we did not write (hosm.toolchains; docs/guides/toolchains.md).
 
 1. car3 and chain4 under libcosim (libcosimpy) and Ecos (ecospy) against hosm.master, all in
    Jacobi order: max |sigma difference| over the run <= 1e-9. Every difference that is not
@@ -37,7 +37,7 @@ if str(ROOT) not in sys.path:  # so that `pytest` works without installing the p
     sys.path.insert(0, str(ROOT))
 
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
-from hosm.toolchains import masters as em  # noqa: E402
+from hosm.toolchains import common, ecos, fmpy_ssp, libcosim, registry  # noqa: E402
 from hosm import backends, builder, cli, scenario as sc  # noqa: E402
 from hosm.toolchains import compare as tc  # noqa: E402
 
@@ -46,10 +46,10 @@ pytestmark = pytest.mark.integration
 TOL = 1e-9            # the issue's bound on max |sigma difference| between masters
 PRINTED = 5e-7        # half a unit of the Ecos CLI's sixth decimal
 SYSTEMS = list(tc.CROSS_MASTER_CASES)
-MODELS = tc.cross_check_models("python")
-NATIVE_MODELS = tc.cross_check_models("native")
+MODELS = crosscheck.cross_check_models("python")
+NATIVE_MODELS = crosscheck.cross_check_models("native")
 #: the whole environment of a host that has no Python: `env -i PATH=/usr/bin:/bin`
-CLEAN_ENV = tc.native_host_env()
+CLEAN_ENV = ecos.native_host_env()
 #: backend -> (the cross-check tree's tool/version folder, the models in it)
 CROSS_CHECK_FOLDERS = {
     "python": ("PythonFMU/0.7.0", MODELS),
@@ -63,7 +63,7 @@ def build_dir(tmp_path_factory):
     makes them."""
     dest = tmp_path_factory.mktemp("toolchain_build")
     builder.build(dest, quiet=True, platforms="host")  # the tool chains run them here
-    tc.build_extras(dest)
+    ssp_writer.build_extras(dest)
     return dest
 
 
@@ -86,7 +86,7 @@ def systems():
 @pytest.fixture(scope="module")
 def ours(fmu_dir, systems):
     """hosm.master.cosimulate in Jacobi order, per system."""
-    return {name: tc.run_system("hosm", s, fmu_dir) for name, s in systems.items()}
+    return {name: registry.run_system("hosm", s, fmu_dir) for name, s in systems.items()}
 
 
 @pytest.fixture(scope="module")
@@ -139,8 +139,8 @@ def test_what_each_difference_comes_from(comparisons):
 def test_the_step_sizes_alone_explain_libcosim_on_car3(systems, comparisons):
     s = systems["car3"]
     n = round(s.stop / s.tau)
-    t_lc, h_lc = tc.step_times("libcosim", s.tau, n)
-    t_ours, h_ours = tc.step_times("hosm", s.tau, n)
+    t_lc, h_lc = common.step_times("libcosim", s.tau, n)
+    t_ours, h_ours = common.step_times("hosm", s.tau, n)
     ulp = np.spacing(s.stop)  # 1.8e-15 s at t = 10 s
     assert np.max(np.abs(t_lc - t_ours)) <= ulp and np.max(np.abs(h_lc - h_ours)) <= ulp
     assert len(np.unique(h_lc)) > 1  # t_(k+1) - t_k is not the same double at every k
@@ -193,26 +193,26 @@ def test_time_conventions_are_what_the_tools_pass_to_do_step(probe, tmp_path, ta
 
     n = round(stop / tau)
     fmus, rec = {"p": str(probe)}, [("p", "t"), ("p", "h")]
-    runs = {"libcosim": em.run_libcosim(fmus, [], {}, tau, stop, rec),
-            "ecos": em.run_ecos(fmus, [], {}, tau, stop, rec)}
+    runs = {"libcosim": libcosim.run_libcosim(fmus, [], {}, tau, stop, rec),
+            "ecos": ecos.run_ecos(fmus, [], {}, tau, stop, rec)}
     fmpy = simulate_fmu(str(probe), stop_time=stop, output_interval=tau, output=["t", "h"])
     runs["fmpy"] = {"p.t": fmpy["t"], "p.h": fmpy["h"]}
     for tool, res in runs.items():  # sample k + 1 holds what step k received
-        t, h = tc.step_times(tool, tau, n)
+        t, h = common.step_times(tool, tau, n)
         np.testing.assert_array_equal(res["p.t"][1:], t, err_msg=tool)
         np.testing.assert_array_equal(res["p.h"][1:], h, err_msg=tool)
     ssp = ssp_writer.write_ssp(tmp_path / "probe.ssp", fmus, [], {}, record=rec)
     rows = simulate_ssp(str(ssp), stop_time=stop, step_size=tau)
-    m = tc.fmpy_ssp_steps(tau, stop)
-    t, h = tc.step_times("fmpy-ssp", tau, m)
+    m = fmpy_ssp.fmpy_ssp_steps(tau, stop)
+    t, h = common.step_times("fmpy-ssp", tau, m)
     assert len(rows) == m == n + 1  # one extra step: the accumulated sum lands below stop
     np.testing.assert_array_equal(rows["p.t"], t)
     np.testing.assert_array_equal(rows["time"], t)  # and it labels row k with t_k
     np.testing.assert_array_equal(rows["p.h"], h)
     # how far each tool's time is from k * tau at the end
     t_ours = np.arange(n) * tau
-    assert 0 < np.max(np.abs(tc.step_times("ecos", tau, n)[0] - t_ours)) < 1e-11
-    assert np.max(np.abs(tc.step_times("libcosim", tau, n)[0] - t_ours)) <= 2e-15
+    assert 0 < np.max(np.abs(common.step_times("ecos", tau, n)[0] - t_ours)) < 1e-11
+    assert np.max(np.abs(common.step_times("libcosim", tau, n)[0] - t_ours)) <= 2e-15
 
 
 # --- 2. the SSP file ------------------------------------------------------------------------
@@ -222,7 +222,7 @@ def test_the_build_writes_car3_ssp_with_fmus_connections_and_parameters(build_di
     from fmpy.ssp.ssd import read_ssd
 
     path = fmu_dir / "Car3.ssp"  # build/Car3.ssp, build/native/Car3.ssp (and native/fmi3)
-    assert tc.build_extras(build_dir) == [build_dir / "Car3.ssp",
+    assert ssp_writer.build_extras(build_dir) == [build_dir / "Car3.ssp",
                                           build_dir / "native" / "Car3.ssp",
                                           build_dir / "native" / "fmi3" / "Car3.ssp"]
     assert path.is_file()
@@ -253,15 +253,16 @@ def test_the_build_writes_car3_ssp_with_fmus_connections_and_parameters(build_di
     with zipfile.ZipFile(path) as z:
         ssd_text = z.read("SystemStructure.ssd").decode()
     assert "<ssd:DefaultExperiment " in ssd_text  # Ecos matches the literal ssd: prefix
-    (exp,) = ET.fromstring(ssd_text).iter(f"{{{em._SSP_NS['ssd']}}}DefaultExperiment")
+    (exp,) = ET.fromstring(ssd_text).iter(f"{{{ssp_writer.SSP_NS['ssd']}}}DefaultExperiment")
     assert exp.attrib == {"startTime": "0.0", "stopTime": repr(s.stop)}
+
 
 
 def test_car3_ssp_in_fmpy_simulate_ssp(fmu_dir, systems, ours):
     s = systems["car3"]
     c = tc.compare_fmpy_ssp(s, fmu_dir, ssp_path=fmu_dir / "Car3.ssp",
                             reference=ours["car3"])
-    assert c.samples == tc.fmpy_ssp_steps(s.tau, s.stop) == round(s.stop / s.tau) + 1
+    assert c.samples == fmpy_ssp.fmpy_ssp_steps(s.tau, s.stop) == round(s.stop / s.tau) + 1
     # accounted: parameters passed as parameter_set, connectors at 0 (no initial
     # transfer), row k - 1 = after step k, accumulated time: every bit agrees
     assert all(v == 0.0 for v in c.reproduced_diff.values()), c.reproduced_diff
@@ -275,7 +276,7 @@ def test_fmpy_simulate_ssp_ignores_the_parameter_bindings(fmu_dir):
     ssp = str(fmu_dir / "Car3.ssp")
     s = sc.load("car3")
     bound = simulate_ssp(ssp, stop_time=0.05, step_size=s.tau,
-                         parameter_set=tc.fmpy_parameter_set(s))
+                         parameter_set=fmpy_ssp.fmpy_parameter_set(s.parameters))
     plain = simulate_ssp(ssp, stop_time=0.05, step_size=s.tau)
     assert np.all(bound["controller.u"] == 0.0)  # t_enable = 0.5 s, as bound in the SSP
     assert np.any(plain["controller.u"] != 0.0)  # the FMU's default t_enable = 0 ran
@@ -303,7 +304,7 @@ def test_cross_check_tree_passes_fmpy_cross_check(build_dir, backend, tmp_path):
     from fmpy.cross_check.validate_vendor_repo import read_csv, validate_repo
 
     tool, models = CROSS_CHECK_FOLDERS[backend]
-    written = tc.write_cross_check(tmp_path, build_dir, backend)
+    written = crosscheck.write_cross_check(tmp_path, build_dir, backend)
     assert set(written) == set(models)
     for model, folder in written.items():
         assert folder == tmp_path / "fmus/2.0/cs/linux64" / tool / model
@@ -328,7 +329,7 @@ def test_cross_check_tree_passes_fmpy_cross_check(build_dir, backend, tmp_path):
 
 def test_both_backends_in_one_cross_check_tree(build_dir, tmp_path):
     for backend in backends.BACKENDS:
-        tc.write_cross_check(tmp_path, build_dir, backend)
+        crosscheck.write_cross_check(tmp_path, build_dir, backend)
     report = crosscheck.run_cross_check(tmp_path)
     expected = {f"{tool}/{m}" if m in NATIVE_MODELS else m
                 for tool, models in CROSS_CHECK_FOLDERS.values() for m in models}
@@ -360,7 +361,7 @@ def test_cross_check_and_ssp_commands(build_dir, backend, tmp_path, capsys):
 
 def _cli(ssp, out_dir, env, steps=20, tau=1e-3):
     out_dir.mkdir(parents=True, exist_ok=True)
-    cmd = [str(em._ecos_executable()), "simulate", "--path", str(ssp), "--stepSize",
+    cmd = [str(ecos.ecos_executable()), "simulate", "--path", str(ssp), "--stepSize",
            repr(tau), "--startTime", "0", "--stopTime", repr((steps + 0.5) * tau),
            "--parameterSet", "initialValues", "--noParallel"]
     return subprocess.run(cmd, cwd=out_dir, env=env, stdin=subprocess.DEVNULL,
@@ -368,7 +369,7 @@ def _cli(ssp, out_dir, env, steps=20, tau=1e-3):
 
 
 def test_c_host_environment_for_pythonfmu_fmus(build_dir, tmp_path):
-    env = em.embedded_python_env()
+    env = common.embedded_python_env()
     libpython = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("INSTSONAME")
     assert env["LD_PRELOAD"].split(":")[0] == str(libpython) and libpython.is_file()
     assert env["PYTHONHOME"] == sys.base_prefix
@@ -411,19 +412,19 @@ def test_native_car3_ssp_in_the_ecos_cli_from_env_i(build_dir, tmp_path):
     every printed digit as our master's."""
     ssp = backends.fmu_dir(build_dir, "native") / "Car3.ssp"
     s = sc.load("car3").with_overrides(stop=0.02, sets=["window=0:0.02", "ordering=jacobi"])
-    ours = tc.run_system("hosm", s, backends.fmu_dir(build_dir, "native"))
+    ours = registry.run_system("hosm", s, backends.fmu_dir(build_dir, "native"))
     out = tmp_path / "env-i"
     out.mkdir()
     # nothing of Python: no LD_PRELOAD, PYTHONHOME or PYTHONPATH
     assert CLEAN_ENV == {"PATH": "/usr/bin:/bin"}
     cmd = ["env", "-i", *(f"{k}={v}" for k, v in CLEAN_ENV.items()),
-           str(em._ecos_executable()), "simulate", "--path", str(ssp), "--stepSize", "0.001",
+           str(ecos.ecos_executable()), "simulate", "--path", str(ssp), "--stepSize", "0.001",
            "--startTime", "0", "--stopTime", "0.0205", "--parameterSet", "initialValues",
            "--noParallel"]
     proc = subprocess.run(cmd, cwd=out, stdin=subprocess.DEVNULL, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    theirs = em._read_ecos_csv(out / "Car3.csv", 20, 1e-3, s.record)
+    theirs = ecos.read_ecos_csv(out / "Car3.csv", 20, 1e-3, s.record)
     for name in ("plant.sigma", "plant.sigma_d1", "controller.u"):
         np.testing.assert_array_equal(theirs[name], tc.printed(ours[name]), err_msg=name)
     # no GIL: the tool's default, stepping the two FMUs on threads, gives the same file

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Install the independent co-simulation masters used by hosm/toolchains/masters.py:
+# Install the independent co-simulation masters used by hosm/toolchains/libcosim.py and ecos.py:
 #   - libcosimpy (Open Simulation Platform's libcosim, Python wrapper), from PyPI
 #   - ecospy (Ecos: Python API and the `ecos` command-line tool), from PyPI
 #   - PyPI's tbb, whose wheel puts libtbb.so.12 (linked by ecospy's libecosc.so and its

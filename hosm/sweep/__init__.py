@@ -26,7 +26,7 @@ from pathlib import Path
 # the API of ``from hosm import sweep`` (the CLI, the tests, the benchmarks)
 from .analysis import (format_monte_carlo, format_rows, format_slopes, loglog_figure,
                        monte_carlo, tau_slopes, write_outputs)
-from .execute import (SweepReport, _job, connect, describe, run_point, run_point_process,
+from .execute import (SweepReport, connect, describe, point_job, run_point, run_point_process,
                       run_sweep)
 from .plan import (CONTROLLER_MODEL, DEFAULT_CONVERGED_BELOW, RESULTS, Plan, Point,
                    SchedulerError, SweepError, parse_grid, parse_perturb, plan, point_id)

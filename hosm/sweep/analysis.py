@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 
-from .plan import RESULTS, _text
+from .plan import RESULTS, override_text
 
 
 # --- figures of merit --------------------------------------------------------------------
@@ -88,7 +88,7 @@ def format_rows(plan_, rows, limit=40):
         The most lines.
     """
     names = list(plan_.grid) + list(plan_.perturb)
-    width = {n: max([len(n), 10] + [len(_text(dict(p.overrides)[n])) for p in plan_.points
+    width = {n: max([len(n), 10] + [len(override_text(dict(p.overrides)[n])) for p in plan_.points
                                     if n in dict(p.overrides)]) for n in names}
     n_sig = max((len(r["sup"]) for r in rows.values() if r.get("sup")), default=0)
     head = (f"{'#':>4}  " + " ".join(f"{n:>{width[n]}}" for n in names)
@@ -101,7 +101,7 @@ def format_rows(plan_, rows, limit=40):
             break
         row = rows.get(p.id)
         vals = dict(p.overrides)
-        cells = " ".join(f"{_text(vals[n]):>{width[n]}}" for n in names)
+        cells = " ".join(f"{override_text(vals[n]):>{width[n]}}" for n in names)
         if row is None:
             lines.append(f"{i:>4}  {cells}  {'-':<6}")
             continue

@@ -15,13 +15,24 @@ from hosm_core.errors import HosmError
 
 from ..isolation import clean_sys_path
 from .plan import (CONTROLLER_MODEL, RESULTS, Plan, SchedulerError, SweepError,
-                   _check_point, _text)
+                   check_point, override_text)
 from .results import ResultsFile
 
 
 # --- one point, in a worker --------------------------------------------------------------
 
-def _job(plan_, point, build_dir):
+def point_job(plan_, point, build_dir):
+    """What a worker needs to run one point (:func:`run_point_process`), as plain data.
+
+    Parameters
+    ----------
+    plan_ : Plan
+        The sweep.
+    point : Point
+        The point.
+    build_dir : str or Path
+        The build folder of the FMUs.
+    """
     return {"id": point.id, "scenario": plan_.scenario.name,
             "scenario_file": Path(plan_.scenario.source).name,
             # a user's FMU named relative to the scenario file is found from its folder
@@ -58,7 +69,7 @@ def run_point(job):
     try:
         base = sc.loads(job["scenario_text"], job["scenario_file"],
                         base_dir=job.get("scenario_dir"))
-        s = base.with_overrides(sets=[f"{n}={_text(v)}" for n, v in job["overrides"]])
+        s = base.with_overrides(sets=[f"{n}={override_text(v)}" for n, v in job["overrides"]])
         missing = [p for p in s.fmus(job["build_dir"]).values() if not Path(p).is_file()]
         if missing and missing[0] in s.user_fmus().values():
             return _row(job, "failed", f"the scenario's FMU {missing[0]} is missing on "
@@ -336,7 +347,7 @@ def _execute(client, plan_, todo, build_dir, results, report, timeout, retries, 
                    lines=10, initial=len(report.skipped))
     try:
         for p in todo:
-            f = client.submit(run_point_process, _job(plan_, p, build_dir), timeout,
+            f = client.submit(run_point_process, point_job(plan_, p, build_dir), timeout,
                               pure=False, retries=retries)
             point_of[f.key] = p
             pending.add(f)
@@ -354,7 +365,7 @@ def _execute(client, plan_, todo, build_dir, results, report, timeout, retries, 
                                      "the same command with --resume to finish")
             else:
                 e = f.exception()
-                row = _row(_job(plan_, p, build_dir), "failed",
+                row = _row(point_job(plan_, p, build_dir), "failed",
                            f"{type(e).__name__}: {_one_line(e)}")
             # the row is ours now: a worker lost later must not make Dask run it again
             f.release()

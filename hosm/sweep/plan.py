@@ -49,7 +49,7 @@ class Point:
     @property
     def sets(self):
         """The overrides as ``NAME=VALUE`` strings for :meth:`Scenario.with_overrides`."""
-        return [f"{n}={_text(v)}" for n, v in self.overrides]
+        return [f"{n}={override_text(v)}" for n, v in self.overrides]
 
     def label(self, skip=()):
         """``name=value, ...`` of the overrides not in ``skip``, every value in full (``-``
@@ -60,7 +60,8 @@ class Point:
         skip : iterable of str
             Names left out.
         """
-        return ", ".join(f"{n}={_text(v)}" for n, v in self.overrides if n not in skip) or "-"
+        return ", ".join(f"{n}={override_text(v)}" for n, v in self.overrides
+                         if n not in skip) or "-"
 
 
 @dataclass
@@ -103,7 +104,14 @@ class Plan:
         return self.samples > 0
 
 
-def _text(value):
+def override_text(value):
+    """A point's override value as ``--set`` writes it (true/false, a float's repr).
+
+    Parameters
+    ----------
+    value : bool or int or float or str
+        The value.
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -325,13 +333,21 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
                 continue
             seen.add(pid)
             point = Point(pid, overrides, k)
-            _check_point(base, point)
+            check_point(base, point)
             points.append(point)
     return Plan(base, text, points, g, p, samples, int(seed), threshold)
 
 
-def _check_point(base, point):
-    """The scenario must accept the point's overrides and build its components."""
+def check_point(base, point):
+    """The scenario must accept the point's overrides and build its components.
+
+    Parameters
+    ----------
+    base : hosm.scenario.Scenario
+        The sweep's scenario.
+    point : Point
+        The point whose overrides are checked (SweepError naming it otherwise).
+    """
     try:
         s = base.with_overrides(sets=point.sets)
         s.check_parameters()

@@ -1,24 +1,37 @@
-"""The SSP 1.0 writer: a system of FMUs as ``SystemStructure.ssd`` plus ``resources/*.fmu``.
+"""SSP 1.0: a system of FMUs as ``SystemStructure.ssd`` plus ``resources/*.fmu``.
 
-Read by Ecos (API and command line) and by ``fmpy.ssp.simulate_ssp``; ``hosm build`` writes
-``build/Car3.ssp`` and ``build/native/Car3.ssp`` with it (:mod:`hosm.toolchains.compare`).
+:func:`write_ssp` writes one; :func:`write_scenario_ssp` a scenario's, :func:`build_extras`
+the ``Car3.ssp`` files of ``hosm build``, and :func:`scenario_ssp` is ``hosm ssp``. Read by
+Ecos (API and command line) and by ``fmpy.ssp.simulate_ssp``.
+
+References
+----------
+Modelica Association, "System Structure and Parameterization (SSP) 1.0", 2019.
 """
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from .masters import _SSP_NS, ExternalMasterError, _check_system, _describe
+from .. import scenario as sc
+from .common import ExternalMasterError, check_fmus
 
-__all__ = ["write_ssp"]
+__all__ = ["SSP_NS", "write_ssp", "ssd_text", "parameter_set_names", "ssp_name",
+           "write_scenario_ssp", "write_system_ssp", "write_car3_ssp", "build_extras",
+           "scenario_ssp"]
 
+#: the SSP 1.0 namespaces, by the prefixes Ecos matches literally
+SSP_NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
 
-
-for _prefix, _uri in _SSP_NS.items():  # Ecos matches the literal prefixes ssd:, ssc:, ssv:
+for _prefix, _uri in SSP_NS.items():  # Ecos matches the literal prefixes ssd:, ssc:, ssv:
     ET.register_namespace(_prefix, _uri)
 
 
 def _tag(prefix, name):
-    return f"{{{_SSP_NS[prefix]}}}{name}"
+    return f"{{{SSP_NS[prefix]}}}{name}"
 
 
 def _ssv_literal(type_name, value):
@@ -147,15 +160,15 @@ def write_ssp(path, fmus, connections, start_values, *, record=(), parameters="s
     if parameters not in ("ssv", "inline"):
         raise ExternalMasterError(f"parameters = {parameters!r}: expected 'ssv' or 'inline'")
     path = Path(path)
-    desc = _describe(fmus)
-    conns, starts, record = _check_system(desc, connections, start_values, record,
-                                          require_record=False)
+    system = check_fmus(fmus, connections, start_values, record, require_record=False)
+    desc, conns, starts, record = (system.variables, system.connections, system.start_values,
+                                   system.record)
     name = system_name or path.stem
     resources = _resource_names(fmus)
     connectors = _connectors(fmus, conns, record, desc)
 
     root = ET.Element(_tag("ssd", "SystemStructureDescription"), {
-        "name": name, "version": "1.0", "generationTool": "hosm.toolchains.masters"})
+        "name": name, "version": "1.0", "generationTool": "hosm.toolchains.ssp"})
     system = ET.SubElement(root, _tag("ssd", "System"), {"name": name})
     elements = ET.SubElement(system, _tag("ssd", "Elements"))
     ssv_files = {}
@@ -184,3 +197,118 @@ def write_ssp(path, fmus, connections, start_values, *, record=(), parameters="s
         for source, data in ssv_files.items():
             zf.writestr(source, data)
     return path
+
+
+def ssd_text(ssp_path):
+    """The ``SystemStructure.ssd`` of an SSP file (or of a folder holding one), as text."""
+    ssp_path = Path(ssp_path)
+    if ssp_path.is_dir():
+        return (ssp_path / "SystemStructure.ssd").read_text(encoding="utf-8")
+    with zipfile.ZipFile(ssp_path) as zf:
+        return zf.read("SystemStructure.ssd").decode("utf-8")
+
+
+def parameter_set_names(ssp_path):
+    """Names of the ParameterSets bound in an SSP (inline or in .ssv files)."""
+    ssp_path = Path(ssp_path)
+    root = ET.fromstring(ssd_text(ssp_path))
+    names = set()
+    for binding in root.iter(f"{{{SSP_NS['ssd']}}}ParameterBinding"):
+        for pset in binding.iter(f"{{{SSP_NS['ssv']}}}ParameterSet"):
+            names.add(pset.get("name"))
+        source = binding.get("source")
+        if source:
+            if ssp_path.is_dir():
+                text = (ssp_path / source).read_bytes()
+            else:
+                with zipfile.ZipFile(ssp_path) as zf:
+                    text = zf.read(source)
+            names.add(ET.fromstring(text).get("name"))
+    return names
+
+
+# --------------------------------------------------------------------------------------
+# a scenario's SSP, the build's Car3.ssp and `hosm ssp`
+# --------------------------------------------------------------------------------------
+
+def ssp_name(scenario_name):
+    """``car3`` -> ``Car3``: the SSP's system name and file stem."""
+    return scenario_name[:1].upper() + scenario_name[1:]
+
+
+def write_scenario_ssp(scenario, build_dir, path=None):
+    """Write the scenario's system as an SSP 1.0 file.
+
+    The SSP holds the scenario's FMUs (``resources/<Model>.fmu``), its connections, its
+    parameters (ParameterBindings to ``resources/<instance>.ssv``, ParameterSet
+    ``initialValues``) and ``DefaultExperiment`` 0 .. stop; every recorded output is a
+    connector, so ``fmpy.ssp.simulate_ssp`` reports it.
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+    build_dir : path-like
+        Folder of the FMUs.
+    path : path-like, optional
+        The file, by default ``<build_dir>/<Name>.ssp``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    build_dir = Path(build_dir)
+    path = Path(path) if path is not None else build_dir / f"{ssp_name(scenario.name)}.ssp"
+    return write_ssp(path, scenario.fmus(build_dir), list(scenario.connections),
+                     scenario.parameters, record=scenario.record,
+                     system_name=ssp_name(scenario.name), start=0.0, stop=scenario.stop)
+
+
+def write_system_ssp(system, path, stop):
+    """Write a checked system (:class:`~hosm.toolchains.common.FmuSystem`) as an SSP 1.0
+    file named after it, with ``DefaultExperiment`` 0 .. ``stop``: what a master that reads
+    SSP files runs when it is given none (:func:`write_ssp`)."""
+    return write_ssp(path, system.fmus, list(system.connections), system.start_values,
+                     record=system.record, system_name=system.name, start=0.0, stop=stop)
+
+
+def write_car3_ssp(build_dir, scenario_name="car3"):
+    """Write ``<build_dir>/Car3.ssp`` from the car3 scenario (see :func:`write_scenario_ssp`).
+
+    ``build_dir`` resolved as ``hosm build`` does (:func:`hosm.builder.resolve_dest`).
+    """
+    from ..builder import resolve_dest
+    build_dir = resolve_dest(build_dir)
+    s = sc.load(scenario_name)
+    return write_scenario_ssp(s, build_dir, build_dir / f"{ssp_name(s.name)}.ssp")
+
+
+def build_extras(build_dir, quiet=True, backends=("python", "native")):
+    """What the build writes after the FMUs: ``Car3.ssp`` beside each backend's FMUs,
+    ``<build_dir>/Car3.ssp`` (pythonfmu), ``<build_dir>/native/Car3.ssp`` (native) and
+    ``<build_dir>/native/fmi3/Car3.ssp`` (native FMI 3.0, which Ecos runs), by the same
+    writer. Returns the paths."""
+    from ..backends import fmu_dir
+    dirs = [fmu_dir(build_dir, b) for b in backends]
+    if "native" in backends:
+        dirs.append(fmu_dir(build_dir, "native", 3))
+    paths = [write_car3_ssp(d) for d in dirs]
+    if not quiet:
+        for path in paths:
+            print(f"Car3.ssp: written {path}")
+    return paths
+
+
+def scenario_ssp(scenario, out=None, tau=None, stop=None, sets=(), backend="python",
+                 build_dir=None, quiet=True):
+    """``hosm ssp``: write a scenario's SSP 1.0 file (the ``backend``'s FMUs, and a user's
+    FMU as it is); return its path (default ``out/<Scenario>.ssp``)."""
+    from ..backends import ensure
+    s = sc.load(scenario)
+    sets = list(sets or ())
+    if stop is not None and s.window[1] > stop:  # the SSP has no window
+        sets.append(f"window=0:{stop!r}")
+    s = s.with_overrides(tau=tau, stop=stop, sets=sets)
+    paths = ensure(build_dir, backend, quiet=quiet)
+    fmus = Path(next(iter(paths.values()))).parent
+    path = Path(out) if out else Path("out") / f"{ssp_name(s.name)}.ssp"
+    return write_scenario_ssp(s, fmus, path)
