@@ -346,6 +346,11 @@ def test_random_call_sequences(model, fmi, tmp_path):
     else:
         assert counts["discards"] == 0
     assert counts["errors"] <= counts["lines"] <= counts["rejections"]
+    if fmi == 3:  # the intermediate update: outputs read in it, and every misuse refused
+        updates, misused = map(int, re.search(r"(\d+) intermediate updates, (\d+) with a "
+                                              r"refused call", proc.stdout).groups())
+        # at the fixed seeds LinearPlant has the fewest: 909 updates, 87 with a refused call
+        assert updates >= 500 and misused >= 50, proc.stdout
 
 
 #: (file in sources/, text, replacement): a logged line dropped, a state pointer trusted

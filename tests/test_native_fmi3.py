@@ -30,8 +30,8 @@ from fmpy.fmi1 import FMICallException
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
-                     same_bits)
+from harness import (LOG, NativeComponent, _callbacks, _logger3,  # noqa: E402
+                     rebuilt_from_sources, same_bits)
 
 from hosm import models  # noqa: E402
 from hosm.builder import native  # noqa: E402
@@ -213,6 +213,57 @@ def test_fmu_state_round_trips(model, fmi3_dir):
         b.fmu.reset()
     a.close()
     b.close()
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_intermediate_update_through_fmpy(model, fmi3_dir):
+    """fmpy's FMU3Slave asks for the outputs in intermediate updates (what fmusim's
+    --record-intermediate-values does): the FMU calls back once at the end of each step, with
+    the Reference FMUs' flags, and the outputs read there are the step's; a required
+    variable that is not an output is refused at instantiation, in one line."""
+    from fmpy import extract
+    from fmpy.fmi3 import FMU3Slave
+    path = fmi3_dir / f"{model}.fmu"
+    md = read_model_description(str(path))
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    seen = []
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=model, instanceName="c")
+
+    def update(env, time, set_requested, get_allowed, finished, can_return_early,
+               early_requested, early_time):
+        seen.append((time, set_requested, get_allowed, finished, can_return_early,
+                     fmu.getFloat64(outputs)))
+        early_requested[0] = False
+
+    fmu.instantiate(logMessage=_logger3, intermediateUpdate=update,
+                    requiredIntermediateVariables=outputs)
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    assert seen == []
+    after = []
+    for k in range(5):
+        fmu.setFloat64(inputs, [math.sin(k + j) for j in range(len(inputs))])
+        fmu.doStep(k * 1e-2, 1e-2)
+        after.append(fmu.getFloat64(outputs))
+    assert [s[0] for s in seen] == [k * 1e-2 + 1e-2 for k in range(5)]
+    assert all(s[1:5] == (False, True, True, False) for s in seen)
+    assert [s[5] for s in seen] == after
+    fmu.terminate()
+    fmu.freeInstance()
+    before = len(LOG)
+    parameter_or_input = next(v.valueReference for v in md.modelVariables
+                              if v.causality in ("parameter", "input"))
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=model,
+                  instanceName="c").instantiate(
+            logMessage=_logger3, intermediateUpdate=update,
+            requiredIntermediateVariables=[outputs[0], parameter_or_input])
+    assert [m for _, m in LOG[before:]] == [
+        f"{model}: fmi3InstantiateCoSimulation failed: requiredIntermediateVariables[1] = "
+        f"{parameter_or_input}: expected the value reference of an output (the variables "
+        f"with intermediateUpdate = true)"]
 
 
 def test_fmpy_simulate_fmu_runs_them(fmu_dir):

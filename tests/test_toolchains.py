@@ -255,7 +255,26 @@ def test_the_build_writes_car3_ssp_with_fmus_connections_and_parameters(build_di
     assert "<ssd:DefaultExperiment " in ssd_text  # Ecos matches the literal ssd: prefix
     (exp,) = ET.fromstring(ssd_text).iter(f"{{{ssp_writer.SSP_NS['ssd']}}}DefaultExperiment")
     assert exp.attrib == {"startTime": "0.0", "stopTime": repr(s.stop)}
+    for ssp in ssp_writer.build_extras(build_dir):  # OMSimulator's annotation, in all three
+        _check_oms_annotation(ssp_writer.ssd_text(ssp), s.tau)
 
+
+def _check_oms_annotation(text, tau):
+    """The system's last child is OMSimulator's vendor annotation of a fixed-step master at
+    ``tau``, in the shape OMSimulator exports (SSP 1.0 puts ssd:Annotations last)."""
+    import xml.etree.ElementTree as ET
+    ns = ssp_writer.SSP_NS
+    system = ET.fromstring(text).find(f"{{{ns['ssd']}}}System")
+    assert [c.tag.split("}")[1] for c in system] == ["Elements", "Connections", "Annotations"]
+    (annotation,) = system[-1]
+    assert annotation.tag == f"{{{ns['ssc']}}}Annotation"
+    assert annotation.attrib == {"type": "org.openmodelica"}
+    master = annotation.find(f"{{{ns['oms']}}}Annotations/{{{ns['oms']}}}SimulationInformation/"
+                             f"{{{ns['oms']}}}FixedStepMaster")
+    assert master.attrib == {"description": "oms-ma", "stepSize": repr(tau),
+                             "absoluteTolerance": "0.0001", "relativeTolerance": "0.0001"}
+    assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/' \
+           'schema/oms.xsd"' in text
 
 
 def test_car3_ssp_in_fmpy_simulate_ssp(fmu_dir, systems, ours):

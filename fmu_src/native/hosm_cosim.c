@@ -17,6 +17,8 @@
        HOSM_TOKEN           "guid" / "instantiationToken": what identifies a build
        HOSM_TIME_VR         (FMI 3.0) the value reference of the independent variable time,
                             HOSM_N_VARS: read-only, it reads the end of the last step
+       HOSM_UPDATE_NAME     (FMI 3.0) the name of ST_UPDATE, Intermediate Update Mode: the
+                            state inside the host's callback during fmi3DoStep
 
    What lives here: the instance and its plain-data snapshot, the one-line logger and the
    error state, the state-machine check, variable access on doubles (with the tunable
@@ -29,7 +31,8 @@ enum {
     ST_INIT = 2,
     ST_STEP = 4,
     ST_TERMINATED = 8,
-    ST_ERROR = 16
+    ST_ERROR = 16,
+    ST_UPDATE = 32             /* FMI 3.0 only; never in ST_ANY, never in a snapshot */
 };
 
 #define ST_ANY (ST_INSTANTIATED | ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
@@ -49,6 +52,9 @@ static const char *hosm_state_name(int s)
     case ST_STEP: return names[2];
     case ST_TERMINATED: return names[3];
     case ST_ERROR: return names[4];
+#ifdef HOSM_UPDATE_NAME
+    case ST_UPDATE: return HOSM_UPDATE_NAME;
+#endif
     default: return "unknown";
     }
 }
@@ -166,7 +172,7 @@ static int hosm_allowed(hosm_instance *c, const char *call, int states)
     int s;
     if (c->s.fmi_state & states) return 1;
     allowed[0] = '\0';
-    for (s = ST_INSTANTIATED; s <= ST_ERROR; s <<= 1)
+    for (s = ST_INSTANTIATED; s <= ST_UPDATE; s <<= 1)
         if (states & s)
             k += (size_t)snprintf(allowed + k, sizeof allowed - k, "%s%s", k ? ", " : "",
                                   hosm_state_name(s));

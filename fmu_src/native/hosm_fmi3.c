@@ -2,7 +2,7 @@
 
    Included by the FMI 3.0 all.c after variables.h and the model's model.c (the same model.c
    as the FMI 2.0 build). Co-Simulation only: no Event Mode (hasEventMode = false), no clocks,
-   no early return, no intermediate update; tau is the communication step of fmi3DoStep.
+   no early return; tau is the communication step of fmi3DoStep.
 
    - State machine (FMI 3.0, sections 2.3 and 4.2): Instantiated, Initialization Mode, Step
      Mode, Terminated. Each function names the states in which the standard allows it; a
@@ -27,6 +27,15 @@
    - fmi3DoStep: the checks of hosm_cosim.c (point, step size) and, when stopTimeDefined, no
      step past stopTime ("the FMU has to return fmi3Error"); eventHandlingNeeded,
      terminateSimulation and earlyReturn are always false, lastSuccessfulTime is t + h.
+   - Intermediate update (providesIntermediateUpdate = true, every output intermediateUpdate =
+     true), as the Reference FMUs do it: the FMU takes one internal step per fmi3DoStep, and
+     when the host gave an intermediateUpdate callback it calls it once at the end of each
+     successful step (intermediateUpdateTime = t + h, intermediateStepFinished and
+     intermediateVariableGetAllowed true, intermediateVariableSetRequested and
+     canReturnEarly false). Inside the callback the instance is in Intermediate Update Mode:
+     fmi3GetFloat64/Int32/Boolean of outputs are allowed, every other call fails with
+     fmi3Error and one line (and then fmi3DoStep fails too, with a line of its own).
+     requiredIntermediateVariables must name outputs.
    - FMU state: as in FMI 2.0 (hosm_cosim.c), serialized with this build's instantiation
      token; fmi3DeserializeFMUState reuses *FMUState if it is this instance's, else makes a
      new state (the standard treats the argument as an output).
@@ -47,6 +56,8 @@
 typedef struct {
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
+    fmi3IntermediateUpdateCallback update; /* NULL: the host asked for none */
+    int in_update;                         /* inside that callback, during fmi3DoStep */
 } hosm_host;
 
 typedef fmi3ValueReference hosm_vr;
@@ -60,6 +71,7 @@ typedef fmi3ValueReference hosm_vr;
 #define HOSM_FIXED_AGAIN 0
 #define HOSM_TOKEN "instantiationToken"
 #define HOSM_TIME_VR HOSM_N_VARS
+#define HOSM_UPDATE_NAME "Intermediate Update Mode"
 
 #include "hosm_cosim.c"
 
@@ -75,9 +87,23 @@ static void *hosm_calloc(size_t n, size_t size) { return calloc(n, size); }
 
 static void hosm_free(void *p) { free(p); }
 
+/* Inside the intermediateUpdate callback only the getters of outputs are allowed (even
+   after an error there); the call is named by __func__. */
+static int hosm_update_allows(hosm_instance *c, const char *call)
+{
+    static const char *const allowed[] = {"fmi3GetFloat64", "fmi3GetInt32", "fmi3GetBoolean"};
+    size_t i;
+    if (!c->host.in_update) return 1;
+    for (i = 0; i < sizeof allowed / sizeof *allowed; i++)
+        if (strcmp(call, allowed[i]) == 0) return 1;
+    hosm_error(c, call, "not allowed in " HOSM_UPDATE_NAME ", inside the intermediateUpdate "
+               "callback (" HOSM_FMI " allows only fmi3Get{VariableType} of the outputs there)");
+    return 0;
+}
+
 #define HOSM_INSTANCE                                                                       \
     hosm_instance *c = (hosm_instance *)instance;                                          \
-    if (c == NULL) return fmi3Error
+    if (c == NULL || !hosm_update_allows(c, __func__)) return fmi3Error
 
 #define HOSM_ENTER(call, states)                                                            \
     HOSM_INSTANCE;                                                                          \
@@ -108,6 +134,17 @@ static int hosm_blank(const char *s)
     return 1;
 }
 
+/* The index of the first entry that is not an output's value reference (the variables with
+   intermediateUpdate = true), or n when all are. */
+static size_t hosm_first_non_output(const fmi3ValueReference vr[], size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (vr[i] >= (fmi3ValueReference)HOSM_N_VARS || HOSM_VARS[vr[i]].causality != HOSM_OUTPUT)
+            return i;
+    return n;
+}
+
 fmi3Instance fmi3InstantiateCoSimulation(
     fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
     fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
@@ -118,10 +155,12 @@ fmi3Instance fmi3InstantiateCoSimulation(
     static const char *call = "fmi3InstantiateCoSimulation";
     hosm_host host;
     (void)resourcePath; (void)visible;
+    size_t bad;
     (void)earlyReturnAllowed; /* fmi3DoStep never returns early */
-    (void)requiredIntermediateVariables; (void)intermediateUpdate;
+    memset(&host, 0, sizeof host);
     host.logger = logMessage;
     host.env = instanceEnvironment;
+    host.update = intermediateUpdate;
     if (instanceName == NULL || hosm_blank(instanceName)) {
         hosm_log_alone(&host, instanceName, call, "instanceName is empty: expected at least "
                        "one character that is not white space");
@@ -138,10 +177,18 @@ fmi3Instance fmi3InstantiateCoSimulation(
                        "Mode (hasEventMode = false)");
         return NULL;
     }
-    if (nRequiredIntermediateVariables > 0) {
-        hosm_log_alone(&host, instanceName, call, "nRequiredIntermediateVariables = %lu: this "
-                       "FMU has no variable with intermediateUpdate = true",
+    if (nRequiredIntermediateVariables > 0 && requiredIntermediateVariables == NULL) {
+        hosm_log_alone(&host, instanceName, call, "requiredIntermediateVariables is NULL with "
+                       "nRequiredIntermediateVariables = %lu",
                        (unsigned long)nRequiredIntermediateVariables);
+        return NULL;
+    }
+    bad = hosm_first_non_output(requiredIntermediateVariables, nRequiredIntermediateVariables);
+    if (bad < nRequiredIntermediateVariables) {
+        hosm_log_alone(&host, instanceName, call, "requiredIntermediateVariables[%lu] = %lu: "
+                       "expected the value reference of an output (the variables with "
+                       "intermediateUpdate = true)", (unsigned long)bad,
+                       (unsigned long)requiredIntermediateVariables[bad]);
         return NULL;
     }
     return hosm_new_instance(instanceName, &host, hosm_calloc, hosm_free, loggingOn);
@@ -156,6 +203,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
 {
     hosm_host host;
     (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    memset(&host, 0, sizeof host);
     host.logger = logMessage;
     host.env = instanceEnvironment;
     hosm_log_alone(&host, instanceName, "fmi3InstantiateModelExchange", "this FMU has no "
@@ -172,6 +220,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     hosm_host host;
     (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
+    memset(&host, 0, sizeof host);
     host.logger = logMessage;
     host.env = instanceEnvironment;
     hosm_log_alone(&host, instanceName, "fmi3InstantiateScheduledExecution", "this FMU has no "
@@ -181,7 +230,9 @@ fmi3Instance fmi3InstantiateScheduledExecution(
 
 void fmi3FreeInstance(fmi3Instance instance)
 {
-    hosm_free_instance((hosm_instance *)instance);
+    hosm_instance *c = (hosm_instance *)instance;
+    if (c != NULL && !hosm_update_allows(c, "fmi3FreeInstance")) return; /* in fmi3DoStep */
+    hosm_free_instance(c);
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
@@ -251,12 +302,30 @@ static int hosm_access(hosm_instance *c, const char *call, int states, size_t nv
     return 1;
 }
 
+/* In Intermediate Update Mode only the outputs (intermediateUpdate = true) may be read. */
+static int hosm_update_refs(hosm_instance *c, const char *call, const fmi3ValueReference vr[],
+                            size_t n)
+{
+    size_t i;
+    if (!c->host.in_update || vr == NULL) return 1;
+    for (i = 0; i < n; i++)
+        if (vr[i] <= (fmi3ValueReference)HOSM_N_VARS && hosm_first_non_output(vr + i, 1) == 0) {
+            hosm_error(c, call, "value reference %lu: not an output, and in " HOSM_UPDATE_NAME
+                       " only the outputs (intermediateUpdate = true) may be read",
+                       (unsigned long)vr[i]);
+            return 0;
+        }
+    return 1;
+}
+
 #define HOSM_GET(T, ctype, type)                                                           \
     fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
                           size_t nValueReferences, fmi3##T values[], size_t nValues)      \
     {                                                                                      \
         HOSM_INSTANCE;                                                                     \
-        if (!hosm_access(c, "fmi3Get" #T, GET_STATES, nValueReferences, nValues))      \
+        if (!hosm_access(c, "fmi3Get" #T, GET_STATES | ST_UPDATE, nValueReferences,        \
+                         nValues) ||                                                       \
+            !hosm_update_refs(c, "fmi3Get" #T, valueReferences, nValueReferences))         \
             return fmi3Error;                                                              \
         return (fmi3Status)hosm_get(c, "fmi3Get" #T, valueReferences, nValueReferences,    \
                                     values, ctype, type);                                  \
@@ -638,6 +707,20 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                                       "terminateSimulation, earlyReturn and lastSuccessfulTime "
                                       "must not be NULL");
     status = hosm_do_step(c, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    if (status == HOSM_OK && c->host.update != NULL) {
+        fmi3Boolean early_requested = fmi3False;
+        fmi3Float64 early_time = c->s.last_time;
+        c->s.fmi_state = ST_UPDATE;
+        c->host.in_update = 1;
+        c->host.update(c->host.env, c->s.last_time, fmi3False, fmi3True, fmi3True, fmi3False,
+                       &early_requested, &early_time);
+        c->host.in_update = 0;
+        if (c->s.fmi_state == ST_UPDATE)
+            c->s.fmi_state = ST_STEP;
+        else /* a call the mode does not allow (logged): this step fails too */
+            status = hosm_error(c, "fmi3DoStep", "the intermediateUpdate callback made a call "
+                                "that " HOSM_UPDATE_NAME " does not allow (logged before)");
+    }
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;

@@ -5,7 +5,27 @@
 co-simulation model descriptions of a native FMU from the model's interface table (the same
 variables and value references in both), :func:`fmi3_build_description` the FMI 3.0
 ``sources/buildDescription.xml``; :func:`patch_fmi2` rewrites the GUID and generation date
-of one that pythonfmu wrote.
+of one that pythonfmu wrote, and declares its outputs' dependencies.
+
+Model structure
+---------------
+No output of the project's models depends directly on an input: every model (both backends,
+both FMI versions) writes its outputs only when it steps and at the end of initialization,
+from its state, and a set of an input (or of a tunable parameter) changes no output until
+the next step. So each ``<Output>`` (FMI 2.0: each ``<Outputs><Unknown>``) has
+``dependencies=""`` (:data:`OUTPUT_DEPENDENCIES`): at a communication point it depends on
+none of the knowns (FMI 2.0, section 2.2.8; FMI 3.0, section 2.4.8). Without the attribute an
+importer must assume that every output depends on every input, and two connected FMUs then
+form an algebraic loop (OMSimulator reports one and iterates it at each step). FMI 3.0's
+``<InitialUnknown>`` (the outputs, ``initial="calculated"``) lists every parameter (the knowns
+with ``initial="exact"``) and no input and not ``time``: initialization reads the parameters
+only. The parameters are a superset of what each output's equation reads, which the standard
+allows (an unlisted known is one the unknown does not depend on); the inputs' absence is
+exact. The FMI 2.0 outputs are ``initial="exact"``, so FMI 2.0 has no InitialUnknowns.
+``tests/test_model_structure.py`` derives each model's dependencies from its FMUs (both
+backends, both versions), one perturbed input at a time, in Initialization Mode and at a
+communication point, and holds them equal to these. A model whose output did depend directly
+on an input would fail there, and would need its own declaration here.
 """
 import datetime
 import os
@@ -50,6 +70,9 @@ def to_bytes(root):
     ET.indent(tree, "  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
+
+#: the ``dependencies`` of every output at a communication point (see the module docstring)
+OUTPUT_DEPENDENCIES = ""
 
 #: the log categories of the native FMUs (both versions)
 LOG_CATEGORIES = (
@@ -123,19 +146,21 @@ def fmi2_cosimulation(model, guid, description, rows, generator, source_files=("
     structure = ET.SubElement(root, "ModelStructure")
     outs = ET.SubElement(structure, "Outputs")
     for index in outputs:
-        ET.SubElement(outs, "Unknown", {"index": str(index)})
+        ET.SubElement(outs, "Unknown", {"index": str(index), "dependencies": OUTPUT_DEPENDENCIES})
     return to_bytes(root)
 
 
 #: the CoSimulation capabilities of the native FMUs (FMI 3.0, section 4.4.1): a fixed
-#: communication step set by the master, no Event Mode, no early return, no clocks
+#: communication step set by the master, no Event Mode, no early return, no clocks; an
+#: intermediate update at the end of each step when the importer asks for it
+#: (fmu_src/native/hosm_fmi3.c)
 _CS3_FLAGS = (("needsExecutionTool", "false"), ("canBeInstantiatedOnlyOncePerProcess", "false"),
               ("canGetAndSetFMUState", "true"), ("canSerializeFMUState", "true"),
               ("providesDirectionalDerivatives", "false"),
               ("providesAdjointDerivatives", "false"),
               ("providesPerElementDependencies", "false"),
               ("canHandleVariableCommunicationStepSize", "true"),
-              ("maxOutputDerivativeOrder", "0"), ("providesIntermediateUpdate", "false"),
+              ("maxOutputDerivativeOrder", "0"), ("providesIntermediateUpdate", "true"),
               ("mightReturnEarlyFromDoStep", "false"),
               ("canReturnEarlyAfterIntermediateUpdate", "false"), ("hasEventMode", "false"),
               ("providesEvaluateDiscreteStates", "false"))
@@ -150,7 +175,9 @@ def fmi3_variable(v, vr, start):
     FMI 3.0 (section 2.4.7.4): a parameter is fixed or tunable with ``initial="exact"`` and
     its start; an input has its start and no ``initial`` (a Float64 input is continuous, any
     other type discrete); an output is ``initial="calculated"`` (computed at
-    fmi3ExitInitializationMode, so it has no start) and listed as an InitialUnknown.
+    fmi3ExitInitializationMode, so it has no start), listed as an InitialUnknown, and
+    ``intermediateUpdate="true"``: it may be read in the intermediate update at the end of a
+    step (FMI 3.0, section 4.2.4).
 
     Parameters
     ----------
@@ -170,7 +197,7 @@ def fmi3_variable(v, vr, start):
         attrs["start"] = value_text(v.type, start)
     else:
         attrs.update(variability="continuous" if v.type == "Real" else "discrete",
-                     initial="calculated")
+                     initial="calculated", intermediateUpdate="true")
     if v.type == "Real" and v.unit:
         attrs["unit"] = v.unit
     _bounds(v, attrs)
@@ -201,12 +228,14 @@ def fmi3_cosimulation(model, token, description, rows, generator):
     _units(root, rows, extra=("s",))
     _log_categories(root)
     variables = ET.SubElement(root, "ModelVariables")
-    outputs = []
+    outputs, parameters = [], []
     for vr, (v, start) in enumerate(rows):
         tag, attrs = fmi3_variable(v, vr, start)
         ET.SubElement(variables, tag, attrs)
         if v.causality == "output":
             outputs.append(vr)
+        elif v.causality == "parameter":
+            parameters.append(vr)
     # "Exactly one variable of an FMU must be defined as independent" (FMI 3.0, 2.4.7.4):
     # time, after the table's rows so that their value references are those of FMI 2.0
     ET.SubElement(variables, "Float64", {
@@ -214,9 +243,11 @@ def fmi3_cosimulation(model, token, description, rows, generator):
         "variability": "continuous", "unit": "s",
         "description": "simulation time: the end of the last communication step"})
     structure = ET.SubElement(root, "ModelStructure")
-    for kind in ("Output", "InitialUnknown"):
+    initial = " ".join(map(str, parameters))  # the parameters, no input (module docstring)
+    for kind, dependencies in (("Output", OUTPUT_DEPENDENCIES), ("InitialUnknown", initial)):
         for vr in outputs:
-            ET.SubElement(structure, kind, {"valueReference": str(vr)})
+            ET.SubElement(structure, kind, {"valueReference": str(vr),
+                                            "dependencies": dependencies})
     return to_bytes(root)
 
 
@@ -248,9 +279,10 @@ def generation_stamp():
     return stamp.isoformat(timespec="seconds").replace("+00:00", "Z")
 
 
-def patch_fmi2(xml, guid, where):
-    """``xml`` (a modelDescription.xml's bytes) with ``guid`` as its GUID and a reproducible
-    generation date (:func:`generation_stamp`, or none at all).
+def patch_fmi2(xml, guid, where, output_dependencies=None):
+    """``xml`` (a modelDescription.xml's bytes) with ``guid`` as its GUID, a reproducible
+    generation date (:func:`generation_stamp`, or none at all) and, when given, every
+    output's ``dependencies`` (pythonfmu writes none).
 
     Parameters
     ----------
@@ -260,6 +292,9 @@ def patch_fmi2(xml, guid, where):
         The content GUID.
     where : str or Path
         The FMU, for the message of a document that cannot be read.
+    output_dependencies : str, optional
+        The ``dependencies`` of every ``<Outputs><Unknown>`` (the project's models:
+        :data:`OUTPUT_DEPENDENCIES`); None leaves them as they are.
     """
     parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
     try:
@@ -269,6 +304,9 @@ def patch_fmi2(xml, guid, where):
     if root.tag != "fmiModelDescription" or "guid" not in root.attrib:
         raise BuildError(f"{where}: no guid attribute in modelDescription.xml")
     root.set("guid", guid)
+    if output_dependencies is not None:
+        for unknown in root.iterfind("ModelStructure/Outputs/Unknown"):
+            unknown.set("dependencies", output_dependencies)
     root.attrib.pop("generationDateAndTime", None)
     stamp = generation_stamp()
     if stamp is not None:

@@ -121,7 +121,7 @@ def bundle(model):
 
 def guid(model):
     """The GUID of the pythonfmu FMU ``model``: a digest of its script, bundled files, the
-    pythonfmu version and the build flags.
+    pythonfmu version, the build flags and the code that patches its modelDescription.
 
     Parameters
     ----------
@@ -134,6 +134,7 @@ def guid(model):
     for src, rel in bundle(model):
         d.add(rel, src.read_bytes())
     d.add(fmu_docs.INDEX, fmu_docs.page(model, "python"))
+    d.add("model_description.py", Path(model_description.__file__).read_bytes())
     return d.guid()
 
 
@@ -214,7 +215,7 @@ def normalize(built, target, guid_):
     with zipfile.ZipFile(built) as src:
         entries = {i.filename: src.read(i) for i in src.infolist() if not i.is_dir()}
     entries["modelDescription.xml"] = model_description.patch_fmi2(
-        entries["modelDescription.xml"], guid_, built)
+        entries["modelDescription.xml"], guid_, built, model_description.OUTPUT_DEPENDENCIES)
     entries.update(fmu_docs.entries(Path(target).stem, "python"))
     return write_zip(entries, target)
 

@@ -395,7 +395,7 @@ def run_cli(system, tau, stop, *, out_dir=None, ssp_path=None, env=None):
         raise ToolchainError("tool 'ecos-cli': expected out_dir for its CSV")
     out_dir = Path(out_dir)
     if ssp_path is None:
-        ssp_path = write_system_ssp(system, out_dir / f"{system.name}.ssp", stop)
+        ssp_path = write_system_ssp(system, out_dir / f"{system.name}.ssp", stop, tau)
     return run_ecos_cli_ssp(ssp_path, tau, stop, out_dir, system.record, env=env)
 
 

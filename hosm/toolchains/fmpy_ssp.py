@@ -69,7 +69,7 @@ def run(system, tau, stop, *, out_dir=None, ssp_path=None, env=None):
     with tempfile.TemporaryDirectory(prefix="hosm_ssp_") as tmp:
         if ssp_path is None:
             ssp_path = write_system_ssp(system, Path(out_dir or tmp) / f"{system.name}.ssp",
-                                        stop)
+                                        stop, tau)
         rows = simulate_ssp(str(ssp_path), start_time=0.0, stop_time=stop, step_size=tau,
                             parameter_set=fmpy_parameter_set(system.start_values))
     m = fmpy_ssp_steps(tau, stop)

@@ -15,16 +15,22 @@ from pathlib import Path
 from .. import scenario as sc
 from .common import ExternalMasterError, check_fmus
 
-__all__ = ["SSP_NS", "write_ssp", "ssd_text", "parameter_set_names", "ssp_name",
-           "write_scenario_ssp", "write_system_ssp", "write_car3_ssp", "build_extras",
-           "scenario_ssp"]
+__all__ = ["SSP_NS", "OMS_ANNOTATION_TYPE", "oms_annotation", "write_ssp", "ssd_text",
+           "parameter_set_names", "ssp_name", "write_scenario_ssp", "write_system_ssp",
+           "write_car3_ssp", "build_extras", "scenario_ssp"]
 
-#: the SSP 1.0 namespaces, by the prefixes Ecos matches literally
+#: the SSP 1.0 namespaces, by the prefixes Ecos matches literally, and OMSimulator's (its
+#: vendor annotation, :func:`oms_annotation`)
 SSP_NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
+
+#: the ``type`` of OMSimulator's ``ssc:Annotation`` (a vendor annotation, SSP 1.0 section
+#: 2.3.2: a reverse domain name; other tools skip it)
+OMS_ANNOTATION_TYPE = "org.openmodelica"
 
 for _prefix, _uri in SSP_NS.items():  # Ecos matches the literal prefixes ssd:, ssc:, ssv:
     ET.register_namespace(_prefix, _uri)
@@ -54,6 +60,38 @@ def _parameter_set(parent, name, values, desc_inst):
         param = ET.SubElement(params, _tag("ssv", "Parameter"), {"name": var})
         ET.SubElement(param, _tag("ssv", t), {"value": _ssv_literal(t, value)})
     return pset
+
+
+def oms_annotation(system, step):
+    """Append to an ``ssd:System`` the annotation by which OMSimulator's classic importer
+    (``oms_importFile``) and its command-line tool know the system's master: its fixed-step
+    Jacobi master ``oms-ma`` at the communication step ``step``.
+
+    Without it both refuse the system ("[NewSystem] internal error / Unable to add System",
+    the command-line tool then aborts); OMSimulator's 3.x importer, Ecos and fmpy do not need
+    it. It is a vendor annotation (``ssc:Annotation type="org.openmodelica"``), which SSP 1.0
+    lets any tool skip, and the last child of the system, where the SSP 1.0 schema puts
+    ``ssd:Annotations``. Its shape is the one OMSimulator writes when it exports a system.
+
+    Parameters
+    ----------
+    system : xml.etree.ElementTree.Element
+        The ``ssd:System``, its elements and connections already written.
+    step : float
+        The communication step [s], > 0.
+    """
+    step = float(step)
+    if not 0.0 < step < float("inf"):
+        raise ExternalMasterError(f"step = {step!r}: expected a finite communication step > 0")
+    annotations = ET.SubElement(system, _tag("ssd", "Annotations"))
+    annotation = ET.SubElement(annotations, _tag("ssc", "Annotation"),
+                               {"type": OMS_ANNOTATION_TYPE})
+    info = ET.SubElement(ET.SubElement(annotation, _tag("oms", "Annotations")),
+                         _tag("oms", "SimulationInformation"))
+    ET.SubElement(info, _tag("oms", "FixedStepMaster"), {
+        "description": "oms-ma", "stepSize": repr(step), "absoluteTolerance": "0.0001",
+        "relativeTolerance": "0.0001"})
+    return annotations
 
 
 def _document(root):
@@ -110,7 +148,8 @@ def _component(elements, inst, source, connectors, starts, desc_inst, parameters
 
 
 def write_ssp(path, fmus, connections, start_values, *, record=(), parameters="ssv",
-              parameter_set_name="initialValues", system_name=None, start=None, stop=None):
+              parameter_set_name="initialValues", system_name=None, start=None, stop=None,
+              step=None):
     """Write an SSP 1.0 file (a zip of ``SystemStructure.ssd`` and ``resources/*.fmu``).
 
     The file loads in ``fmpy.ssp.simulation.simulate_ssp`` (its ssd validates against the
@@ -143,6 +182,10 @@ def write_ssp(path, fmus, connections, start_values, *, record=(), parameters="s
         Name of the system and of the SSD, by default the file's stem.
     start, stop : float, optional
         Written to ``ssd:DefaultExperiment`` when given.
+    step : float, optional
+        The communication step; when given, the system carries OMSimulator's annotation of
+        its fixed-step master (:func:`oms_annotation`), which OMSimulator's classic importer
+        and command-line tool need.
 
     Returns
     -------
@@ -181,6 +224,8 @@ def write_ssp(path, fmus, connections, start_values, *, record=(), parameters="s
             ET.SubElement(connections_el, _tag("ssd", "Connection"), {
                 "startElement": si, "startConnector": sv, "endElement": di,
                 "endConnector": dv})
+    if step is not None:
+        oms_annotation(system, step)
     if start is not None or stop is not None:
         ET.SubElement(root, _tag("ssd", "DefaultExperiment"), {
             k: repr(float(v)) for k, v in (("startTime", start), ("stopTime", stop))
@@ -241,8 +286,9 @@ def write_scenario_ssp(scenario, build_dir, path=None):
 
     The SSP holds the scenario's FMUs (``resources/<Model>.fmu``), its connections, its
     parameters (ParameterBindings to ``resources/<instance>.ssv``, ParameterSet
-    ``initialValues``) and ``DefaultExperiment`` 0 .. stop; every recorded output is a
-    connector, so ``fmpy.ssp.simulate_ssp`` reports it.
+    ``initialValues``), ``DefaultExperiment`` 0 .. stop and OMSimulator's annotation of a
+    fixed-step master at the scenario's tau (:func:`oms_annotation`); every recorded output
+    is a connector, so ``fmpy.ssp.simulate_ssp`` reports it.
 
     Parameters
     ----------
@@ -260,15 +306,18 @@ def write_scenario_ssp(scenario, build_dir, path=None):
     path = Path(path) if path is not None else build_dir / f"{ssp_name(scenario.name)}.ssp"
     return write_ssp(path, scenario.fmus(build_dir), list(scenario.connections),
                      scenario.parameters, record=scenario.record,
-                     system_name=ssp_name(scenario.name), start=0.0, stop=scenario.stop)
+                     system_name=ssp_name(scenario.name), start=0.0, stop=scenario.stop,
+                     step=scenario.tau)
 
 
-def write_system_ssp(system, path, stop):
+def write_system_ssp(system, path, stop, step=None):
     """Write a checked system (:class:`~hosm.toolchains.common.FmuSystem`) as an SSP 1.0
-    file named after it, with ``DefaultExperiment`` 0 .. ``stop``: what a master that reads
+    file named after it, with ``DefaultExperiment`` 0 .. ``stop`` and, given the
+    communication ``step``, OMSimulator's annotation of its master: what a master that reads
     SSP files runs when it is given none (:func:`write_ssp`)."""
     return write_ssp(path, system.fmus, list(system.connections), system.start_values,
-                     record=system.record, system_name=system.name, start=0.0, stop=stop)
+                     record=system.record, system_name=system.name, start=0.0, stop=stop,
+                     step=step)
 
 
 def write_car3_ssp(build_dir, scenario_name="car3"):

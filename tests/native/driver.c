@@ -10,7 +10,9 @@
    Integer parameters at 0..3, FMU state get/set/free, serialization round trips with bitwise equal continuation, corrupt and
    truncated serialized bytes, states of another instance, long runs with float-accumulated
    and integer-nanosecond time, frees with live states, and (FMI 3.0) the functions of the
-   interfaces and modes the FMU does not have. Every failing call must return Error and log
+   interfaces and modes the FMU does not have, and the intermediate update (the callback once
+   at the end of each step, the outputs readable there and nothing else). Every failing call
+   must return Error and log
    exactly one line that starts with "<model> '<instance>': " (a rejected tunable value:
    Discard, and one line when logging is on). Prints one summary line; exit status 0 when
    every check held. */
@@ -737,6 +739,129 @@ static void states(void)
     api_free(d);
 }
 
+#if API_FMI3
+/* --- FMI 3.0 intermediate update: the callback at the end of each step ------------------- */
+
+#define MAX_OUTPUTS 64
+
+/* what the callback saw, and what it does: 0 reads every output; 1..7 make a call that
+   Intermediate Update Mode does not allow */
+static struct {
+    comp_t c;
+    int calls, misuse, get_status, misuse_status, misuse_lines;
+    double time;
+    fmi3Boolean set_requested, get_allowed, finished, can_return_early;
+    double outputs[MAX_OUTPUTS];
+} upd;
+
+static void on_update(fmi3InstanceEnvironment env, fmi3Float64 time, fmi3Boolean set_requested,
+                      fmi3Boolean get_allowed, fmi3Boolean finished,
+                      fmi3Boolean can_return_early, fmi3Boolean *early_requested,
+                      fmi3Float64 *early_time)
+{
+    vr_t vr[MAX_OUTPUTS];
+    int i, n = 0, before = logged;
+    double x = 1.0;
+    (void)env;
+    (void)early_time;
+    upd.calls++;
+    upd.time = time;
+    upd.set_requested = set_requested;
+    upd.get_allowed = get_allowed;
+    upd.finished = finished;
+    upd.can_return_early = can_return_early;
+    *early_requested = false;
+    for (i = 0; i < HOSM_N_VARS; i++)
+        if (HOSM_VARS[i].causality == HOSM_OUTPUT) vr[n++] = (vr_t)i;
+    upd.get_status = (int)api_get_real(upd.c, vr, (size_t)n, upd.outputs);
+    if (upd.misuse) {
+        vr_t in = (vr_t)first_of(HOSM_INPUT, -1), par = (vr_t)first_of(HOSM_PARAMETER, -1);
+        fmi3FMUState state = NULL;
+        status_t st = API_OK;
+        switch (upd.misuse) {
+        case 1: st = api_do_step(upd.c, time, 1e-3); break;
+        case 2: st = api_set_real(upd.c, &in, 1, &x); break;
+        case 3: st = first_of(HOSM_PARAMETER, -1) >= 0 ? api_get_real(upd.c, &par, 1, &x)
+                                                       : api_get_real(upd.c, &in, 1, &x); break;
+        case 4: st = api_reset(upd.c); break;
+        case 5: st = fmi3GetFMUState(upd.c, &state); break;
+        case 6: st = api_terminate(upd.c); break;
+        default: api_free(upd.c); st = API_ERROR; break; /* refused: it logs one line */
+        }
+        upd.misuse_status = (int)st;
+        upd.misuse_lines = logged - before;
+    }
+}
+
+static comp_t make_updating(const vr_t *required, size_t n)
+{
+    return fmi3InstantiateCoSimulation("c", HOSM_GUID, "", false, false, false, false, required,
+                                       n, NULL, api_logger, on_update);
+}
+
+static void intermediate_update(void)
+{
+    vr_t outputs[MAX_OUTPUTS], bad[2];
+    double after[MAX_OUTPUTS], x;
+    int i, n = 0, misuse;
+    comp_t c;
+    for (i = 0; i < HOSM_N_VARS && n < MAX_OUTPUTS; i++)
+        if (HOSM_VARS[i].causality == HOSM_OUTPUT) outputs[n++] = (vr_t)i;
+    /* the outputs as required variables: the callback once per step, at its end */
+    memset(&upd, 0, sizeof upd);
+    c = upd.c = make_updating(outputs, (size_t)n);
+    CHECK(c != NULL, "instantiate with the outputs as requiredIntermediateVariables");
+    init(c);
+    CHECK(upd.calls == 0, "no intermediate update in initialization");
+    for (i = 0; i < 5; i++) {
+        EXPECT_OK(api_do_step(c, i * 1e-3, 1e-3));
+        CHECK(upd.calls == i + 1, "one intermediate update per step");
+        CHECK(upd.time == (i + 1) * 1e-3 || fabs(upd.time - (i + 1) * 1e-3) < 1e-15,
+              "at the end of the step");
+        CHECK(upd.get_status == API_OK, "outputs readable in the intermediate update");
+    }
+    CHECK(upd.get_allowed && upd.finished && !upd.set_requested && !upd.can_return_early,
+          "the callback's flags");
+    EXPECT_OK(api_get_real(c, outputs, (size_t)n, after));
+    CHECK(memcmp(after, upd.outputs, (size_t)n * sizeof(double)) == 0,
+          "the intermediate values are the step's outputs");
+    api_free(c);
+    /* every other call inside the callback: Error, one line; the step fails with its own */
+    for (misuse = 1; misuse <= 7; misuse++) {
+        int before;
+        memset(&upd, 0, sizeof upd);
+        c = upd.c = make_updating(NULL, 0);
+        CHECK(c != NULL, "instantiate with a callback and no required variable");
+        init(c);
+        upd.misuse = misuse;
+        before = logged;
+        CHECK(api_do_step(c, 0.0, 1e-3) == API_ERROR, "a step whose callback misused it");
+        CHECK(upd.misuse_status == API_ERROR && upd.misuse_lines == 1, "the misuse refused");
+        CHECK(logged == before + 2, "one line for the refused call, one for the step");
+        CHECK(strstr(last_message, "fmi3DoStep failed: the intermediateUpdate callback") != NULL,
+              "the step's line");
+        x = 0.0;
+        EXPECT_OK(api_get_real(c, outputs, 1, &x));
+        CHECK(x != x, "outputs NaN after the failed step");
+        upd.misuse = 0;
+        EXPECT_OK(api_reset(c));
+        init(c);
+        EXPECT_OK(api_do_step(c, 0.0, 1e-3));
+        api_free(c);
+    }
+    /* required variables that are not outputs, or a NULL array */
+    bad[0] = outputs[0];
+    bad[1] = (vr_t)HOSM_N_VARS; /* time */
+    EXPECT_NO_INSTANCE(make_updating(bad, 2));
+    bad[1] = (vr_t)first_of(HOSM_INPUT, -1);
+    EXPECT_NO_INSTANCE(make_updating(bad, 2));
+    bad[1] = 4000000000u;
+    EXPECT_NO_INSTANCE(make_updating(bad, 2));
+    EXPECT_NO_INSTANCE(make_updating(NULL, 1));
+    CHECK(strstr(last_message, "requiredIntermediateVariables is NULL") != NULL, "NULL list");
+}
+#endif
+
 /* Long runs: float-accumulated time (t += h) and integer-nanosecond time (t = k h_ns 1e-9) */
 static void long_runs(long steps)
 {
@@ -780,6 +905,9 @@ int main(int argc, char **argv)
     integer_pairs();
     bad_steps();
     states();
+#if API_FMI3
+    intermediate_update();
+#endif
     long_runs(steps);
     printf("%s (%s): %d failed checks, %d logged lines, long runs of %ld steps\n",
            HOSM_MODEL_NAME, API_NAME, failures, logged, steps);

@@ -6,7 +6,8 @@
 
    Each sequence (seeded: sequence k of seed s draws from splitmix64(s, k)) works on two
    instance slots and makes 10 to 80 calls drawn from every function of the version, in
-   whatever state the instances are: instantiation with good and bad arguments, the life
+   whatever state the instances are: instantiation with good and bad arguments (FMI 3.0: with
+   an intermediateUpdate callback that reads outputs and sometimes misuses the mode), the life
    cycle, doStep at the expected point or not, get/set with valid, unknown, other-type and
    output value references, NaN, infinities, huge and subnormal values, out-of-range
    integers, NULL arrays, 0..8 references, tunable parameters (valid and rejected values),
@@ -110,6 +111,12 @@ typedef struct {
 static slot_t slots[SLOTS];
 static byte_t *blob;             /* the last serialized state of any instance */
 static size_t blob_size;
+static slot_t *current;          /* the slot of the call being made (the callback's instance) */
+static int in_update = 0;        /* inside the intermediateUpdate callback */
+static int update_failed = 0;    /* a call in the callback was refused: the step must fail */
+#if API_FMI3
+static long updates = 0, misused_updates = 0;
+#endif
 
 static void clear_slot(slot_t *s)
 {
@@ -132,6 +139,14 @@ static void check(const char *what, int status, comp_t c, int logging, int insta
     }
     if (status == API_ERROR) errors++;
     if (status == API_DISCARD) discards++;
+    if (!in_update && update_failed) {
+        update_failed = 0;
+        if (status != API_ERROR) {
+            failures++;
+            printf("FAILED %s: status %d after a refused call in its intermediate update\n",
+                   what, status);
+        }
+    }
     {
         int want = status == API_OK ? 0 : status == API_ERROR ? 1 : logging ? 1 : 0;
         if (status != API_OK && status != API_ERROR && status != API_DISCARD) {
@@ -190,22 +205,112 @@ static const char *odd_name(void)
     return chance(85) ? names[below(2)] : names[below(6)];
 }
 
+#if API_FMI3
+/* The intermediateUpdate callback: reads outputs (allowed); in one update of ten it may make
+   a call that Intermediate Update Mode does not allow (Error, one line; the step then fails
+   too). The lines logged here are checked here, and not counted for the step. */
+static void on_update(fmi3InstanceEnvironment env, fmi3Float64 time, fmi3Boolean set_requested,
+                      fmi3Boolean get_allowed, fmi3Boolean finished,
+                      fmi3Boolean can_return_early, fmi3Boolean *early_requested,
+                      fmi3Float64 *early_time)
+{
+    slot_t *s = current;
+    int saved_lines = call_lines, k, n = 1 + below(3), misuse = chance(10);
+    char saved_first[sizeof first_line];
+    (void)env; (void)early_time;
+    *early_requested = false;
+    if (s == NULL || s->c == NULL || set_requested || !get_allowed || !finished ||
+        can_return_early || !(time == time)) {
+        failures++;
+        printf("FAILED intermediate update: flags %d %d %d %d, time %g\n", set_requested,
+               get_allowed, finished, can_return_early, time);
+        return;
+    }
+    memcpy(saved_first, first_line, sizeof saved_first);
+    updates++;
+    in_update = 1;
+    for (k = 0; k < n; k++) {
+        vr_t vr = (vr_t)below(HOSM_N_VARS);
+        real_t x = 0.0;
+        fmi3FMUState state = NULL;
+        int st;
+        call_lines = 0;
+        while (!misuse && HOSM_VARS[vr].causality != HOSM_OUTPUT) /* most updates: outputs */
+            vr = (vr_t)((vr + 1) % HOSM_N_VARS);
+        if (HOSM_VARS[vr].causality == HOSM_OUTPUT && (!misuse || chance(75))) {
+            st = (int)api_get_real(s->c, &vr, 1, &x);
+            check("GetReal (output, in the intermediate update)", st, s->c, s->logging, 1);
+            if (st != API_OK) {
+                failures++;
+                printf("FAILED GetReal of an output in the intermediate update: %d\n", st);
+            }
+            continue;
+        }
+        switch (below(8)) {
+        case 0: st = (int)api_get_real(s->c, &vr, 1, &x); break; /* vr: not an output */
+        case 1: st = (int)api_set_real(s->c, &vr, 1, &x); break;
+        case 2: st = (int)api_do_step(s->c, time, 1e-3); break;
+        case 3: st = (int)api_reset(s->c); break;
+        case 4: st = (int)fmi3GetFMUState(s->c, &state); break;
+        case 5: st = (int)api_terminate(s->c); break;
+        case 6: st = (int)fmi3EnterEventMode(s->c); break;
+        default: api_free(s->c); st = API_ERROR; break; /* refused: the instance lives on */
+        }
+        if (HOSM_VARS[vr].causality == HOSM_OUTPUT && st == API_OK && call_lines == 0)
+            continue; /* case 0 drew an output after all */
+        check("a call in the intermediate update", st, s->c, s->logging, 1);
+        if (st != API_ERROR) {
+            failures++;
+            printf("FAILED: a call in the intermediate update returned %d\n", st);
+        }
+        misused_updates += !update_failed;
+        update_failed = 1;
+    }
+    in_update = 0;
+    call_lines = saved_lines;
+    memcpy(first_line, saved_first, sizeof saved_first);
+}
+
+/* requiredIntermediateVariables: some outputs, or (rarely) anything */
+static size_t required_refs(vr_t *vr, int *bad)
+{
+    size_t n = (size_t)below(4), i;
+    *bad = 0;
+    for (i = 0; i < n; i++) {
+        vr[i] = chance(90) ? ref_of(HOSM_REAL) : odd_ref();
+        if (vr[i] >= (vr_t)HOSM_N_VARS || HOSM_VARS[vr[i]].causality != HOSM_OUTPUT) *bad = 1;
+    }
+    return n;
+}
+#endif
+
 static void do_instantiate(slot_t *s)
 {
     const char *name = odd_name(), *token = chance(90) ? HOSM_GUID : chance(50) ? "{x}" : NULL;
-    int logging = below(2);
+    int logging = below(2), bad_required = 0;
     comp_t c;
+    (void)bad_required; /* FMI 3.0 only */
     if (s->c != NULL) api_free(s->c);
     clear_slot(s);
     call_lines = 0;
 #if API_FMI3
     {
-        vr_t req = 0;
+        vr_t req = 0, required[4];
         int k = below(100);
-        if (k < 90)
+        if (k < 60)
             c = fmi3InstantiateCoSimulation(name, token, "/tmp/", chance(10), logging,
                                             false, chance(50), NULL, 0, NULL, api_logger,
                                             NULL);
+        else if (k < 90) { /* with the intermediate update */
+            size_t n = required_refs(required, &bad_required);
+            c = fmi3InstantiateCoSimulation(name, token, "/tmp/", false, logging, false,
+                                            chance(50), chance(5) && n ? NULL : required, n,
+                                            NULL, api_logger, on_update);
+            if (c != NULL && bad_required) {
+                failures++;
+                printf("FAILED instantiate accepted a required variable that is no output\n");
+            }
+        }
         else if (k < 94)
             c = fmi3InstantiateCoSimulation(name, token, NULL, false, logging, true, false,
                                             &req, 1, NULL, api_logger, NULL);
@@ -564,6 +669,7 @@ static void one_call(void)
 {
     slot_t *s = &slots[below(SLOTS)];
     int k = below(100);
+    current = s;
     if (s->c != NULL && chance(50)) {
         progress(s);
         return;
@@ -602,5 +708,8 @@ int main(int argc, char **argv)
            "calls on no instance, %ld logged lines, %ld failed checks\n", HOSM_MODEL_NAME,
            API_NAME, sequences, calls, errors + discards, errors, discards, null_calls, lines,
            failures);
+#if API_FMI3
+    printf("%ld intermediate updates, %ld with a refused call\n", updates, misused_updates);
+#endif
     return failures ? 1 : 0;
 }
