@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 HOSM   := $(VENV)/bin/hosm
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast fmus docs bench clean
+.PHONY: demo test test-fast fmus docs bench compatibility clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,11 @@ test-fast: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# docs/compatibility.md and build/compatibility.json from the importer tests' records (which
+# every test run leaves in build/compatibility/) and docs/compatibility/by-hand.toml
+compatibility: $(STAMP)
+	$(HOSM) compatibility
 
 bench: $(STAMP)
 	$(HOSM) bench --backend native --json out/bench.json

@@ -281,6 +281,16 @@ def cmd_ssp(args):
     return 0
 
 
+def cmd_compatibility(args):
+    from . import compatibility
+    written = compatibility.write(test_records=args.records, by_hand_file=args.by_hand,
+                                  json_out=args.json, page=args.page)
+    if not args.quiet:
+        for path in written:
+            print(f"compatibility: written {path}")
+    return 0
+
+
 # --- the parser ---------------------------------------------------------------------------
 
 def _global_options(p, defaults):
@@ -468,6 +478,20 @@ def _add_toolchains(sub, common):
     backend_argument(s, "python (default) or native: whose FMUs the SSP holds (a user's FMU "
                         "goes in as it is)", fmi=False)
     s.set_defaults(func=cmd_ssp)
+
+    from .compatibility import BY_HAND, JSON_OUT, PAGE, TEST_RECORDS
+    k = sub.add_parser("compatibility", parents=[common],
+                       help="the compatibility information: which importer ran which FMU, with "
+                            "what result, from the importer tests' records and the runs made "
+                            "by hand")
+    k.add_argument("--records", default=str(TEST_RECORDS),
+                   help="the importer tests' records (written by every pytest run of a test "
+                        "marked importer; default: %(default)s)")
+    k.add_argument("--by-hand", default=str(BY_HAND),
+                   help="the runs made by hand (default: %(default)s)")
+    k.add_argument("--json", default=str(JSON_OUT), help="the JSON file (default: %(default)s)")
+    k.add_argument("--page", default=str(PAGE), help="the Markdown page (default: %(default)s)")
+    k.set_defaults(func=cmd_compatibility)
 
 
 def parser():

@@ -6,10 +6,40 @@ builds or runs FMUs, runs another master, or runs a long closed loop is ``integr
 module marks itself, and any test that uses the built FMUs (:func:`fmu_dir`) or takes the
 ``slow_loop`` marker is marked here as well, so a new test cannot slip into the fast tier by
 forgetting the marker.
+
+Compatibility records: a test marked ``@pytest.mark.importer("NAME", ...)`` (one mark per
+importer it runs the FMUs in) leaves its outcome, per importer, in
+``build/compatibility/test-records.json`` (:class:`hosm.compatibility.TestRecords`), which
+``hosm compatibility`` turns into ``docs/compatibility.md`` and ``build/compatibility.json``.
+A failure in the test's setup counts as failed; a skipped test leaves no record.
 """
 import pytest
 
 from hosm import builder
+from hosm.compatibility import TestRecords
+
+_RECORDS = pytest.StashKey()
+
+
+def pytest_configure(config):
+    config.stash[_RECORDS] = TestRecords()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    marks = list(item.iter_markers("importer"))
+    if not marks or report.skipped or not (report.when == "call" or report.failed):
+        return
+    params = dict(getattr(getattr(item, "callspec", None), "params", {}))
+    for mark in marks:
+        values = dict(mark.kwargs, importer=mark.args[0])
+        item.config.stash[_RECORDS].add(item.nodeid, report.outcome, values, params,
+                                        report.duration)
+
+
+def pytest_sessionfinish(session):
+    session.config.stash[_RECORDS].save()
 
 
 def pytest_collection_modifyitems(config, items):

@@ -113,6 +113,8 @@ def native_sums(host, fmu_dir, tmp_path_factory):
     return sums
 
 
+@pytest.mark.importer("c-host", backend="python", what="tests/chost/host.c (dlopen, 300 "
+                       "steps, exit) in fresh processes: the results, and no abort at exit")
 @pytest.mark.parametrize("model", MODELS)
 def test_pythonfmu_fmu_never_aborts_a_c_host_at_exit(host, fmu_dir, native_sums, model,
                                                      tmp_path):
@@ -124,6 +126,8 @@ def test_pythonfmu_fmu_never_aborts_a_c_host_at_exit(host, fmu_dir, native_sums,
         assert sums == {native_sums[model]}, (model, mode, sums, native_sums[model])
 
 
+@pytest.mark.importer("c-host", backend="native", what="tests/chost/host.c (dlopen, 300 "
+                       "steps, exit) in fresh processes: the results, and no abort at exit")
 @pytest.mark.parametrize("model", MODELS)
 def test_native_fmu_never_aborts_a_c_host_at_exit(host, fmu_dir, native_sums, model, tmp_path):
     from hosm import backends

@@ -219,6 +219,8 @@ def test_pythonfmu_failure_raises_build_error_with_its_output(tmp_path, monkeypa
 
 # --- simulate_fmu equals the core ------------------------------------------------------------
 
+@pytest.mark.importer("fmpy", backend="python", what="simulate_fmu on the cross-check "
+                       "input: the outputs equal the Python core's")
 @pytest.mark.parametrize("model", MODELS)
 def test_simulate_fmu_equals_the_core(fmus, model):
     params, input_name, signal = CASES[model]

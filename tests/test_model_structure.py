@@ -101,6 +101,8 @@ def _same(a, b):
     return a.shape == b.shape and bool(np.all((a == b) | (np.isnan(a) & np.isnan(b))))
 
 
+@pytest.mark.importer("fmpy", what="read_model_description: every output's dependencies "
+                       "and the initial unknowns as the equations are")
 @pytest.mark.parametrize("model, backend, fmi", list(_cases()))
 def test_declared_structure(model, backend, fmi, fmu_dir):
     md = read_model_description(str(backend_dir(fmu_dir, backend, fmi) / f"{model}.fmu"))
@@ -122,6 +124,9 @@ def test_declared_structure(model, backend, fmi, fmu_dir):
         assert flagged == {v.name for v in outputs}  # fmpy 0.3.32 does not read the flag
 
 
+@pytest.mark.importer("fmpy", what="FMU2Slave / FMU3Slave, two instances per input: the "
+                       "input perturbed in Initialization Mode and at a communication point "
+                       "moves no output before the next step, and some output after it")
 @pytest.mark.parametrize("model, backend, fmi", list(_cases()))
 def test_dependencies_derived_from_a_perturbed_input(model, backend, fmi, fmu_dir, unzipped):
     """Per input, which outputs it moves at once (at a communication point, and as initial

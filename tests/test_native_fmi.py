@@ -200,6 +200,8 @@ def _run(c, t0, n, tau=1e-3):
     return np.array(rows)
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=2, what="FMU2Slave: FMU state get/set "
+                       "and serialize/deserialize continue bit for bit")
 @pytest.mark.parametrize("model", MODELS)
 def test_fmu_state_round_trips(model, native_dir):
     """get/set and serialize/deserialize (into another instance) continue bit for bit;
@@ -281,6 +283,9 @@ def _driver(model, tmp_path, flags, fmi=2, source=DRIVER):
     return exe
 
 
+@pytest.mark.importer("c-host", backend="native", what="tests/native/driver.c under ASan "
+                       "and UBSan: the life cycle, every bad input, FMU state, the "
+                       "intermediate update (FMI 3.0)")
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("model", MODELS)
 def test_sanitizers_report_nothing(model, fmi, tmp_path):

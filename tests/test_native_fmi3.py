@@ -187,6 +187,8 @@ def _run(c, t0, n, tau=1e-3):
                           .values()) for k in range(n)])
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=3, what="FMU3Slave: FMU state get/set "
+                       "and serialize/deserialize continue bit for bit")
 @pytest.mark.parametrize("model", MODELS)
 def test_fmu_state_round_trips(model, fmi3_dir):
     """get/set and serialize/deserialize (into another instance) continue bit for bit;
@@ -215,6 +217,9 @@ def test_fmu_state_round_trips(model, fmi3_dir):
     b.close()
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=3, what="FMU3Slave with an "
+                       "intermediateUpdate callback and the outputs as "
+                       "requiredIntermediateVariables: one update at the end of each step")
 @pytest.mark.parametrize("model", MODELS)
 def test_intermediate_update_through_fmpy(model, fmi3_dir):
     """fmpy's FMU3Slave asks for the outputs in intermediate updates (what fmusim's

@@ -192,6 +192,10 @@ def _reference(s):
     return np.column_stack([ref[f"{i}.{v}"] for i, v in s.record])
 
 
+@pytest.mark.importer(lambda p: "qemu" if p["key"] == "aarch64-linux" else "c-host",
+                       backend="native", platform=lambda p: p["key"],
+                       what="the C master of the platform (under qemu-aarch64 for "
+                            "aarch64-linux): every recorded value bit-equal to the core")
 @pytest.mark.parametrize("name", ["car3", "chain4"])
 @pytest.mark.parametrize("key", ["x86_64-linux", "aarch64-linux"])
 def test_linux_platforms_bit_equal_to_the_core(key, name, masters, tmp_path):
@@ -214,6 +218,9 @@ def _wine_libm(masters, tmp_path, calls):
     return [cross.from_bits(line.split()[1]) for line in out]
 
 
+@pytest.mark.importer("wine", backend="native", platform="x86_64-windows",
+                       what="the C master built for win64 under wine: states and control "
+                            "bit-equal to the core, sigma within 4 ulp (wine's sin)")
 @pytest.mark.parametrize("name", ["car3", "chain4"])
 def test_win64_within_4_ulp_and_why(name, masters, tmp_path):
     """win64 under wine: the states and the control bit-equal to the Python core, the sigma

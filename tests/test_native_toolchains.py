@@ -22,6 +22,8 @@ def _short(name):
     return sc.load(name).with_overrides(stop=STOP, sets=[f"window=0:{STOP!r}"])
 
 
+@pytest.mark.importer(lambda p: p["tool"], backend="native", what="the scenario in Jacobi "
+                       "order against hosm.master")
 @pytest.mark.parametrize("name", ["car3", "chain4"])
 @pytest.mark.parametrize("tool", ["libcosim", "ecos"])
 def test_c_masters_match_jacobi(name, tool, fmu_dir):
@@ -34,6 +36,8 @@ def test_c_masters_match_jacobi(name, tool, fmu_dir):
         assert np.max(np.abs(np.asarray(got[k]) - ref[k])) <= 1e-9, k
 
 
+@pytest.mark.importer("ecos-cli", backend="native", what="`env -i ecos simulate` on the "
+                       "scenario's SSP: within the CLI's six decimals of hosm.master")
 @pytest.mark.parametrize("name", ["car3", "chain4"])
 def test_ecos_cli_clean_environment(name, fmu_dir, tmp_path):
     """`env -i PATH=/usr/bin:/bin ecos simulate` on an SSP of native FMUs: it runs (the

@@ -106,6 +106,8 @@ def test_in_process_loop_is_our_master_bit_for_bit(systems, ours, name):
         np.testing.assert_array_equal(again[field], ours[name][field], err_msg=field)
 
 
+@pytest.mark.importer(lambda p: p["tool"], backend="python", what="the scenario in Jacobi "
+                       "order: max |sigma difference| to hosm.master <= 1e-9")
 @pytest.mark.parametrize("tool", ["libcosim", "ecos"])
 @pytest.mark.parametrize("name", SYSTEMS)
 def test_master_matches_ours_in_jacobi_order(comparisons, systems, name, tool):
@@ -277,6 +279,8 @@ def _check_oms_annotation(text, tau):
            'schema/oms.xsd"' in text
 
 
+@pytest.mark.importer("fmpy-ssp", backend="python", scenario="car3", what="simulate_ssp on "
+                       "build/Car3.ssp against hosm.master, its offsets accounted for")
 def test_car3_ssp_in_fmpy_simulate_ssp(fmu_dir, systems, ours):
     s = systems["car3"]
     c = tc.compare_fmpy_ssp(s, fmu_dir, ssp_path=fmu_dir / "Car3.ssp",
@@ -301,6 +305,8 @@ def test_fmpy_simulate_ssp_ignores_the_parameter_bindings(fmu_dir):
     assert np.any(plain["controller.u"] != 0.0)  # the FMU's default t_enable = 0 ran
 
 
+@pytest.mark.importer("ecos-cli", what="ecos simulate on the scenario's SSP: within the "
+                       "CLI's six decimals of hosm.master")
 @pytest.mark.parametrize("name", SYSTEMS)
 def test_ssp_in_the_ecos_cli(fmu_dir, backend, systems, ours, tmp_path, name):
     """car3 on build[/native]/Car3.ssp, chain4 on an SSP written from its scenario; the
@@ -318,6 +324,9 @@ def test_ssp_in_the_ecos_cli(fmu_dir, backend, systems, ours, tmp_path, name):
 
 # --- 3. FMI cross-check ----------------------------------------------------------------------
 
+@pytest.mark.importer("fmpy", models=lambda p: crosscheck.cross_check_models(p["backend"]),
+                       what="fmpy.cross_check validates the FMI cross-check tree and "
+                            "simulates each FMU against its reference")
 def test_cross_check_tree_passes_fmpy_cross_check(build_dir, backend, tmp_path):
     from fmpy import simulate_fmu
     from fmpy.cross_check.validate_vendor_repo import read_csv, validate_repo
