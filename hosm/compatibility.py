@@ -220,14 +220,19 @@ class TestRecords:
         self.new[f"{test_id} [{importer}]"] = _check_entry(entry, test_id)
 
     def save(self):
-        """Merge the new records into the file (created with its folder if missing)."""
+        """Merge the new records into the file (created with its folder if missing), under a
+        file lock: pytest-xdist's workers each merge their own."""
+        from filelock import FileLock
         if not self.new:
             return None
-        old = self.load(self.path)
-        old.update(self.new)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.path.write_text(json.dumps({"schema": SCHEMA, "records": old}, indent=1,
-                                        sort_keys=True) + "\n")
+        with FileLock(str(self.path) + ".lock"):
+            old = self.load(self.path)
+            old.update(self.new)
+            tmp = self.path.with_suffix(".tmp")
+            tmp.write_text(json.dumps({"schema": SCHEMA, "records": old}, indent=1,
+                                      sort_keys=True) + "\n")
+            tmp.replace(self.path)
         return self.path
 
     @staticmethod

@@ -8,8 +8,6 @@ the Ecos command-line tool on an SSP file and fmpy's simulate_ssp must agree wit
 (tools/install_external_masters.sh); where they are missing these tests fail, naming the
 install script.
 """
-import importlib
-import importlib.util
 import math
 import subprocess
 import sys
@@ -20,13 +18,11 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # so that `pytest` works without installing the package
-    sys.path.insert(0, str(ROOT))
 
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import common, ecos, libcosim  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
 
 ATOL = 1e-12
 TAU = 0.1

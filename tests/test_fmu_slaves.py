@@ -5,7 +5,6 @@ the bundled ``hosm_core`` so that it runs on the source tree's, and imported und
 module name (never under its own module name, which would shadow the built FMUs' scripts in
 the integration tier, since pythonfmu imports a script by its module name once per process).
 """
-import importlib.util
 import math
 import re
 import sys
@@ -13,79 +12,22 @@ from pathlib import Path
 
 import pytest
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
-from pythonfmu.enums import Fmi2Status
 
 import hosm_core
-from hosm.builder import pythonfmu
-from hosm_core.components import COMPONENTS
+from hosm import models
 
-from fmu_cases import ADAPTER_MODELS as MODELS  # every model over the shared adapter
+from helpers.fmu_cases import ADAPTER_MODELS as MODELS  # every model over the shared adapter
+from helpers.slaves import (FMU_SRC, assert_failed_state, error_lines, make, outputs, set_var,
+                            slave_class, slave_module, step, var)
 
 REPO = Path(__file__).resolve().parent.parent
-FMU_SRC = REPO / "fmu_src"
-_modules = {}
-
-
-def slave_class(model, tmp=[]):
-    if model not in _modules:
-        if not tmp:
-            import tempfile
-            tmp.append(tempfile.mkdtemp(prefix="hosm_test_slaves_"))
-        script, _ = pythonfmu.stage(model, Path(tmp[0]) / model, core=False)
-        name = "_test_fmu_src_" + script.stem
-        spec = importlib.util.spec_from_file_location(name, script)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        _modules[model] = module
-    return getattr(_modules[model], model)
-
-
-def make(model, **params):
-    """A slave with ``params`` set, initialized (exit_initialization_mode not yet called if
-    the parameters are bad: the caller does it)."""
-    s = slave_class(model)(instance_name="x", resources=str(FMU_SRC))
-    s.setup_experiment(0.0, None, None)
-    s.enter_initialization_mode()
-    for name, value in params.items():
-        set_var(s, name, value)
-    return s
-
-
-def var(s, name):
-    return next(v for v in s.vars.values() if v.name == name)
-
-
-def set_var(s, name, value):
-    v = var(s, name)
-    setter = {Real: s.set_real, Integer: s.set_integer, Boolean: s.set_boolean}[type(v)]
-    setter([v.value_reference], [value])
-
-
-def outputs(s):
-    cls = COMPONENTS[type(s).__name__]
-    vrs = [var(s, n).value_reference for n in cls.OUTPUTS]
-    return dict(zip(cls.OUTPUTS, s.get_real(vrs)))
-
-
-def step(s, t, tau, **inputs):
-    for name, value in inputs.items():
-        set_var(s, name, value)
-    assert s.do_step(t, tau) is True
-    return outputs(s)
-
-
-def error_lines(s):
-    lines = [m for m in s.log_queue if m.status == Fmi2Status.error]
-    s.log_queue.clear()
-    return [m.msg for m in lines]
-
 
 # --- registration ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("model", MODELS)
 def test_variables_mirror_the_core_tables(model):
     s = slave_class(model)(instance_name="x", resources=str(FMU_SRC))
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     variables = list(s.vars.values())
     assert [v.name for v in variables] == list(cls.PARAMETERS) + list(cls.INPUTS) + list(cls.OUTPUTS)
     assert len({v.value_reference for v in variables}) == len(variables)
@@ -113,7 +55,7 @@ def test_defaults_and_start_values(model):
     s.to_xml()  # applies the start values, as the builder does
     s.setup_experiment(0.0, None, None)
     s.enter_initialization_mode()  # FMI 2.0: values are read from initialization mode on
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     for name, default in cls.PARAMETERS.items():
         v = var(s, name)
         getter = {Real: s.get_real, Integer: s.get_integer, Boolean: s.get_boolean}[type(v)]
@@ -150,8 +92,7 @@ def test_model_options_and_class_attributes():
 
 
 def test_source_tree_adapter_uses_the_importable_hosm_core():
-    slave_class("HosmController")
-    adapter = _modules["HosmController"]._fmu
+    adapter = slave_module("HosmController")._fmu
     assert adapter.hosm_core is hosm_core  # no bundled copy next to fmu_src/
 
 
@@ -165,7 +106,7 @@ def test_trivial_floor_copies_u_to_y():
 
 # --- the mapping equals the core -----------------------------------------------------------------
 
-from fmu_cases import CASES  # noqa: E402  (shared with the other FMU test tier)
+from helpers.fmu_cases import CASES  # noqa: E402  (shared with the other FMU test tier)
 TAU = 2.0 ** -7
 
 
@@ -174,7 +115,7 @@ def test_do_step_equals_the_core_bitwise(model):
     params, input_name, signal = CASES[model]
     s = make(model, **params)
     s.exit_initialization_mode()
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     core = cls(**params)
     assert outputs(s) == core.outputs()
     inputs = dict.fromkeys(cls.INPUTS, 0.0)
@@ -222,34 +163,24 @@ BAD_PARAMETERS = [
     ("HosmController", dict(r=0), "r = 0: expected an integer in 1..8"),
     ("HosmController", dict(r=9), "r = 9: expected an integer in 1..8"),
     ("HosmController", dict(alpha=0.0), "alpha = 0.0: expected a finite nonzero number"),
-    ("HosmController", dict(alpha=math.nan), "alpha = nan: expected a finite real number"),
+    ("HosmController", dict(alpha=math.nan), "alpha = nan: expected a finite nonzero number"),
     ("HosmController", dict(differentiator_gain=-1.0),
-     "differentiator_gain = -1.0: expected a finite number > 0"),
-    ("HosmController", dict(beta_1=-1.0), "beta_1 = -1.0: expected a finite number >= 0"),
-    ("HosmController", dict(cascade_mu_1=-2.0), "cascade_mu_1 = -2.0: expected a finite number >= 0"),
-    ("HosmController", dict(lambda_time=0.0), "lambda_time = 0.0: expected a finite number > 0"),
+     "differentiator_gain = -1.0: expected a finite positive number"),
+    ("HosmController", dict(beta_1=-1.0), "beta_1 = -1.0: expected a finite nonnegative number"),
+    ("HosmController", dict(cascade_mu_1=-2.0), "cascade_mu_1 = -2.0: expected a finite nonnegative number"),
+    ("HosmController", dict(lambda_time=0.0), "lambda_time = 0.0: expected a finite positive number"),
     ("HosmController", dict(r=3, differentiator_order=1),
      "differentiator_order = 1: expected 0 (automatic) or at least 2"),
     ("IntegratorChain", dict(n=0), "n = 0: expected an integer in 1..8"),
     ("IntegratorChain", dict(n=9), "n = 9: expected an integer in 1..8"),
     ("IntegratorChain", dict(n=2, x0_3=1.0), "x0_3 = 1.0: expected 0 for a chain of length n = 2"),
-    ("KinematicCar", dict(l=0.0), "l = 0.0: expected a finite number > 0"),
+    ("KinematicCar", dict(l=0.0), "l = 0.0: expected a finite positive number"),
     ("KinematicCar", dict(substeps=0), "substeps = 0: expected an integer in 1.."),
-    ("KinematicCar", dict(solver=2), "solver = 2: expected one of 0, 1"),
+    ("KinematicCar", dict(solver=2), "solver = 2: expected an integer in 0..1"),
     ("LinearPlant", dict(n=9), "n = 9: expected an integer in 1..8"),
     ("LinearPlant", dict(C_1=0.0), "C = 0 (C_1..C_2 all zero, n = 2): expected a nonzero "
      "output row C"),
 ]
-
-
-def assert_failed_state(s):
-    """Outputs NaN, and the next doStep fails again with one more line."""
-    assert all(math.isnan(v) for v in outputs(s).values())
-    with pytest.raises(RuntimeError, match=r"called in state error: expected state "
-                                           r"stepComplete \(the instance failed before"):
-        s.do_step(1.0, 0.1)
-    assert len(error_lines(s)) == 1
-    assert all(math.isnan(v) for v in outputs(s).values())
 
 
 @pytest.mark.parametrize("model,params,expected", BAD_PARAMETERS,
@@ -272,9 +203,9 @@ BAD_INPUTS = [
     ("HosmController", {}, dict(sigma=math.inf), "sigma = inf at t = 0.5: expected a finite measurement"),
     ("HosmController", dict(r=2, derivative_source=1), dict(sigma=0.0, sigma_d1=-math.inf),
      "sigma_d1 = -inf at t = 0.5: expected a finite measurement"),
-    ("KinematicCar", {}, dict(u=math.inf), "u = inf: expected a finite measurement"),
-    ("IntegratorChain", {}, dict(u=math.nan), "u = nan: expected a finite measurement"),
-    ("LinearPlant", {}, dict(u=-math.inf), "u = -inf: expected a finite measurement"),
+    ("KinematicCar", {}, dict(u=math.inf), "u = inf at t = 0.5: expected a finite measurement"),
+    ("IntegratorChain", {}, dict(u=math.nan), "u = nan at t = 0.5: expected a finite measurement"),
+    ("LinearPlant", {}, dict(u=-math.inf), "u = -inf at t = 0.5: expected a finite measurement"),
 ]
 
 
@@ -381,8 +312,8 @@ def test_two_instances_are_independent():
     b = make("HosmController", **{**params, "alpha": 5.0})
     a.exit_initialization_mode()
     b.exit_initialization_mode()
-    ca = COMPONENTS["HosmController"](**params)
-    cb = COMPONENTS["HosmController"](**{**params, "alpha": 5.0})
+    ca = models.component("HosmController")(**params)
+    cb = models.component("HosmController")(**{**params, "alpha": 5.0})
     inputs = dict.fromkeys(ca.INPUTS, 0.0)
     for k in range(100):
         t = k * TAU

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from hosm.studies.differentiators import (
-    SLOPE_TAUS,
     noise_slopes,
     polynomial,
     polynomial_run,
@@ -23,7 +22,7 @@ from hosm.studies.differentiators import (
     steady_polynomial,
     switches,
 )
-from hosm_core.components import ControllerCore
+from hosm import models
 from hosm_core.differentiators import (
     DEFAULT_GAINS,
     EULER,
@@ -37,6 +36,8 @@ from hosm_core.differentiators import (
     implicit_step,
 )
 from hosm_core.errors import MeasurementError, ParameterError
+
+HosmController = models.component("HosmController")
 
 ULP = 2.0**-52
 
@@ -111,7 +112,7 @@ def test_output_weights_are_newtons_backward_formula():
     rng = np.random.default_rng(3)
     for _ in range(5):
         coef = [int(c) for c in rng.integers(-9, 10, 8)]
-        p = lambda t: sum(Fraction(c) * t**m for m, c in enumerate(coef))  # noqa: E731
+        p = lambda t, coef=coef: sum(Fraction(c) * t**m for m, c in enumerate(coef))  # noqa: E731
         samples = [p(Fraction(-k)) for k in range(8)]  # t_k = 0, h = 1
         diffs = [samples]
         for _ in range(7):
@@ -228,7 +229,7 @@ def test_sampling_accuracy_law(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_noise_law_sinusoidal_noise(order):
     """With noise eps sin(2000 t), eps = 1e-2, 1e-3, 1e-4, tau = 2e-4, L = 1, window [10, 20]:
     slopes within 0.1 of (n+1-i)/(n+1) (as for Taylor). Measured deviations <= 0.045."""
@@ -238,7 +239,7 @@ def test_noise_law_sinusoidal_noise(order):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
-@pytest.mark.slow_loop
+@pytest.mark.slow
 def test_noise_law_uniform_noise(order):
     """i.i.d. uniform noise on [-eps, eps] (default_rng(1)), else as above: slopes between
     the law - 0.2 and the law + 0.05 (as for Taylor; the law is a worst-case bound)."""
@@ -342,7 +343,7 @@ def test_repr_and_attribute():
 def test_controller_selects_it_for_the_arbitrary_order_differentiator():
     """discretization = 2 with differentiator = 1: the controller's estimates are the
     implicit differentiator's outputs at the same instant."""
-    core = ControllerCore(r=3, alpha=20.0, differentiator=1, discretization=2,
+    core = HosmController(r=3, alpha=20.0, differentiator=1, discretization=2,
                           differentiator_gain=50.0)
     ref = RobustExactDifferentiator(2, 50.0, IMPLICIT)
     inputs = dict.fromkeys(core.INPUTS, 0.0)
@@ -357,12 +358,12 @@ def test_controller_selects_it_for_the_arbitrary_order_differentiator():
 def test_controller_rejects_it_for_the_cascade():
     with pytest.raises(ParameterError, match=r"discretization = 2: expected 0 or 1 with "
                                              r"differentiator = 0 \(the cascade\)"):
-        ControllerCore(r=3, alpha=20.0, differentiator=0, discretization=2)
-    with pytest.raises(ParameterError, match=r"discretization = 3: expected one of 0, 1, 2"):
-        ControllerCore(r=3, alpha=20.0, differentiator=1, discretization=3)
+        HosmController(r=3, alpha=20.0, differentiator=0, discretization=2)
+    with pytest.raises(ParameterError, match=r"discretization = 3: expected an integer in 0\.\.2"):
+        HosmController(r=3, alpha=20.0, differentiator=1, discretization=3)
 
 
-@pytest.mark.integration
+@pytest.mark.fmus
 def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir):
     """The built HosmController FMU (pythonfmu, run by fmpy's simulate_fmu) with
     differentiator = 1, discretization = 2 gives the in-process core's outputs to 1e-12 over
@@ -376,7 +377,7 @@ def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir
     params = dict(r=3, alpha=2.0, differentiator=1, discretization=2, differentiator_gain=30.0,
                   t_enable=0.05)
     values = [math.sin(3 * k * h) + 0.2 for k in range(count)]
-    names = ControllerCore.INPUTS
+    names = HosmController.INPUTS
     rows = []
     for k, v in enumerate(values):
         row = [v if name == "sigma" else 0.0 for name in names]
@@ -384,8 +385,8 @@ def test_controller_fmu_with_the_implicit_differentiator_equals_the_core(fmu_dir
     signal = np.array(rows, dtype=[("time", float)] + [(n, float) for n in names])
     result = simulate_fmu(str(path), start_time=0.0, stop_time=count * h, output_interval=h,
                           start_values=params, input=signal,
-                          output=list(ControllerCore.OUTPUTS))
-    core = ControllerCore(**params)
+                          output=list(HosmController.OUTPUTS))
+    core = HosmController(**params)
     expected = [core.outputs()]
     inputs = dict.fromkeys(names, 0.0)
     for k, v in enumerate(values):

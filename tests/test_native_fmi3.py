@@ -19,7 +19,6 @@ tests/test_native_fmi.py.
 """
 import math
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -28,15 +27,14 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, _callbacks, _logger3,  # noqa: E402
-                     rebuilt_from_sources, same_bits)
+from helpers.harness import (LOG, NativeComponent, _callbacks, _logger3,  # noqa: E402
+                             rebuilt_from_sources, same_bits)
 
 from hosm import models  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (ASan, UBSan), Ecos
 
 MODELS = models.names("native")
 HEADER = Path(native.fmi_headers_dir()) / "fmi3Functions.h"
@@ -115,7 +113,7 @@ def test_reproducible_build(tmp_path):
     a = native.build(tmp_path / "a", names=["IntegratorChain"], quiet=True, fmi=3,
                      platforms="host")
     b = native.build(tmp_path / "b", names=["IntegratorChain"], quiet=True, fmi=3,
-                     platforms="host")
+                     platforms="host", force=True)  # afresh, not from the FMU cache
     assert a["IntegratorChain"].read_bytes() == b["IntegratorChain"].read_bytes()
     assert a["IntegratorChain"].parent == tmp_path / "a" / "native" / "fmi3"
 
@@ -138,7 +136,7 @@ def test_misuse_fails_with_one_logged_line(fmi3_dir):
                                          "r = 3: expected no change after "
                                          "fmi3ExitInitializationMode"),
         "zero step": (lambda f: f.doStep(0.0, 0.0),
-                      "communicationStepSize = 0.0: expected a finite number > 0"),
+                      "communicationStepSize = 0: expected a finite number > 0"),
         "skipped step": (lambda f: (f.doStep(0.0, 1e-3), f.doStep(2e-3, 1e-3)),
                          "currentCommunicationPoint = 0.002: expected 0.001"),
         "event mode": (lambda f: f.enterEventMode(), "fmi3EnterEventMode failed: not allowed "

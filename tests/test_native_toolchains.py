@@ -13,7 +13,7 @@ from hosm.toolchains import ecos
 from hosm.toolchains.registry import run_system
 from hosm.toolchains.ssp import parameter_set_names, write_scenario_ssp
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
 
 STOP = 3.0
 

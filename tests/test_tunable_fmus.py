@@ -1,33 +1,30 @@
 """Tunable alpha and L through the FMUs: the pythonfmu FMU (FMI 2.0) and the native FMI 2.0
-and FMI 3.0 FMUs, each set between two steps of an open loop, against hosm_core's
-:meth:`ControllerCore.retune` at the same point.
+and FMI 3.0 FMUs, each set between two steps of an open loop, against the Python component's
+:meth:`HosmController.retune` at the same point.
 
 - a new alpha at step 150 and a new L at step 250 (tau = 1e-3 s, sigma = sin 3t + 0.2 cos 7t,
   400 steps, r = 3 nested law, the arbitrary-order differentiator with the Taylor scheme, the
   paper's cascade and the filtering differentiator, n_f = 1): u and the estimates of every
-  FMU equal hosm_core's bit for bit; u
-  takes the values of +-alpha, the old before the set and the new after it; the estimates
+  FMU equal the Python component's bit for bit; u takes the values of +-alpha, the old before the set and the new after it; the estimates
   equal the unchanged run's up to the new L and differ after it;
 - a rejected value (alpha = 0, L = -1, NaN): the native FMUs return Discard with one logged
-  line, the pythonfmu FMU's text but for the call's name, keep the old value and continue as
-  the unchanged run; the pythonfmu FMU fails with the same line (it cannot return Discard:
-  every refused call of pythonfmu 0.7 is fmi2Fatal, after which it is in its error state).
+  line naming the parameter the pythonfmu FMU's line names (the table's rule; each backend
+  writes its own digits), keep the old value and continue as the unchanged run; the
+  pythonfmu FMU fails with its line (it cannot return Discard: every refused call of
+  pythonfmu 0.7 is fmi2Fatal, after which it is in its error state).
 """
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
+from helpers.harness import LOG, Failure, NativeComponent, _callbacks, gist, same_bits
+from hosm import models
 
-from harness import LOG, Failure, NativeComponent, _callbacks, same_bits  # noqa: E402
+HosmController = models.component("HosmController")
 
-from hosm_core.components import ControllerCore  # noqa: E402
-
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 TAU = 1e-3
 STEPS = 400
@@ -53,10 +50,10 @@ def _sigma(k):
 
 
 class Core:
-    """ControllerCore behind the harness's component calls; set() is retune()."""
+    """HosmController behind the harness's component calls; set() is retune()."""
 
     def __init__(self, params):
-        self.core = ControllerCore(**params)
+        self.core = HosmController(**params)
 
     def set(self, values):
         self.core.retune(**values)
@@ -137,7 +134,9 @@ def test_rejected_value_is_kept_out(values, fmu_dir):
     for flavour, call in (("native", "fmi2SetReal"), ("native-fmi3", "fmi3SetFloat64")):
         status, lines, c = _line(fmu_dir, flavour, values)
         assert status == 2, flavour                     # Discard: the instance is unchanged
-        assert lines == [(2, f"HosmController 'c': {call} failed: {reason}")], (flavour, lines)
+        # the same call refused for the same parameter (each backend writes its own digits)
+        assert [s for s, _ in lines] == [2] and gist(lines[0][1]) == gist(
+            f"HosmController 'c': {call} failed: {reason}"), (flavour, lines)
         assert c.getReal([c.vars[name].valueReference]) == [1.0]   # the old value
         rows = []
         for k in range(100, STEPS):
