@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 HOSM   := $(VENV)/bin/hosm
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast fmus docs bench clean
+.PHONY: demo test test-fast fmus docs bench compatibility clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,8 +26,10 @@ fmus: $(STAMP)
 docs: $(STAMP)
 	$(PY) tools/build_docs.py --out build/docs
 
+# the demo needs this machine's binaries only; hosm build (make fmus) and the release files
+# build every platform
 demo: $(STAMP)
-	$(HOSM) build --quiet
+	$(HOSM) build --quiet --platforms host
 	$(HOSM) reproduce --backend $(BACKEND) --no-build --json out/reproduce.json --figures out
 
 # the tiers and marks: tests/conftest.py. make test runs every test on every core
@@ -40,6 +42,11 @@ test-fast: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup --durations=25
+
+# docs/compatibility.md and build/compatibility.json from the importer tests' records (which
+# every test run leaves in build/compatibility/) and docs/compatibility/by-hand.toml
+compatibility: $(STAMP)
+	$(HOSM) compatibility
 
 bench: $(STAMP)
 	$(HOSM) bench --backend native --json out/bench.json

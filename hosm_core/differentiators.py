@@ -61,17 +61,23 @@ from .implicit import (  # noqa: F401
 from .known_input import (  # noqa: F401
     KnownInput,
     SplitStep,
-    _check_input,
-    _check_turn,
-    _finite,
-    _hold_input,
-    _input_degree,
+    check_input,
+    check_turn,
+    hold_input,
+    input_degree_of,
     known_input_terms,
     known_input_weights,
     zoh_weights,
 )
 from .powers import rpow
-from .validation import as_choice, as_int, as_positive, positive_vector
+from .validation import (
+    as_choice,
+    as_int,
+    as_positive,
+    check_sample,
+    positive_vector,
+    state_vector,
+)
 
 EULER = 0
 """Explicit Euler: ``z_i(k+1) = z_i(k) + tau v_i(k)``."""
@@ -85,32 +91,28 @@ IMPLICIT = 2
 _DISCRETIZATIONS = (EULER, TAYLOR, IMPLICIT, "euler", "taylor", "implicit")
 _CODES = {EULER: EULER, TAYLOR: TAYLOR, IMPLICIT: IMPLICIT, "euler": EULER, "taylor": TAYLOR,
           "implicit": IMPLICIT}
-_NAMES = {EULER: "EULER", TAYLOR: "TAYLOR", IMPLICIT: "IMPLICIT"}
-
-
-_INF = math.inf
+#: discretization code -> its name
+DISCRETIZATION_NAMES = {EULER: "EULER", TAYLOR: "TAYLOR", IMPLICIT: "IMPLICIT"}
 
 
 def _fail(name, value, allowed):
     raise ParameterError(f"{name} = {value!r}: expected {allowed}")
 
 
-def _discretization(value):
+def discretization_code(value):
+    """The code (:data:`EULER`, :data:`TAYLOR` or :data:`IMPLICIT`) of a discretization given
+    by its code or its name, in any case (ParameterError for anything else).
+
+    Parameters
+    ----------
+    value : int or str
+        A code, or ``"euler"``, ``"taylor"``, ``"implicit"``.
+    """
     if isinstance(value, str):
         value = value.lower()
     return _CODES[as_choice("discretization", value, _DISCRETIZATIONS)]
 
 
-def _check_sample(f, tau):
-    """Return ``(f, tau)`` as floats, raising before anything is mutated.
-
-    Plain finite floats take the fast path; anything else goes through the helpers of
-    :mod:`hosm_core.validation`, which convert it or raise with the parameter's name.
-    """
-    f = _finite("f", f)
-    if tau.__class__ is not float or not 0.0 < tau < _INF:
-        tau = as_positive("tau", tau)
-    return f, tau
 
 
 def nonrecursive_step(z, f, tau, k, c=None, w=0.0, b=None):
@@ -264,19 +266,6 @@ def cascade_step(z, f, tau, gains):
     return tuple(out), new
 
 
-def _state_vector(state, length, what):
-    """Validate a saved state: ``length`` finite floats, the last (the flag) 0 or 1."""
-    try:
-        arr = np.asarray(state, dtype=float)
-    except (TypeError, ValueError):
-        _fail("state", state, f"{length} finite numbers ({what})")
-    if arr.shape != (length,):
-        _fail("state", state, f"{length} finite numbers ({what}), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        _fail("state", state, f"{length} finite numbers ({what})")
-    if arr[-1] not in (0.0, 1.0):
-        _fail("state[-1]", float(arr[-1]), "0.0 or 1.0 (the 'initialised' flag)")
-    return arr.tolist()
 
 
 class RobustExactDifferentiator(SplitStep):
@@ -347,9 +336,9 @@ class RobustExactDifferentiator(SplitStep):
     def __init__(self, order, lipschitz, discretization=TAYLOR, gains=None, input_degree=None):
         n = as_int("order", order, 1, MAX_ORDER)
         lip = as_positive("lipschitz", lipschitz)
-        code = _discretization(discretization)
+        code = discretization_code(discretization)
         lt = DEFAULT_GAINS[n] if gains is None else positive_vector("gains", gains, n + 1)
-        degree = _input_degree(input_degree, n)
+        degree = input_degree_of(input_degree, n)
         self.order = n
         self.lipschitz = lip
         self.discretization = code
@@ -447,8 +436,8 @@ class RobustExactDifferentiator(SplitStep):
             If ``tau`` is not a finite number ``> 0``, or ``w != 0`` without a known input
             (the state is left unchanged).
         """
-        f, tau = _check_sample(f, tau)
-        w = _check_input(w, self.input_degree)
+        f, tau = check_sample(f, tau)
+        w = check_input(w, self.input_degree)
         return self.advance(f, tau, w)
 
     def estimate(self, f, tau):
@@ -476,7 +465,7 @@ class RobustExactDifferentiator(SplitStep):
         SimulationError
             If the previous sample was not held (:meth:`hold`).
         """
-        _check_turn(self._pending, f)
+        check_turn(self._pending, f)
         if self.discretization == IMPLICIT:
             if tau != self._h:
                 self._check_implicit_step(tau)
@@ -523,7 +512,7 @@ class RobustExactDifferentiator(SplitStep):
             If ``w != 0`` and the differentiator takes no known input.
         """
         known = self._known
-        f, tau = _hold_input(self._pending, known, w)
+        f, tau = hold_input(self._pending, known, w)
         self._pending = None
         if self.discretization == IMPLICIT:
             return
@@ -564,14 +553,14 @@ class RobustExactDifferentiator(SplitStep):
         held = 0 if self._known is None else n + 1
         what = " and the held inputs v_0..v_n" if held else ""
         if self.discretization == IMPLICIT:
-            values = _state_vector(state, n + 3 + held,
+            values = state_vector(state, n + 3 + held,
                                    f"z_0..z_n, the step tau{what} and the flag")
             if values[-1] == 1.0 and not values[n + 1] > 0.0:
                 _fail(f"state[{n + 1}]", values[n + 1],
                       "the step tau > 0 of an initialised state")
             self._h = values[n + 1]
         else:
-            values = _state_vector(state, n + 2 + held, f"z_0..z_n{what} and the 'initialised' "
+            values = state_vector(state, n + 2 + held, f"z_0..z_n{what} and the 'initialised' "
                                                         "flag")
         self._z = values[:n + 1]
         if held:
@@ -580,7 +569,7 @@ class RobustExactDifferentiator(SplitStep):
         self._pending = None
 
     def __repr__(self):
-        name = _NAMES[self.discretization]
+        name = DISCRETIZATION_NAMES[self.discretization]
         extra = "" if self.input_degree is None else f", input_degree={self.input_degree}"
         return (
             f"RobustExactDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
@@ -663,7 +652,7 @@ class CascadeDifferentiator:
         MeasurementError, ParameterError
             As :meth:`RobustExactDifferentiator.update`; the state is left unchanged.
         """
-        f, tau = _check_sample(f, tau)
+        f, tau = check_sample(f, tau)
         return self.advance(f, tau)
 
     def advance(self, f, tau):
@@ -707,7 +696,7 @@ class CascadeDifferentiator:
         state : numpy.ndarray
             A value of :attr:`state`.
         """
-        values = _state_vector(state, 2 * self.order + 1, "(z_j, z1_j) per stage and the flag")
+        values = state_vector(state, 2 * self.order + 1, "(z_j, z1_j) per stage and the flag")
         self._z = values[:-1]
         self._initialised = values[-1] == 1.0
 

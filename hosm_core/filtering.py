@@ -58,7 +58,7 @@ from . import known_input as ki
 from .differentiators import EULER, IMPLICIT, TAYLOR
 from .errors import ParameterError, SimulationError
 from .powers import ipow, rpow
-from .validation import as_int, as_positive, positive_vector
+from .validation import as_int, as_positive, check_sample, positive_vector, state_vector
 
 MAX_ORDER = diff.MAX_ORDER
 """The largest differentiation order ``n_d`` (7, as the standard differentiator)."""
@@ -294,7 +294,7 @@ class FilteringDifferentiator(ki.SplitStep):
         nd = as_int("order", order, 1, MAX_ORDER)
         nf = as_int("filtering_order", filtering_order, 1, MAX_FILTERING_ORDER)
         lip = as_positive("lipschitz", lipschitz)
-        code = diff._discretization(discretization)
+        code = diff.discretization_code(discretization)
         n = nd + nf
         lt = GAINS[n] if gains is None else positive_vector("gains", gains, n + 1)
         self.order = nd
@@ -302,7 +302,7 @@ class FilteringDifferentiator(ki.SplitStep):
         self.lipschitz = lip
         self.discretization = code
         self.gains = tuple(float(g) for g in lt)
-        self.input_degree = ki._input_degree(input_degree, nd)
+        self.input_degree = ki.input_degree_of(input_degree, nd)
         self._known = (None if self.input_degree is None else
                        ki.KnownInput(nd, self.input_degree))
         self._k = filtering_gains(self.gains, lip, n)
@@ -398,8 +398,8 @@ class FilteringDifferentiator(ki.SplitStep):
         w : float
             The known part of ``f^(m)`` over ``[t_k, t_k + tau)`` (0 without a known input).
         """
-        f, tau = diff._check_sample(f, tau)
-        w = ki._check_input(w, self.input_degree)
+        f, tau = check_sample(f, tau)
+        w = ki.check_input(w, self.input_degree)
         return self.advance(f, tau, w)
 
     def estimate(self, f, tau):
@@ -413,7 +413,7 @@ class FilteringDifferentiator(ki.SplitStep):
         tau : float
             ``t_{k+1} - t_k`` [s], > 0.
         """
-        ki._check_turn(self._pending, f)
+        ki.check_turn(self._pending, f)
         nf = self.filtering_order
         if self.discretization == IMPLICIT:
             if tau != self._h:
@@ -447,7 +447,7 @@ class FilteringDifferentiator(ki.SplitStep):
             The known part of ``f^(m)`` over ``[t_k, t_k + tau)`` (0 without a known input).
         """
         known = self._known
-        f, tau = ki._hold_input(self._pending, known, w)
+        f, tau = ki.hold_input(self._pending, known, w)
         self._pending = None
         if self.discretization == IMPLICIT:
             return
@@ -491,13 +491,13 @@ class FilteringDifferentiator(ki.SplitStep):
         held = 0 if self._known is None else nd + 1
         what = ", the held inputs v_0..v_nd" if held else ""
         if self.discretization == IMPLICIT:
-            values = diff._state_vector(state, size + 2 + held,
+            values = state_vector(state, size + 2 + held,
                                         f"z_0..z_nd, w_1..w_nf, the step tau{what} and the flag")
             if values[-1] == 1.0 and not values[size] > 0.0:
                 _fail(f"state[{size}]", values[size], "the step tau > 0 of an initialised state")
             self._h = values[size]
         else:
-            values = diff._state_vector(state, size + 1 + held,
+            values = state_vector(state, size + 1 + held,
                                         f"z_0..z_nd, w_1..w_nf{what} and the flag")
         self._x = values[nd + 1:size] + values[:nd + 1]
         if held:
@@ -508,7 +508,8 @@ class FilteringDifferentiator(ki.SplitStep):
     def __repr__(self):
         return (f"FilteringDifferentiator(order={self.order}, lipschitz={self.lipschitz!r}, "
                 f"filtering_order={self.filtering_order}, "
-                f"discretization={diff._NAMES[self.discretization]}, gains={self.gains!r}"
+                f"discretization={diff.DISCRETIZATION_NAMES[self.discretization]}, "
+                f"gains={self.gains!r}"
                 + ("" if self.input_degree is None else f", input_degree={self.input_degree}")
                 + ")")
 

@@ -37,9 +37,17 @@ def _finite(name, value):
     return value
 
 
-def _check_input(w, degree):
+def check_input(w, degree):
     """Return the known input ``w`` as a float: finite (MeasurementError), and 0 when the
-    differentiator has no known input (``degree`` None; ParameterError)."""
+    differentiator has no known input (``degree`` None; ParameterError).
+
+    Parameters
+    ----------
+    w : float
+        The known input.
+    degree : int or None
+        The differentiator's ``input_degree``.
+    """
     w = _finite("w", w)
     if w and degree is None:
         _refuse(w)
@@ -51,14 +59,23 @@ def _refuse(w):
                          "input_degree = None)")
 
 
-def _check_turn(pending, f):
-    """``estimate(f)`` refuses a sample while the previous one awaits its ``hold``."""
+def check_turn(pending, f):
+    """``estimate(f)`` refuses a sample while the previous one awaits its ``hold``
+    (SimulationError).
+
+    Parameters
+    ----------
+    pending : (float, float) or None
+        ``(f, tau)`` of the sample awaiting its hold, or None.
+    f : float
+        The new sample, for the message.
+    """
     if pending is not None:
         raise SimulationError(f"sample f = {f!r}: expected hold() for the previous sample "
                               f"first (f = {pending[0]!r})")
 
 
-def _hold_input(pending, known, w):
+def hold_input(pending, known, w):
     """The bookkeeping of ``hold(w)`` that both differentiators share: the sample awaiting its
     hold (SimulationError without one), ``w`` refused without a known input, else held.
 
@@ -205,8 +222,17 @@ def known_input_terms(v, beta, gamma):
     return big_w, tuple(out)
 
 
-def _input_degree(value, order):
-    """None (no known input; also 0) or the degree ``m`` in 1..order+1 of the known input."""
+def input_degree_of(value, order):
+    """None (no known input; also 0) or the degree ``m`` in 1..order+1 of the known input
+    (ParameterError otherwise).
+
+    Parameters
+    ----------
+    value : int or None
+        The ``input_degree`` argument.
+    order : int
+        The differentiator's order ``n``.
+    """
     if value is None or (not isinstance(value, bool) and value == 0):
         return None
     return as_int("input_degree", value, 1, order + 1)

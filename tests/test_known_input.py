@@ -568,7 +568,7 @@ def test_car_gain_off_by_25_percent_within_3x():
 def test_tune_rule_with_input_gain():
     """hosm tune --input-gain: L_rule = C + max(K_M - g_n, g_n - K_m) alpha (car3: 1.56 +
     1.7 * 20 = 35.56), 0 gives today's rule, a negative gain is refused."""
-    from hosm.studies import tuning
+    from hosm import tuning
     p = tuning.PLANTS["car3"]
     rec = tuning.suggest(p["r"], p["C"], p["Km"], p["KM"], alpha=20.0, input_gain=21.6)
     assert rec["L_rule"] == pytest.approx(1.56 + 1.7 * 20.0, rel=1e-12)

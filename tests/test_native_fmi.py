@@ -185,6 +185,8 @@ def _run(c, t0, n, tau=1e-3):
     return np.array(rows)
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=2, what="FMU2Slave: FMU state get/set "
+                       "and serialize/deserialize continue bit for bit")
 @pytest.mark.parametrize("model", MODELS)
 def test_fmu_state_round_trips(model, native_dir):
     """get/set and serialize/deserialize (into another instance) continue bit for bit;
@@ -266,6 +268,9 @@ def _driver(model, tmp_path, flags, fmi=2, source=DRIVER):
     return exe
 
 
+@pytest.mark.importer("c-host", backend="native", what="tests/native/driver.c under ASan "
+                       "and UBSan: the life cycle, every bad input, FMU state, the "
+                       "intermediate update (FMI 3.0)")
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("model", MODELS)
 def test_sanitizers_report_nothing(model, fmi, tmp_path):
@@ -331,6 +336,11 @@ def test_random_call_sequences(model, fmi, tmp_path):
     else:
         assert counts["discards"] == 0
     assert counts["errors"] <= counts["lines"] <= counts["rejections"]
+    if fmi == 3:  # the intermediate update: outputs read in it, and every misuse refused
+        updates, misused = map(int, re.search(r"(\d+) intermediate updates, (\d+) with a "
+                                              r"refused call", proc.stdout).groups())
+        # at the fixed seeds LinearPlant has the fewest: 909 updates, 87 with a refused call
+        assert updates >= 500 and misused >= 50, proc.stdout
 
 
 #: (file in sources/, text, replacement): a logged line dropped, a state pointer trusted

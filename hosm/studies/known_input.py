@@ -30,7 +30,7 @@ The car's ``g_n`` (:func:`car_input_gain`): ``g = (v^2 / l) (cos phi + g'(x) sin
 (1 + tan^2 theta)`` (from :func:`hosm_core.plants.car_sigma`); on the path (``y = g(x)``,
 ``phi = atan g'(x)``, ``tan theta = l kappa``) ``g = (v^2 / l) sqrt(1 + g'^2) (1 + l^2 kappa^2)``,
 and over the tuning's operating region (heading within 0.1 rad, ``|theta| <= 0.2``)
-``[K_m, K_M]`` (:func:`hosm.studies.tuning.car_bounds`). ``g_n`` is the centre of
+``[K_m, K_M]`` (:func:`hosm.tuning.car_bounds`). ``g_n`` is the centre of
 ``[K_m, K_M]``: it minimises ``max |g - g_n|``, the term of ``L``'s rule; the geometric mean
 would minimise the largest ratio ``g / g_n``, which no rule here uses.
 
@@ -56,7 +56,7 @@ from hosm import scenario as sc
 from hosm.report import exact_variant
 from hosm.studies import pyplot, save_figure
 from hosm.studies.differentiators import sine
-from hosm.studies.tuning import PLANTS as TUNING_PLANTS
+from hosm.tuning import PLANTS as TUNING_PLANTS
 from hosm_core.closed_loop import simulate
 from hosm_core.differentiators import EULER, IMPLICIT, TAYLOR, RobustExactDifferentiator
 from hosm_core.filtering import make_differentiator
@@ -114,7 +114,7 @@ def _plants():
 
 
 PLANTS = _plants()
-"""Per case: r, C (``|h| <= C``), Km, KM, alpha (:data:`hosm.studies.tuning.PLANTS`), the
+"""Per case: r, C (``|h| <= C``), Km, KM, alpha (:data:`hosm.tuning.PLANTS`), the
 nominal ``gn`` and ``C1``, a bound of the unknown part of ``sigma^(r+1)`` where one exists
 (chain4 with ``g_n = g``: ``|z^(5)|``)."""
 
