@@ -5,9 +5,9 @@ Two objects, each a thin stateful wrapper around a pure step function:
 * :class:`RobustExactDifferentiator` -- the arbitrary-order differentiator of order ``n``
   (1..7) in its non-recursive form (Levant 2003), discretized by explicit Euler or by the
   Taylor-corrected scheme of Livne & Levant (2014) (step function :func:`nonrecursive_step`),
-  or by implicit Euler with bias-free outputs (:mod:`hosm_core.implicit`: step function
-  :func:`~hosm_core.implicit.implicit_step`, outputs :func:`~hosm_core.implicit.implicit_outputs`,
-  root finder :func:`~hosm_core.implicit.implicit_root`; after Seeber 2024); optionally with a
+  or by implicit Euler with bias-free outputs (:mod:`hosm_core.implicit_differentiator`: step function
+  :func:`~hosm_core.implicit_differentiator.implicit_step`, outputs :func:`~hosm_core.implicit_differentiator.implicit_outputs`,
+  root finder :func:`~hosm_core.implicit_differentiator.implicit_root`; after Seeber 2024); optionally with a
   known input ``w`` (:mod:`hosm_core.known_input`).
 * :class:`CascadeDifferentiator` -- ``k`` first-order differentiators eq. (5) in cascade, as
   in the paper's kinematic-car example (gains (7, 15) then (15, 50)); step function
@@ -51,7 +51,7 @@ from .gains import (  # noqa: F401
     implicit_scale,
     nonrecursive_gains,
 )
-from .implicit import (  # noqa: F401
+from .implicit_differentiator import (  # noqa: F401
     IMPLICIT_MAX_ITER,
     implicit_output_weights,
     implicit_outputs,
@@ -85,8 +85,8 @@ TAYLOR = 1
 """Livne & Levant (2014): Euler plus the Taylor terms ``sum_{j=2}^{n-i} tau^j/j! z_{i+j}(k)``."""
 
 IMPLICIT = 2
-"""Implicit Euler with bias-free outputs (:func:`~hosm_core.implicit.implicit_step`,
-:func:`~hosm_core.implicit.implicit_outputs`)."""
+"""Implicit Euler with bias-free outputs (:func:`~hosm_core.implicit_differentiator.implicit_step`,
+:func:`~hosm_core.implicit_differentiator.implicit_outputs`)."""
 
 _DISCRETIZATIONS = (EULER, TAYLOR, IMPLICIT, "euler", "taylor", "implicit")
 _CODES = {EULER: EULER, TAYLOR: TAYLOR, IMPLICIT: IMPLICIT, "euler": EULER, "taylor": TAYLOR,
@@ -302,8 +302,8 @@ class RobustExactDifferentiator(SplitStep):
         ``TAYLOR`` (default) is the Livne-Levant scheme that keeps the ``tau^(n+1-i)`` law;
         ``EULER`` is explicit Euler, whose ``z_i`` (``1 <= i <= n-1``) carry an ``O(tau)``
         bias of about ``i tau/2 f^(i+1)``. ``IMPLICIT`` is implicit Euler
-        (:func:`~hosm_core.implicit.implicit_step`) with the outputs
-        ``y_i = sum_j A_ij tau^(j-i) z_j`` (:func:`~hosm_core.implicit.implicit_outputs`): it
+        (:func:`~hosm_core.implicit_differentiator.implicit_step`) with the outputs
+        ``y_i = sum_j A_ij tau^(j-i) z_j`` (:func:`~hosm_core.implicit_differentiator.implicit_outputs`): it
         keeps the ``tau^(n+1-i)`` law, and on signals with
         ``|f^(n+1)| <= lt_0 L`` it stays on the sliding set once there, so the outputs are
         the derivatives of the polynomial through the last ``n + 1`` samples, with no

@@ -30,10 +30,10 @@ Discretizations (the step functions below):
 * explicit Euler and the Livne-Levant Taylor terms on the ``z`` states only
   (:func:`filtering_step`; the discrete filtering differentiator of [LL20]);
 * implicit Euler with bias-free outputs (:func:`filtering_implicit_step`): the derivation of
-  :func:`hosm_core.implicit.implicit_step` carries over unchanged (one scalar equation
+  :func:`hosm_core.implicit_differentiator.implicit_step` carries over unchanged (one scalar equation
   ``s G(rho) = P / (L h^(n+1))`` with the same ``G`` of order ``n``; ``P`` carries
   ``- h^(n_f) f``), and on the sliding set ``w = 0``, ``z_j = nabla^j f / h^j``, so the outputs
-  are :func:`hosm_core.implicit.implicit_outputs` of the ``z`` states (order ``n_d``).
+  are :func:`hosm_core.implicit_differentiator.implicit_outputs` of the ``z`` states (order ``n_d``).
   Derived in ``docs/literature.md`` (ours).
 
 Every power goes through :func:`_pow` (one line to switch to another primitive).
@@ -190,16 +190,16 @@ def filtering_implicit_step(x, f, h, lt, lipschitz, nf, w=0.0):
     triangular (from ``z_nd`` down to ``w_1``); substituting it into the ``w_1`` equation
     leaves, with ``P = sum_j h^j x_j(k-1) - h^nf f(t_k)``, ``e = s L h^(n+1) rho^(n+1)`` and
     ``q = |P| / (L h^(n+1))``, the scalar equation ``s G(rho) = P / (L h^(n+1))`` of
-    :func:`hosm_core.implicit.implicit_step` with its ``G`` of order ``n = n_d + n_f``:
+    :func:`hosm_core.implicit_differentiator.implicit_step` with its ``G`` of order ``n = n_d + n_f``:
 
     * ``q <= lt_0``: ``e = 0`` and ``s = P / (lt_0 L h^(n+1))`` (dead zone);
     * otherwise ``s = sign(P)`` and ``rho`` is the root of ``G(rho) = q``
-      (:func:`hosm_core.implicit.implicit_root`).
+      (:func:`hosm_core.implicit_differentiator.implicit_root`).
 
     Then ``x_n(k) = x_n(k-1) + h w - s lt_0 L h`` and, for ``m = n - i = 1..n``,
     ``x_i(k) = x_i(k-1) + h (x_(i+1)(k) [- f(t_k) if i = nf - 1]) - s lt_m L h^(m+1) rho^m``
     (derivation: docs/literature.md). A known input ``w`` (as in
-    :func:`hosm_core.implicit.implicit_step`, of order ``n_d``) enters as
+    :func:`hosm_core.implicit_differentiator.implicit_step`, of order ``n_d``) enters as
     ``x_n(k-1) + h w`` in ``P`` and in ``x_n(k)``: the ``w`` states see ``z_0 - f``, in which
     the known part cancels, so ``G`` and the uniqueness of the root are unchanged.
 
@@ -273,7 +273,7 @@ class FilteringDifferentiator(ki.SplitStep):
     discretization : {TAYLOR, EULER, IMPLICIT, "taylor", "euler", "implicit"}
         As :class:`hosm_core.differentiators.RobustExactDifferentiator`: Taylor (default) and
         Euler explicit (:func:`filtering_step`), implicit (:func:`filtering_implicit_step`,
-        outputs :func:`hosm_core.implicit.implicit_outputs` of the ``z`` states; its
+        outputs :func:`hosm_core.implicit_differentiator.implicit_outputs` of the ``z`` states; its
         estimates at ``t_k`` use ``f(t_k)``).
     gains : sequence of float, optional
         ``lt_0..lt_n``, ``n = n_d + n_f`` (n + 1 positive numbers); default ``GAINS[n]``.

@@ -19,7 +19,7 @@ from fractions import Fraction
 
 from .errors import MeasurementError, ParameterError, SimulationError
 from .gains import MAX_ORDER
-from .implicit import implicit_output_weights
+from .implicit_differentiator import implicit_output_weights
 from .powers import ipow
 from .validation import as_int, finite_measurement
 
@@ -147,13 +147,13 @@ def known_input_weights(order, degree):
     into the states ``x``, ``K`` changes two things (derivation: docs/design/known-input.md):
 
     * the last equation gains ``h W`` with ``W = nabla^(n+1) K(t_k) / h^(n+1)
-      = h^(m-n-1) sum_j beta_j v_j`` (:func:`~hosm_core.implicit.implicit_step`'s ``w``);
+      = h^(m-n-1) sum_j beta_j v_j`` (:func:`~hosm_core.implicit_differentiator.implicit_step`'s ``w``);
     * the outputs gain ``R_i = K^(i)(t_k) - sum_l A_il h^(l-i) nabla^l K(t_k) / h^l
-      = h^(m-i) sum_j gamma_ij v_j`` (:func:`~hosm_core.implicit.implicit_outputs`'s ``known``).
+      = h^(m-i) sum_j gamma_ij v_j`` (:func:`~hosm_core.implicit_differentiator.implicit_outputs`'s ``known``).
 
     ``beta_j``, ``gamma_ij`` are these for a unit ``v_j`` and ``h = 1``, ``t_k = 0``, with
     ``K_j(t) = ((t + j + 1)_+^m - (t + j)_+^m) / m!`` (``A``:
-    :func:`~hosm_core.implicit.implicit_output_weights`).
+    :func:`~hosm_core.implicit_differentiator.implicit_output_weights`).
     Only ``v_0..v_n`` enter (``K_j`` is a polynomial of degree ``< m <= n + 1`` on the samples
     for ``j > n``). For ``m = n + 1``, ``beta`` are the integrals of the cardinal B-spline of
     degree ``n`` over its unit intervals (Eulerian numbers over ``(n+1)!``: ``1/2, 1/2`` for
@@ -207,8 +207,8 @@ def known_input_terms(v, beta, gamma):
     Returns
     -------
     (float, tuple of float)
-        ``W`` (for :func:`~hosm_core.implicit.implicit_step`) and ``R_0..R_n`` (for
-        :func:`~hosm_core.implicit.implicit_outputs`).
+        ``W`` (for :func:`~hosm_core.implicit_differentiator.implicit_step`) and ``R_0..R_n`` (for
+        :func:`~hosm_core.implicit_differentiator.implicit_outputs`).
     """
     big_w = beta[0] * v[0]
     for j in range(1, len(v)):
