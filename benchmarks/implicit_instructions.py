@@ -19,7 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from hosm_core import implicit_law, laws
+from hosm_core import implicit, laws
 
 REPO = Path(__file__).resolve().parent.parent
 SHORT, LONG = 1000, 3000
@@ -35,7 +35,7 @@ def _line(kind, r, tau, alpha, gain, scale):
     law = laws.NESTED if kind == "nested" else laws.QUASI_CONTINUOUS
     d = [scale * (-1.0) ** j * gain * alpha * tau ** (r - j) for j in range(r)]
     head = [r, float(laws.default_p(r)), alpha, tau, gain, 1.0]
-    nums = head + list(laws.default_beta(r, law)) + list(implicit_law.default_reach(r)) + d
+    nums = head + list(laws.default_beta(r, law)) + list(implicit.default_reach(r)) + d
     return kind + " " + " ".join(float(x).hex() for x in nums)
 
 

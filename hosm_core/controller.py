@@ -3,7 +3,7 @@
 The state is the previous sample of sigma^(r-2) (for eq. (4)) and the k integrators of the
 relative-degree augmentation. Everything numerical is delegated to the pure laws.
 
-With ``law_discretization = 1`` the law is the implicit one of :mod:`hosm_core.implicit_law`
+With ``law_discretization = 1`` the law is the implicit one of :mod:`hosm_core.implicit`
 (the prediction with the nominal input gain ``input_gain``), and the state also holds the
 law's output of the previous sample (for the implicit form of eq. (4)).
 
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from . import implicit_law, laws
+from . import implicit, laws
 from .errors import ParameterError
 from .validation import as_int, as_positive, finite_measurements
 from .zoh import chain_mean, chain_step
@@ -74,20 +74,20 @@ class SlidingController:
         the plant exactly the impulse the continuous integrators would.
     law_discretization : int or str
         0 / "explicit": the law at the sample (eq. (3), (4), [L05]); 1 / "implicit": the law
-        solved at the predicted state (:mod:`hosm_core.implicit_law`).
+        solved at the predicted state (:mod:`hosm_core.implicit`).
     input_gain : float
         g_n, the nominal |d sigma^(r) / du| of the implicit law's prediction (its sign is
         that of alpha): > 0 with the implicit law; 0 (the default, not given) or more with
         the explicit law, which does not use it.
     reach : sequence of float, optional
         c_1..c_{r-1} > 0 of the implicit inner layers (default
-        :func:`hosm_core.implicit_law.default_reach`).
+        :func:`hosm_core.implicit.default_reach`).
     relaxation : float
         kappa in (0, 1] of the implicit law (1: the predicted sliding variable lands on 0).
     """
 
     def __init__(self, r, alpha, law=laws.NESTED, beta=None, p=None, time_scale=1.0,
-                 discrete=False, control_integrators=0, law_discretization=implicit_law.EXPLICIT,
+                 discrete=False, control_integrators=0, law_discretization=implicit.EXPLICIT,
                  input_gain=0.0, reach=None, relaxation=1.0):
         self.r = laws.check_order(r)
         self.law = laws.check_law(law)
@@ -103,11 +103,11 @@ class SlidingController:
                                  "is defined for the nested law (law = 0) only")
         self.control_integrators = as_int("control_integrators", control_integrators,
                                           0, self.r - 1)
-        self.law_discretization = implicit_law.check_discretization(law_discretization)
-        self.input_gain = implicit_law.check_input_gain(input_gain, self.law_discretization)
-        self.reach = implicit_law.check_reach(reach, self.r)
-        self.relaxation = implicit_law.check_relaxation(relaxation)
-        self._implicit = self.law_discretization == implicit_law.IMPLICIT
+        self.law_discretization = implicit.check_discretization(law_discretization)
+        self.input_gain = implicit.check_input_gain(input_gain, self.law_discretization)
+        self.reach = implicit.check_reach(reach, self.r)
+        self.relaxation = implicit.check_relaxation(relaxation)
+        self._implicit = self.law_discretization == implicit.IMPLICIT
         # derived: the applied magnitude lambda^r alpha (retuned with alpha, see retune) and
         # the weights lambda^{-j} of the scaled derivatives (fixed per instance)
         self._magnitude = applied_magnitude(self.alpha, self.time_scale, self.r)
@@ -142,14 +142,14 @@ class SlidingController:
 
     def retune_input_gain(self, input_gain):
         """Change g_n between two samples (the implicit law's prediction); checked as in the
-        constructor (:func:`hosm_core.implicit_law.check_input_gain`) before anything changes.
+        constructor (:func:`hosm_core.implicit.check_input_gain`) before anything changes.
 
         Parameters
         ----------
         input_gain : float
             The new g_n: > 0 with the implicit law, >= 0 with the explicit one.
         """
-        gain = implicit_law.check_input_gain(input_gain, self.law_discretization)
+        gain = implicit.check_input_gain(input_gain, self.law_discretization)
         self.input_gain = gain
         self._gain = gain if self.time_scale == 1.0 else gain * self.time_scale ** -self.r
 
@@ -238,20 +238,20 @@ class SlidingController:
         return w, phi
 
     def _implicit_output(self, ds, tau):
-        """law_output of the implicit law (:mod:`hosm_core.implicit_law`) on the scaled sample."""
+        """law_output of the implicit law (:mod:`hosm_core.implicit`) on the scaled sample."""
         tau = self.time_scale * tau
         if self.discrete:  # eq. (4): sigma^(r-1) rebuilt from the previous sample
             prev = self._prev_top
             if prev != prev:
                 prev = ds[-1]
             gain = self._gain if self._magnitude > 0.0 else -self._gain
-            top = implicit_law.reconstructed_top(ds, prev, self._prev_w, tau, gain)
+            top = implicit.reconstructed_top(ds, prev, self._prev_w, tau, gain)
             self._prev_top = ds[-1]
             ds = list(ds) + [top]
         if self.law == laws.NESTED:
-            return implicit_law.implicit_nested_law(ds, tau, self._magnitude, self.beta, self.p,
+            return implicit.implicit_nested_law(ds, tau, self._magnitude, self.beta, self.p,
                                                 self._gain, self.reach, self.relaxation)
-        return implicit_law.implicit_qc_law(ds, tau, self._magnitude, self.beta, self._gain,
+        return implicit.implicit_qc_law(ds, tau, self._magnitude, self.beta, self._gain,
                                         self.reach, self.relaxation)
 
     def integrate(self, w, tau):

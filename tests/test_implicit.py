@@ -1,4 +1,4 @@
-"""Tests of hosm_core.implicit_law: the implicit nested and quasi-continuous laws.
+"""Tests of hosm_core.implicit: the implicit nested and quasi-continuous laws.
 
 - Existence and uniqueness (docs/design/implicit-law.md): psi(x^(v)) is continuous, piecewise
   affine and strictly increasing in v, so u in -alpha Sign(psi(x^(u))) has exactly one
@@ -20,7 +20,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hosm_core import implicit_law, laws
+from hosm_core import implicit, laws
 from hosm_core.controller import SlidingController
 from hosm_core.errors import ParameterError
 from hosm_core.metrics import chattering, loglog_slope
@@ -52,9 +52,9 @@ def cases(draw, max_r=8):
 
 def _setup(r, d, tau, gain, reach):
     beta, p = laws.default_beta(r), float(laws.default_p(r))
-    reach = implicit_law.default_reach(r) if reach is None else reach
-    base, slope = implicit_law.prediction(d, tau, gain)
-    bounds = implicit_law.nested_bounds(d, beta, p)
+    reach = implicit.default_reach(r) if reach is None else reach
+    base, slope = implicit.prediction(d, tau, gain)
+    bounds = implicit.nested_bounds(d, beta, p)
     gains = [c / tau for c in reach]
     return beta, p, reach, base, slope, bounds, gains
 
@@ -64,14 +64,14 @@ def _setup(r, d, tau, gain, reach):
 def test_nested_solution_exists_is_unique_and_found(case):
     r, d, tau, gain, alpha, reach, kappa = case
     beta, p, reach_, base, slope, bounds, gains = _setup(r, d, tau, gain, reach)
-    u, phi, n = implicit_law.implicit_nested_solve(d, tau, alpha, beta, p, gain, reach, kappa)
+    u, phi, n = implicit.implicit_nested_solve(d, tau, alpha, beta, p, gain, reach, kappa)
     mag = abs(alpha)
     v = u if alpha > 0 else -u
-    offset = (1.0 - kappa) * implicit_law.nested_value(d, (0.0,) * r, 0.0, bounds, gains) \
+    offset = (1.0 - kappa) * implicit.nested_value(d, (0.0,) * r, 0.0, bounds, gains) \
         if kappa != 1.0 else 0.0
 
     def f(x):
-        return implicit_law.nested_value(base, slope, x, bounds, gains) - offset
+        return implicit.nested_value(base, slope, x, bounds, gains) - offset
 
     # the size of the terms psi is made of, for the rounding tolerance
     scale = sum(abs(b) for b in base) * max(gains + [1.0]) ** (r - 1) + \
@@ -115,12 +115,12 @@ def test_nested_solution_exists_is_unique_and_found(case):
 def test_quasi_continuous_fixed_point(case):
     r, d, tau, gain, alpha, reach, kappa = case
     beta = laws.default_beta(r, laws.QUASI_CONTINUOUS)
-    reach_ = implicit_law.default_reach(r) if reach is None else reach
-    u, phi = implicit_law.implicit_qc_law(d, tau, alpha, beta, gain, reach, kappa)
+    reach_ = implicit.default_reach(r) if reach is None else reach
+    u, phi = implicit.implicit_qc_law(d, tau, alpha, beta, gain, reach, kappa)
     mag = abs(alpha)
     v = u if alpha > 0 else -u
-    base, slope = implicit_law.prediction(d, tau, gain)
-    big_p, big_q, n, now = implicit_law.qc_affine(d, base, slope, beta, [c / tau for c in reach_])
+    base, slope = implicit.prediction(d, tau, gain)
+    big_p, big_q, n, now = implicit.qc_affine(d, base, slope, beta, [c / tau for c in reach_])
     assert big_q >= slope[-1] > 0.0 and n >= 0.0
     offset = (1.0 - kappa) * now if kappa != 1.0 else 0.0
     assert -mag <= v <= mag
@@ -139,7 +139,7 @@ def test_quasi_continuous_fixed_point(case):
 def test_reach_puts_the_linear_poles_at_one_half(r):
     """With every clamp inside, psi_{r-1} = sum_j a_j x_j / tau^(r-1-j); landing it on zero
     from the exact ZOH chain gives the closed loop z (z - 1/2)^(r-1) (tau = 1)."""
-    c = implicit_law.default_reach(r)
+    c = implicit.default_reach(r)
     a = [math.prod(c[j:]) for j in range(r)]  # a_j = c_{j+1} ... c_{r-1}
     assert a[-1] == 1.0
     A = np.array([[1.0 / math.factorial(m - j) if m >= j else 0.0 for m in range(r)]
@@ -149,17 +149,17 @@ def test_reach_puts_the_linear_poles_at_one_half(r):
     char = np.poly(A - np.outer(B, K))
     want = np.poly([0.0] + [0.5] * (r - 1))
     np.testing.assert_allclose(char, want, atol=1e-10)
-    assert implicit_law.surface_coefficients(r)[-1] == 1
-    assert implicit_law.reach_factors(r) == tuple(float(x / y) for x, y in zip(
-        implicit_law.surface_coefficients(r)[:-1], implicit_law.surface_coefficients(r)[1:]))
+    assert implicit.surface_coefficients(r)[-1] == 1
+    assert implicit.reach_factors(r) == tuple(float(x / y) for x, y in zip(
+        implicit.surface_coefficients(r)[:-1], implicit.surface_coefficients(r)[1:]))
 
 
 def test_r_1_is_the_implicit_first_order_law_and_r_2_reach():
-    assert implicit_law.default_reach(1) == ()
-    assert implicit_law.default_reach(2) == (2.0 / 3.0,)
+    assert implicit.default_reach(1) == ()
+    assert implicit.default_reach(2) == (2.0 / 3.0,)
     # r = 1: u = sat(-x_0 / (g tau)) (Acary & Brogliato 2010)
     for x0, want in ((0.1, -0.1 / (2.0 * 0.1)), (5.0, -1.0), (-5.0, 1.0), (0.0, 0.0)):
-        u, phi = implicit_law.implicit_nested_law((x0,), 0.1, 1.0, (), 1.0, 2.0)
+        u, phi = implicit.implicit_nested_law((x0,), 0.1, 1.0, (), 1.0, 2.0)
         assert u == pytest.approx(want, rel=1e-15)
 
 
@@ -219,7 +219,7 @@ def test_reconstructed_top_is_exact_on_the_nominal_chain():
     tau, g, w = 1e-2, 3.0, -0.4
     from hosm_core.zoh import chain_step
     y = chain_step(x, g * w, tau)
-    top = implicit_law.reconstructed_top(y[:3], x[2], w, tau, g)
+    top = implicit.reconstructed_top(y[:3], x[2], w, tau, g)
     assert top == pytest.approx(y[3], rel=1e-12)
 
 
@@ -248,8 +248,8 @@ def test_implicit_law_on_a_disturbed_chain(r, alpha, law):
     for r = 2, 300x for nested r = 4, 20x for the quasi-continuous r = 4, whose explicit form
     is already 50x better), every sigma^(j) below the explicit one, no saturated step, TV(u) /
     s within 3 % of the equivalent control's (0.5 sin t over the window: 0.318)."""
-    ex, ex_ch = _chain_run(r, alpha, 1e-2, implicit_law.EXPLICIT, law)
-    im, im_ch = _chain_run(r, alpha, 1e-2, implicit_law.IMPLICIT, law)
+    ex, ex_ch = _chain_run(r, alpha, 1e-2, implicit.EXPLICIT, law)
+    im, im_ch = _chain_run(r, alpha, 1e-2, implicit.IMPLICIT, law)
     assert np.all(im < ex)
     assert im[0] <= ex[0] / {(2, 0): 4, (3, 0): 50, (4, 0): 300, (4, 1): 20}[r, law]
     assert im_ch["saturated_share"] == 0.0
@@ -263,7 +263,7 @@ def test_implicit_accuracy_slope():
     steady offset h tau^r C of the linear regime): slope within 0.15 of 3 over tau = 2e-2 ..
     2.5e-3; every sigma^(j) at least as fast as the explicit law's tau^(3-j)."""
     taus = [2e-2, 1e-2, 5e-3, 2.5e-3]
-    sups = np.array([_chain_run(3, 5.0, tau, implicit_law.IMPLICIT)[0] for tau in taus])
+    sups = np.array([_chain_run(3, 5.0, tau, implicit.IMPLICIT)[0] for tau in taus])
     assert loglog_slope(taus, sups[:, 0]) == pytest.approx(3.0, abs=0.15)
     for j in range(3):
         assert loglog_slope(taus, sups[:, j]) >= 3 - j - 0.2

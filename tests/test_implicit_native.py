@@ -1,4 +1,4 @@
-"""The C twin of hosm_core.implicit_law (fmu_src/native/hosm_implicit.c) bit for bit.
+"""The C twin of hosm_core.implicit (fmu_src/native/hosm_implicit.c) bit for bit.
 
 tests/native/implicit_check.c is built with the native FMUs' flags (C99, warnings as errors,
 no contraction) and once more under AddressSanitizer and UndefinedBehaviorSanitizer; it is fed
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from hosm_core import implicit_law, laws
+from hosm_core import implicit, laws
 from hosm_core.controller import SlidingController
 from hosm_core.zoh import chain_step
 
@@ -76,7 +76,7 @@ def _law_cases(rng, n):
         alpha = mag if rng.random() < 0.5 else -mag
         beta = [b * rng.uniform(0.5, 2.0) for b in laws.default_beta(r, law)]
         p = float(laws.default_p(r)) if rng.random() < 0.7 else float(rng.randint(1, 8))
-        reach = (list(implicit_law.default_reach(r)) if rng.random() < 0.5
+        reach = (list(implicit.default_reach(r)) if rng.random() < 0.5
                  else [rng.uniform(0.05, 3.0) for _ in range(r - 1)])
         kappa = 1.0 if rng.random() < 0.5 else rng.uniform(0.1, 1.0)
         d = _state(rng, r, tau, gain, mag)
@@ -94,11 +94,11 @@ def test_single_steps_bit_for_bit(check_exe):
     for case, line in zip(cases, out):
         kind, r, p, alpha, tau, gain, kappa, beta, reach, d = case
         if kind == "nested":
-            want = implicit_law.implicit_nested_solve(d, tau, alpha, beta, p, gain, reach, kappa)
+            want = implicit.implicit_nested_solve(d, tau, alpha, beta, p, gain, reach, kappa)
             fields = line.split()
             got = (float.fromhex(fields[0]), float.fromhex(fields[1]), int(fields[2]))
         else:
-            want = implicit_law.implicit_qc_law(d, tau, alpha, beta, gain, reach, kappa)
+            want = implicit.implicit_qc_law(d, tau, alpha, beta, gain, reach, kappa)
             got = tuple(float.fromhex(f) for f in line.split())
         if got != tuple(want):
             bad.append((case, want, line))
@@ -112,7 +112,7 @@ def test_single_steps_bit_for_bit(check_exe):
 def _python_loop(r, law, discrete, k, lam, alpha, gain, kappa, p, tau, steps, beta, reach, x):
     ctrl = SlidingController(r, alpha, law=law, beta=beta, p=p if law == laws.NESTED else None,
                              time_scale=lam, discrete=discrete, control_integrators=k,
-                             law_discretization=implicit_law.IMPLICIT, input_gain=gain,
+                             law_discretization=implicit.IMPLICIT, input_gain=gain,
                              reach=reach, relaxation=kappa)
     x = list(x)
     u = phi = 0.0
@@ -138,7 +138,7 @@ def test_closed_loops_bit_for_bit(check_exe):
         p = float(laws.default_p(r))
         tau = 10.0 ** rng.uniform(-3, -1.5)
         beta = list(laws.default_beta(r, law))
-        reach = list(implicit_law.default_reach(r))
+        reach = list(implicit.default_reach(r))
         x = [rng.uniform(-1, 1) for _ in range(r - k)]
         case = (r, law, discrete, k, lam, alpha, gain, kappa, p, tau, 200, beta, reach, x)
         cases.append(case)
@@ -155,7 +155,7 @@ def test_closed_loops_bit_for_bit(check_exe):
 
 
 def test_default_reach_table(check_exe):
-    """HOSM_IMPLICIT_REACH (the FMU's default c_i) holds implicit_law.default_reach's doubles."""
+    """HOSM_IMPLICIT_REACH (the FMU's default c_i) holds implicit.default_reach's doubles."""
     out = _run(check_exe, [f"reach {r}" for r in range(1, 9)])
     for r, line in zip(range(1, 9), out):
-        assert tuple(float.fromhex(f) for f in line.split()) == implicit_law.default_reach(r)
+        assert tuple(float.fromhex(f) for f in line.split()) == implicit.default_reach(r)

@@ -5,7 +5,7 @@ window [16, 20] (the study's chain):
 
 - the probe (the outer layer implicit, eq. (3)'s inner signs at the predicted state) removes
   the saturation but, for r = 3, u still rings inside (-alpha, alpha): TV(u) / s above 100;
-- the shipped law (every inner layer implicit, hosm_core.implicit_law) follows the equivalent
+- the shipped law (every inner layer implicit, hosm_core.implicit) follows the equivalent
   control: TV(u) / s within 3 % of 1 / pi = 0.318 (0.5 |sin t| averaged), no saturated step;
 - the quasi-continuous law gains from the inner step as well: the outer layer alone leaves
   TV(u) / s above 10 at r = 4, the inner step brings it to 0.318.
@@ -15,7 +15,7 @@ import math
 import pytest
 
 from hosm.studies import implicit_law as st
-from hosm_core import implicit_law, laws
+from hosm_core import implicit, laws
 
 
 def test_probe_law_solves_the_inclusion():
@@ -24,7 +24,7 @@ def test_probe_law_solves_the_inclusion():
     beta, p = laws.default_beta(3), float(laws.default_p(3))
     for d in ((1e-4, -2e-3, 0.05), (0.3, 0.0, 0.0), (-1e-7, 1e-5, -1e-3), (0.0, 0.0, 0.0)):
         u = st.probe_law(d, 1e-2, 5.0, laws.NESTED, beta, p, 1.0)
-        base, slope = implicit_law.prediction(d, 1e-2, 1.0)
+        base, slope = implicit.prediction(d, 1e-2, 1.0)
 
         def phi(v, base=base, slope=slope):
             return laws.nested_phi([b + s * v for b, s in zip(base, slope)], beta, p)
@@ -57,12 +57,12 @@ def test_probe_phi_is_not_monotone_but_the_shipped_psi_is():
 
     d, tau, mag = (0.0, 0.0, -0.0002128791244835735), 0.005066387624605035, 1.2622336009994735
     beta, p = laws.default_beta(3), float(laws.default_p(3))
-    base, slope = implicit_law.prediction(d, tau, 1.0)
+    base, slope = implicit.prediction(d, tau, 1.0)
     grid = np.linspace(-mag, mag, 2001)
     phi = np.array([laws.nested_phi([b + s * v for b, s in zip(base, slope)], beta, p)
                     for v in grid])
     assert np.diff(phi).min() == pytest.approx(-2.676e-6, rel=1e-3)
-    bounds = implicit_law.nested_bounds(d, beta, p)
-    gains = [c / tau for c in implicit_law.default_reach(3)]
-    psi = np.array([implicit_law.nested_value(base, slope, v, bounds, gains) for v in grid])
+    bounds = implicit.nested_bounds(d, beta, p)
+    gains = [c / tau for c in implicit.default_reach(3)]
+    psi = np.array([implicit.nested_value(base, slope, v, bounds, gains) for v in grid])
     assert np.diff(psi).min() > 0.0

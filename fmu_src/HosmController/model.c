@@ -12,7 +12,7 @@
    py_pow, abs is fabs, math.sqrt is sqrt; the powers of the laws are those of
    hosm_core.powers (hosm_powers.c), planned once in model_setup as laws.nested_powers and
    laws.qc_powers plan them once per (r, p).
-   law_discretization = 1 is hosm_core.implicit_law (fmu_src/native/hosm_implicit.c).
+   law_discretization = 1 is hosm_core.implicit (fmu_src/native/hosm_implicit.c).
    Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
 
@@ -215,7 +215,7 @@ static void cascade_gains(hosm_err *e, ModelData *m, const double *v, double gai
 
 /* HosmController.setup; the table's checks have passed (r 1..8, alpha finite nonzero,
    ...): what is left are the rules that relate parameters, in the order Python meets them */
-/* implicit_law.check_input_gain: g_n finite (the table's check), > 0 for the implicit law */
+/* implicit.check_input_gain: g_n finite (the table's check), > 0 for the implicit law */
 static int check_input_gain(hosm_err *e, int implicit, double gain)
 {
     char b[HOSM_NUM_SIZE];

@@ -12,7 +12,7 @@ References
 .. [L01] A. Levant, IEEE TAC 46(9):1447-1451, 2001: eqs. (3), (4), (5), Section II.
 """
 from hosm_core import differentiators as diff
-from hosm_core import filtering, implicit_law, laws
+from hosm_core import filtering, implicit, laws
 from hosm_core.component import Component, measurement
 from hosm_core.controller import SlidingController
 from hosm_core.errors import ParameterError
@@ -119,7 +119,7 @@ class HosmController(Component, table=table_beside(__file__)):
             ``alpha`` and/or ``differentiator_gain``, checked against the table.
         """
         if "input_gain" in values:  # checked first: a refusal changes nothing
-            implicit_law.check_input_gain(values["input_gain"], self.controller.law_discretization)
+            implicit.check_input_gain(values["input_gain"], self.controller.law_discretization)
         gain = values.get("differentiator_gain", self.differentiator_gain)
         d = self.differentiator
         if gain != self.differentiator_gain and d is not None:

@@ -1,10 +1,10 @@
 /* The implicit (backward) discretization of the nested and quasi-continuous laws: the C twin
-   of hosm_core/implicit_law.py, operation for operation (same IEEE operations in the same order,
+   of hosm_core/implicit.py, operation for operation (same IEEE operations in the same order,
    the powers of hosm_powers.c planned as laws.nested_powers and laws.qc_powers plan them), so
    that both give the same doubles (tests/test_implicit_native.py).
 
    - hosm_implicit_setup: r, p, beta, reach and the power plans of (r, p);
-   - hosm_implicit_prediction: x^(u) = base + slope u (implicit_law.prediction);
+   - hosm_implicit_prediction: x^(u) = base + slope u (implicit.prediction);
    - hosm_implicit_reconstructed_top: sigma^(r-1) for the implicit eq. (4) (reconstructed_top);
    - hosm_implicit_nested_bounds, hosm_implicit_nested_piece: beta_i N_{i,r} at the sample, and
      psi_{r-1}(x^(v)) with its slope and affine piece (nested_bounds, nested_piece);
@@ -26,8 +26,8 @@ typedef struct {
         pw_s[HOSM_IMPLICIT_MAX_R], pw_qc[HOSM_IMPLICIT_MAX_R];
 } hosm_implicit_law;
 
-/* implicit_law.default_reach(r), r = 0..8 (the doubles nearest the exact ratios of
-   implicit_law.reach_factors; tests/test_implicit_native.py holds them equal) */
+/* implicit.default_reach(r), r = 0..8 (the doubles nearest the exact ratios of
+   implicit.reach_factors; tests/test_implicit_native.py holds them equal) */
 static const double HOSM_IMPLICIT_REACH[HOSM_IMPLICIT_MAX_R + 1][HOSM_IMPLICIT_MAX_R - 1] = {
     {0.0},
     {0.0},
@@ -44,7 +44,7 @@ static const double HOSM_IMPLICIT_REACH[HOSM_IMPLICIT_MAX_R + 1][HOSM_IMPLICIT_M
      0x1.44eccc20c7a41p-1, 0x1.049ce81bc47b7p+0, 0x1.b62ab5a432211p+0,
      0x1.bcdd2b30105e6p+1}};
 
-/* implicit_law.max_evaluations */
+/* implicit.max_evaluations */
 static int hosm_implicit_budget(int r)
 {
     return 2 * r + 1;

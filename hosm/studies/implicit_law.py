@@ -7,7 +7,7 @@ component for the implicit law, :class:`ImplicitController`), and prints:
 1. **The issue's table** (:func:`issue_table`): x^(r) = u + 0.5 cos t from x = (1, ..., 1),
    exact derivatives, exact ZOH, horizon 20 s, window [16, 20], alpha = 2, 5, 40 for
    r = 2, 3, 4, default beta and p: sup |sigma|, sup |sigma^(r-1)|, TV(u) per second and the
-   share of steps at |u| = alpha, explicit -> implicit (:mod:`hosm_core.implicit_law`), for
+   share of steps at |u| = alpha, explicit -> implicit (:mod:`hosm_core.implicit`), for
    the nested law (r = 2, 3 at tau = 1e-2, r = 4 at 1e-3) and the quasi-continuous r = 4
    (1e-2, 1e-3).
 2. **The plant's gain off from g_n** (:func:`gain_table`): the same chain, nested r = 4,
@@ -61,7 +61,7 @@ from hosm.report import exact_variant
 from hosm.studies import pyplot, save_figure
 from hosm.studies.car_study import say, table
 from hosm_core import differentiators as diff
-from hosm_core import implicit_law, laws
+from hosm_core import implicit, laws
 from hosm_core.closed_loop import simulate
 from hosm_core.controller import SlidingController
 from hosm_core.errors import ParameterError
@@ -113,7 +113,7 @@ class ImplicitController:
             r, q["alpha"], law=law, beta=beta, p=float(q.get("p", 0.0)) or None,
             time_scale=q.get("lambda_time", 1.0), discrete=bool(q.get("discrete_delta")),
             control_integrators=q.get("control_integrators", 0),
-            law_discretization=implicit_law.IMPLICIT, input_gain=input_gain, reach=reach,
+            law_discretization=implicit.IMPLICIT, input_gain=input_gain, reach=reach,
             relaxation=relaxation)
         self.used = self.controller.needed_derivatives
         self.measured = int(q.get("derivative_source", 0)) == 1
@@ -283,7 +283,7 @@ def probe_law(d, tau, alpha, law, beta, p, gain):
     u in -alpha Sign(phi(x^(u))) with eq. (3)'s phi, inner signs and all, at the predicted
     state (nested), or u = -alpha Psi(x^(u)) with [L05]'s Psi (quasi-continuous); bisection.
     alpha > 0 here. Returns u."""
-    base, slope = implicit_law.prediction(d, tau, gain)
+    base, slope = implicit.prediction(d, tau, gain)
 
     def at(v):
         return [b + s * v for b, s in zip(base, slope)]
@@ -311,7 +311,7 @@ def chain_run(r, tau, variant="implicit", law=laws.NESTED, ratio=1.0, reach=None
               stop=CHAIN_STOP, window=CHAIN_WINDOW):
     """x^(r) = g u + 0.5 cos t, g = ratio (g_n = 1), from x = (1, ..., 1), exact derivatives:
     ``(t, u, sups)`` with sup |sigma^(j)| over ``window``. ``variant``: "explicit",
-    "probe" (:func:`probe_law`) or "implicit" (:mod:`hosm_core.implicit_law`, ``reach`` a float
+    "probe" (:func:`probe_law`) or "implicit" (:mod:`hosm_core.implicit`, ``reach`` a float
     for all-equal reach factors, None the default)."""
     alpha = CHAIN_ALPHA[r]
     chain = IntegratorChain(r, [1.0] * r, disturbance_amplitude=CHAIN_DISTURBANCE,
@@ -320,7 +320,7 @@ def chain_run(r, tau, variant="implicit", law=laws.NESTED, ratio=1.0, reach=None
     if variant == "probe":
         ctrl = None
     else:
-        disc = implicit_law.check_discretization(variant)
+        disc = implicit.check_discretization(variant)
         reach_ = None if reach is None else (float(reach),) * (r - 1)
         ctrl = SlidingController(r, alpha, law=law, law_discretization=disc, input_gain=1.0,
                                  reach=reach_)
@@ -416,7 +416,7 @@ def probe_monotonicity(cases=6000, seed=1, grid=2001):
              rng.uniform(-1, 1) * mag * tau ** (r - j) * 10.0 ** rng.uniform(-3, 3)
              for j in range(r)]
         beta, p = laws.default_beta(r), float(laws.default_p(r))
-        base, slope = implicit_law.prediction(d, tau, 1.0)
+        base, slope = implicit.prediction(d, tau, 1.0)
         phi = np.array([laws.nested_phi([b + s * v for b, s in zip(base, slope)], beta, p)
                         for v in np.linspace(-mag, mag, grid)])
         row = counts.setdefault(r, [0, 0, 0])

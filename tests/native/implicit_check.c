@@ -1,4 +1,4 @@
-/* The C twin of hosm_core/implicit_law.py on a list of cases, for tests/test_implicit_native.py:
+/* The C twin of hosm_core/implicit.py on a list of cases, for tests/test_implicit_native.py:
        gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -ffp-contract=off
            -I fmu_src/native -o implicit_check implicit_check.c -lm
    Reads one case per line, the numbers in C99 hex (%la):
