@@ -121,7 +121,8 @@ def test_a_copied_plant_with_a_changed_equation_builds_and_runs_in_both_backends
     folder = _copy_tree_with_a_renamed_model(src, "LinearPlant", new)
     _edit(folder / "model.py", 'self.plant.advance(inputs["u"], tau, t)',
           'self.plant.advance(0.5 * inputs["u"], tau, t)')
-    _edit(folder / "model.c", "double u = v[VR_u], z[LP_AUG]", "double u = 0.5 * v[VR_u], z[LP_AUG]")
+    _edit(folder / "model.c", "double u = v[VR_u], z[LP_AUG]",
+          "double u = 0.5 * v[VR_u], z[LP_AUG]")
     _hosm(src, tmp_path, "hosm.modeldocs")
     _hosm(src, tmp_path, "hosm.cli", "--build-dir", str(out), "--quiet", "build", new,
           "--platforms", "host")

@@ -3,10 +3,11 @@
    hosm_core/plants.py operation for operation: car_rhs, car_step (explicit Euler or RK4,
    with substeps), path, car_sigma (sigma and its first three derivatives), and
    KinematicCar and the component KinematicCar of model.py beside this file (the seeded noise
-   on sigma_measured, the non-finite state check; the parameters' checks are the table's); the integer powers are hosm_ipow
-   (hosm_powers.c, hosm_core.powers). Two values are kept rather than recomputed, the same
-   doubles either way: the powers of the parameters (w^2, w^3, v^3) and the cos phi, sin phi,
-   tan theta of the published state, which the next step's first car_rhs needs again.
+   on sigma_measured, the non-finite state check; the parameters' checks are the table's);
+   the integer powers are hosm_ipow (hosm_powers.c, hosm_core.powers). Two values are kept
+   rather than recomputed, the same doubles either way: the powers of the parameters (w^2,
+   w^3, v^3) and the cos phi, sin phi, tan theta of the published state, which the next
+   step's first car_rhs needs again.
    Variables: interface.csv -> variables.h (VR_*). */
 #include "hosm_model.h"
 

@@ -3,8 +3,8 @@
    Included by hosm_fmi2.c or hosm_fmi3.c (never both: one all.c per FMU and FMI version)
    after variables.h (HOSM_MODEL_NAME, HOSM_GUID, HOSM_N_VARS, HOSM_N_TUNABLE, HOSM_VARS, and
    the check table HOSM_CHECKS: HOSM_N_PARAMETER_CHECKS rows of parameters, then the inputs'
-   up to HOSM_N_CHECKS) and the model's model.c (ModelData, model_setup, model_step, model_check, and model_tune when
-   the model has tunable parameters). The version file defines, before including it:
+   up to HOSM_N_CHECKS) and the model's model.c (ModelData, model_setup, model_step,
+   model_check, and model_tune when the model has tunable parameters). The version file defines, before including it:
 
        hosm_host            what the host gave at instantiation (its logger, environment)
        hosm_vr              the standard's value reference type
