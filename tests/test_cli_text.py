@@ -56,3 +56,88 @@ def test_global_options_before_or_after_the_command():
     assert args.quiet is False and Path(args.build_dir).name == "build"
     source = (Path(cli.__file__)).read_text()
     assert "_actions" not in source   # no reading of argparse's private attributes
+
+
+@pytest.mark.parametrize("argv, value", [
+    (["run", "chain4", "--tau", "-1e-3"], -1e-3),        # argparse took -1e-3 for an option
+    (["run", "chain4", "--tau", "-1.5E+2"], -150.0),
+    (["run", "chain4", "--tau", "-2"], -2.0),
+    (["run", "chain4", "--tau=-1e-3"], -1e-3)])
+def test_a_negative_number_in_scientific_notation_is_a_value(argv, value):
+    assert cli.parser().parse_args(argv).tau == value
+
+
+def test_a_negative_tau_is_one_line_naming_it(capsys):
+    assert cli.main(["run", "chain4", "--tau", "-1e-3", "--no-build"]) == 2
+    err = capsys.readouterr().err
+    assert err == "hosm: error: tau = -0.001: expected a finite number > 0\n"
+
+
+def test_an_unknown_option_prints_the_usage_of_its_command(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.parser().parse_args(["sweep", "chain4", "--sett", "controller.alpha=3"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: hosm sweep ") and "--set NAME=VALUE" in err
+    assert err.rstrip().endswith("hosm sweep: error: unrecognized arguments: --sett "
+                                 "controller.alpha=3")
+    with pytest.raises(SystemExit):
+        cli.parser().parse_args(["--bogus"])
+    assert capsys.readouterr().err.startswith("usage: hosm [-h]")
+    assert cli.parser().parse_args(["sweep", "chain4", "--set", "controller.alpha=3",
+                                    "--grid", "tau=1e-2,5e-3"]).set == ["controller.alpha=3"]
+
+
+def test_progress_lines_say_each_count_once():
+    """A sweep of 3 runs printed "1/3 runs" three times: one update passed several of the
+    ten marks."""
+    log = io.StringIO()
+    bar = Progress(3, "sweep msd", "run", lines=10, stream=log)
+    for _ in range(3):
+        bar.update()
+    assert log.getvalue().splitlines() == ["sweep msd: 3 runs ...", "sweep msd: 1/3 runs",
+                                           "sweep msd: 2/3 runs", "sweep msd: 3/3 runs"]
+
+
+def test_tau_is_printed_as_it_is():
+    from hosm.report import format_table, format_tau
+    assert [format_tau(t) for t in (1e-3, 2.5e-4, 2e-5, 1.25e-4, 1e-2, 1 / 3)] == [
+        "1e-03", "2.5e-04", "2e-05", "1.25e-04", "1e-02", "3.333e-01"]
+    rec = dict(case="msd", tau=2.5e-4, ours=[2.719e-6], paper=None, ratio=[None],
+               window=[5.0, 10.0])
+    assert format_table([rec]).splitlines()[1].split()[:2] == ["msd", "2.5e-04"]   # was 3e-04
+
+
+def test_a_heartbeat_is_due_once_per_period():
+    from hosm.progress import HEARTBEAT, Heartbeat
+    assert HEARTBEAT <= 15.0         # issue 26: make demo's rows say where they are
+    now = [100.0]
+    beat = Heartbeat(15.0, clock=lambda: now[0])
+    due = []
+    for _ in range(40):              # 40 looks 1 s apart
+        now[0] += 1.0
+        due.append(beat.due())
+    assert [k + 1 for k, d in enumerate(due) if d] == [15, 30]
+    assert beat.elapsed == 40.0
+
+
+def test_make_demo_builds_this_machines_binaries_only():
+    """make demo needs the host's native FMUs only (all five platforms took 6 min 10 s on a
+    loaded machine, the host 22 s); make fmus keeps every platform."""
+    import subprocess
+    repo = Path(cli.__file__).resolve().parent.parent
+    out = subprocess.run(["make", "-n", "-o", ".venv/.installed",
+                          "demo", "fmus"], cwd=repo, capture_output=True, text=True, check=True)
+    builds = [line.split() for line in out.stdout.splitlines() if " build" in line]
+    assert [b[1:] for b in builds] == [["build", "--quiet", "--platforms", "host"], ["build"]]
+
+
+def test_a_folder_named_like_an_fmu_is_called_a_folder(tmp_path):
+    from hosm import userfmu
+    from hosm_core.errors import ScenarioError
+    (tmp_path / "x.fmu").mkdir()
+    with pytest.raises(ScenarioError, match=r"x\.fmu is a folder: expected an FMU file \(the "
+                                            r"zip archive"):
+        userfmu.resolve("x.fmu", tmp_path)
+    with pytest.raises(ScenarioError, match=r"y\.fmu does not exist"):
+        userfmu.resolve("y.fmu", tmp_path)

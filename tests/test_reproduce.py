@@ -2,6 +2,7 @@
 same doubles as one after the other in one process; the verdict says what the rows say."""
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -41,13 +42,39 @@ def test_the_verdict_names_the_worst_ratio_and_every_missed_goal():
     assert lines[3].startswith("  - chain4-output tau=0.01: sup |sigma| = 0.00186 is 14.3x the "
                                "paper (goal <= paper / 10)")
     assert "chain4-output tau=0.01: sup |sigma'| is" not in "\n".join(lines)  # 0.75x: met
-    assert len(lines) == 4
+    assert lines[4] == ("Verdict: the paper's claim HOLDS (4 of 4 figures within 3x); our "
+                        "further goals beyond the paper (sigma alone fed back): 3 of 5 met, 2 "
+                        "missed, the reasons measured in docs/limitations.md")
+    assert len(lines) == 5
     # one figure beyond 3x turns the verdict
     records.append(_rec("car4", 1e-4, [4e-5], [9.6e-6]))
     lines, ok = verdict(records, [])
     assert not ok and "within 3x: NO" in lines[0] and "car4 tau=0.0001" in lines[0]
     assert math.isclose(float(lines[0].split("a factor of ")[1].rstrip(")")), 4e-5 / 9.6e-6,
                         rel_tol=1e-2)
+
+
+def test_the_verdict_holds_each_row_to_the_goal_its_table_shows():
+    """chain4-output's sigma row is held to its exact-derivative loop (sigma_goal = exact),
+    as the table flags it: the closing list names the same misses as the table's MISSED
+    cells, with the same goal (issue 26: the table said <= 1.5 exact, the list paper / 10)."""
+    from hosm import scenario as sc
+    from hosm.report import format_output_table, misses, output_record
+    s = sc.load("chain4-output")
+    # sigma 1.4x the exact loop and 14x the paper: met by its own goal; j = 3 at 3x: missed
+    rec = output_record(s, [1.82e-3, 1.0e-3, 2e-2, 3.0], [1.3e-3, 1.33e-3, 2.06e-2, 1.0],
+                        1.0, (True, 8.0))
+    table = format_output_table([rec]).splitlines()[1:]
+    assert [line.split()[-4:] for line in table] == [["met", "(<=", "1.5", "exact)"]] * 3 + \
+        [["MISSED", "(<=", "1.5", "exact)"]]
+    reasons, goals = misses([rec])
+    assert goals == 4 and reasons == ["chain4-output tau=0.01: sup |sigma'''| is 3x the "
+                                      "exact-derivative loop's (goal <= 1.5x)"]
+    assert sum("MISSED" in line for line in table) == len(reasons)
+    lines, ok = verdict([], [rec])
+    assert ok and lines[-1] == ("Verdict: our further goals beyond the paper (sigma alone fed "
+                                "back): 3 of 4 met, 1 missed, the reasons measured in "
+                                "docs/limitations.md")
 
 
 def test_the_rows_come_from_the_scenarios():
@@ -57,9 +84,10 @@ def test_the_rows_come_from_the_scenarios():
                      ("car3", 2e-5)]
     assert [(r.case, r.tau) for r in rows if r.kind == "output"] == OUTPUT_ROWS
     assert [(r.case, r.tau) for r in rows if r.kind == "exact"] == OUTPUT_ROWS
-    # the figures: each paper case at its own scenario tau
-    assert [(r.case, r.tau) for r in rows if r.figures] == [("chain4", 1e-2), ("car4", 1e-4),
-                                                           ("car3", 1e-3)]
+    # the figures: every row at each of its taus, the output-feedback rows too (not their
+    # exact twins)
+    assert [(r.case, r.tau) for r in rows if r.figures] == paper + OUTPUT_ROWS
+    assert not any(r.figures for r in rows if r.kind == "exact")
 
 
 @pytest.mark.fmus
@@ -78,8 +106,8 @@ def test_parallel_rows_equal_the_serial_rows_bit_for_bit(tmp_path, fmu_dir):
         assert p.returncode in (0, 1), p.stderr
         reports[how] = json.loads(path.read_text())["cases"]
         outs[how] = p.stdout
-        progress = [x for x in p.stderr.splitlines() if x.startswith("[")]
-        assert len(progress) == 6, p.stderr     # one line per row
+        progress = [x for x in p.stderr.splitlines() if re.match(r"\[\s*\d+/6\]", x)]
+        assert len(progress) == 6, p.stderr     # one line per row (beside the status lines)
     serial, parallel = reports["--serial"], reports["--workers=2"]
     assert len(serial) == 4
     for a, b in zip(serial, parallel):
@@ -89,3 +117,50 @@ def test_parallel_rows_equal_the_serial_rows_bit_for_bit(tmp_path, fmu_dir):
         return [x for x in out.splitlines() if "co-simulations" not in x and "wrote" not in x]
     assert table(outs["--serial"]) == table(outs["--workers=2"])
     assert any(x.startswith("Output-feedback goals: ") for x in table(outs["--serial"]))
+
+
+@pytest.mark.slow
+def test_while_rows_run_on_dask_a_status_line_names_those_running(capsys):
+    """A status line at least every heartbeat while rows run (issue 26: make demo printed
+    nothing for about 5 minutes while its longest rows ran): the rows finished, the ones
+    running by label, the ones waiting. One worker runs one row at a time, so never more
+    than one is called running, though Dask queues a second on the worker."""
+    rows = [reproduce.Row("chain4", 1e-3, "paper"), reproduce.Row("chain4", 2e-3, "paper")]
+    results, _ = reproduce.run(rows, in_process=True, workers=1, heartbeat=0.2,
+                               sets=["stop=4", "window=3:4"])
+    assert [len(r["sups"]) for r in results] == [4, 4]
+    err = capsys.readouterr().err.splitlines()
+    status = [x for x in err if re.match(r"\[\d+ s\] \d of 2 rows finished", x)]
+    assert status, err
+    pattern = (r"\[\d+ s\] (\d) of 2 rows finished, (\d) running( \(chain4 tau=0\.00[12]\))?, "
+               r"(\d) waiting$")
+    counts = [re.match(pattern, x) for x in status]
+    assert all(counts), status
+    assert all(int(m[2]) <= 1 and int(m[1]) + int(m[2]) + int(m[4]) == 2 for m in counts), status
+    assert any(m[2] == "1" for m in counts), status
+
+
+
+def test_the_readme_says_which_goals_are_missed_and_links_the_reason():
+    """Issue 26: "5 of 14 met, 9 missed" with exit status 0 and a README silent on the
+    missed goals read as a partial failure. The README's counts and the rows it names are
+    those of the committed report (docs/measurements/reproduce.json) by misses(), and it
+    links the measured reason, a heading of docs/limitations.md."""
+    from pathlib import Path
+
+    from hosm.report import LIMITATIONS, misses
+    repo = Path(reproduce.__file__).resolve().parent.parent
+    readme = " ".join((repo / "README.md").read_text(encoding="utf-8").split())
+    cases = json.loads((repo / "docs" / "measurements" / "reproduce.json").read_text())["cases"]
+    reasons, goals = misses([c for c in cases if "exact" in c])
+    m = re.search(r"\*\*Of their (\d+) figures, (\d+) meet the goal and (\d+) miss it\*\*",
+                  readme)
+    assert m and [int(g) for g in m.groups()] == [goals, goals - len(reasons), len(reasons)]
+    assert f"{goals - len(reasons)} of {goals} met, {len(reasons)} missed" in readme
+    for case in {r.split()[0] for r in reasons}:
+        assert f"{case}'s" in readme, case
+    link = re.search(r"\]\((docs/limitations\.md)#([a-z0-9-]+)\)", readme)
+    assert link and link[1] == LIMITATIONS
+    headings = [re.sub(r"[^a-z0-9 -]", "", h.lower()).replace(" ", "-") for h in
+                re.findall(r"^#+ (.+)$", (repo / LIMITATIONS).read_text(), re.M)]
+    assert link[2] in headings and "missed" in link[2]
