@@ -154,6 +154,13 @@ class SlidingController:
         self._gain = gain if self.time_scale == 1.0 else gain * self.time_scale ** -self.r
 
     @property
+    def held_output(self):
+        """The law's output ``w = u^(k)`` held over the last step (0 where it was disabled),
+        as :meth:`step` left it; with ``control_integrators = 0`` it is the applied ``u``
+        only when the law is not the plain nested one (read the returned ``u`` there)."""
+        return self._prev_w
+
+    @property
     def needed_derivatives(self):
         """How many of sigma, sigma', ... the law reads: r, or r - 1 with eq. (4)."""
         return self.r - 1 if self.discrete else self.r

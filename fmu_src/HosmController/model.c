@@ -297,11 +297,14 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
             return;
         }
         if (!m->order) m->order = needed;
-        if (m->kind == ARBITRARY)
+        /* the known input g_n v enters sigma^(r) = f^(m), m = r <= order + 1 (model.py) */
+        if (m->kind == ARBITRARY) {
             hosm_red_setup(e, &m->red, m->order, gain, disc);
-        else if (m->kind == FILTERING)
+            if (r <= m->order + 1) hosm_red_set_input(e, &m->red, r);
+        } else if (m->kind == FILTERING) {
             hosm_rfd_setup(e, &m->rfd, m->order, m->filtering, gain, disc);
-        else
+            if (r <= m->order + 1) hosm_rfd_set_input(e, &m->rfd, r);
+        } else
             cascade_gains(e, m, v, gain);
     } else {
         m->kind = NONE;
@@ -339,11 +342,11 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
         cascade_update(e, m, sigma, tau, d);
         nd = m->order + 1;
     } else if (m->kind == ARBITRARY) {
-        hosm_red_update(e, &m->red, sigma, tau, d);
+        hosm_red_estimate(e, &m->red, sigma, tau, d);
         d[0] = sigma;
         nd = m->order + 1;
     } else if (m->kind == FILTERING) { /* the law is fed the filtered z_0 too */
-        hosm_rfd_update(e, &m->rfd, sigma, tau, d);
+        hosm_rfd_estimate(e, &m->rfd, sigma, tau, d);
         nd = m->order + 1;
     } else {
         d[0] = sigma;
@@ -381,6 +384,17 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
         u = w;
     }
     if (e->failed) return;
+    if (m->kind == ARBITRARY || m->kind == FILTERING) { /* HosmController.known_input */
+        double known = 0.0;
+        int degree = m->kind == ARBITRARY ? m->red.known.degree : m->rfd.known.degree;
+        if (m->input_gain != 0.0 && degree)
+            known = (m->alpha > 0.0 ? m->input_gain : -m->input_gain) * w;
+        if (m->kind == ARBITRARY)
+            hosm_red_hold(e, &m->red, known);
+        else
+            hosm_rfd_hold(e, &m->rfd, known);
+        if (e->failed) return;
+    }
     v[VR_u] = u;
     v[VR_phi] = phi;
     for (j = 0; j < nd; j++) v[VR_sigma_hat_0 + j] = d[j];

@@ -73,6 +73,7 @@ class HosmController(Component, table=table_beside(__file__)):
         self.t_enable = p["t_enable"]
         self.used = self.controller.needed_derivatives  # sigma .. sigma^(used-1)
         self.differentiator = None
+        self._known_degree = None
         kind, disc = p["differentiator"], p["discretization"]
         self._kind = kind
         if disc == diff.IMPLICIT and kind == CASCADE:
@@ -94,9 +95,16 @@ class HosmController(Component, table=table_beside(__file__)):
                 self.differentiator = diff.CascadeDifferentiator(
                     cascade_gains(self._stage_gains, gain), disc)
             else:
+                # the known input g_n v enters sigma^(r) = f^(m), m = r <= order + 1
+                # (docs/design/known-input.md, "Control integrators"); a differentiator fed
+                # w = 0 gives the doubles of one without an input
+                self._known_degree = r if r <= order + 1 else None
                 self.differentiator = filtering.make_differentiator(
-                    order, gain, p["filtering_order"] if kind == FILTERING else 0, disc)
+                    order, gain, p["filtering_order"] if kind == FILTERING else 0, disc,
+                    input_degree=self._known_degree)
         self._cascade = isinstance(self.differentiator, diff.CascadeDifferentiator)
+        # estimate(sigma, tau) before the law, hold(w) after it (arbitrary order, filtering)
+        self._split = self.differentiator is not None and not self._cascade
         # the arbitrary-order differentiator's z_0 gives way to the measured sigma
         self._measured_sigma = isinstance(self.differentiator, diff.RobustExactDifferentiator)
 
@@ -133,6 +141,27 @@ class HosmController(Component, table=table_beside(__file__)):
         if "input_gain" in values:
             self.controller.retune_input_gain(values["input_gain"])
 
+    def known_input(self, u):
+        """The known part ``w`` of ``sigma^(r)`` over the coming step, fed to the
+        differentiator's ``hold`` (docs/design/known-input.md, "Control integrators").
+
+        ``sigma^(r) = h + g v`` with ``v = u^(k)`` the law's output (``u`` itself without
+        control integrators), so ``w = g_n v``, signed as ``alpha`` (the sign of
+        ``d sigma^(r)/du``). 0 with ``input_gain = 0``, and where ``sigma^(r)`` is not the
+        differentiator's ``f^(m)`` for some ``m <= n + 1`` (its order ``n < r - 1``).
+
+        Parameters
+        ----------
+        u : float
+            The control applied over the coming step (the controller's output).
+        """
+        c = self.controller
+        gain = c.input_gain
+        if not gain or self._known_degree is None:
+            return 0.0
+        v = c.held_output if c.control_integrators else u
+        return (gain if c.alpha > 0.0 else -gain) * v
+
     def step(self, t, tau, inputs):
         """Read the sample at ``t`` and publish the control held over [t, t + tau).
 
@@ -155,10 +184,14 @@ class HosmController(Component, table=table_beside(__file__)):
         elif differentiator is None:
             d = (sigma,)
         elif self._measured_sigma:
-            d = (sigma, *differentiator.advance(sigma, tau)[1:])
+            d = (sigma, *differentiator.estimate(sigma, tau)[1:])
+        elif self._split:
+            d = differentiator.estimate(sigma, tau)
         else:
             d = differentiator.advance(sigma, tau)
         u, phi = self.controller.step(d, tau, t + 1e-9 * tau >= self.t_enable)
+        if self._split:
+            differentiator.hold(self.known_input(u))
         out = self._out
         out["u"] = u
         out["phi"] = phi
