@@ -138,14 +138,18 @@ def format_table(records):
 # --- beyond the paper: output feedback beside the exact-derivative loop ---------------------------
 
 #: The output-only cases of ``hosm reproduce`` at the paper's taus.
-OUTPUT_ROWS = [("car3-output", 1e-3), ("car3-output", 2e-5), ("chain4-output", 1e-2),
-               ("chain4-output", 1e-4)]
+OUTPUT_ROWS = [("car3-output", 1e-3), ("car3-output", 2e-5), ("car3-output-known", 1e-3),
+               ("car3-output-known", 2e-5), ("chain4-output", 1e-2), ("chain4-output", 1e-4),
+               ("chain4-output-known", 1e-2), ("chain4-output-known", 1e-4)]
 SIGMA_GOAL = 10.0      # sup |sigma| at least this factor below the paper's figure
 DERIVATIVE_GOAL = 1.5  # sup |sigma^(j)|, j >= 1, within this factor of the exact-derivative run
 #: The goal of each case's sigma row: "paper" (<= paper / SIGMA_GOAL) or "exact" (<=
 #: DERIVATIVE_GOAL x the exact-derivative loop). chain4's exact-derivative loop is itself at
 #: 1.46x (1e-2) and 1.8x (1e-4) the paper, so its fair sigma goal is the exact loop.
-SIGMA_GOALS = {"car3-output": "paper", "chain4-output": "exact"}
+#: The known-input rows (the controller feeds g_n u into its differentiator, issue 28) are held
+#: to the exact-derivative loop on every figure, sigma too, as chain4-output's sigma row is.
+SIGMA_GOALS = {"car3-output": "paper", "chain4-output": "exact", "car3-output-known": "exact",
+               "chain4-output-known": "exact"}
 
 
 def exact_variant(scenario):
@@ -185,7 +189,7 @@ def output_record(scenario, ours, exact, seconds, convergence):
 
 def format_output_table(records):
     """The "beyond the paper" table: ours (output feedback) / paper / exact derivatives."""
-    lines = [f"{'case':<14} {'tau':>6} {'j':>2} {'output fb':>10} {'paper':>9} {'/paper':>8} "
+    lines = [f"{'case':<19} {'tau':>6} {'j':>2} {'output fb':>10} {'paper':>9} {'/paper':>8} "
              f"{'exact der.':>10} {'/exact':>7}  goal"]
     for rec in records:
         for (j, o), (met, goal, _) in zip(enumerate(rec["ours"]), goal_checks(rec)):
@@ -194,7 +198,7 @@ def format_output_table(records):
             rp = o / p if p else None
             re_ = rec["exact_ratio"][j]
             goal = f"{'met' if met else 'MISSED'} ({goal})"
-            lines.append(f"{rec['case']:<14} {format_tau(rec['tau']):>6} {j:>2} {o:>10.3e} "
+            lines.append(f"{rec['case']:<19} {format_tau(rec['tau']):>6} {j:>2} {o:>10.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>9} {(f'{rp:.3g}' if rp else '-'):>8} "
                          f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7}  {goal}")
     return "\n".join(lines)

@@ -371,8 +371,12 @@ def _rule_lines(rec, bound):
                 f"implicit    (discretization = 2): every L >= L_rule / {LT0:g} = "
                 f"{rec['L_implicit_min']:.4g} gives the same converged loop (dead zone); larger "
                 "L only shortens the transient"]
+    centre = 0.5 * (rec["Km"] + rec["KM"])
     return [f"input_gain  = g_n = {gn:g}   (the controller feeds g_n u into the "
             "differentiator)",
+            f"g_n choice  = the centre (K_m + K_M) / 2 = {centre:.4g} minimises max |g - g_n|, "
+            "the rule's term (the geometric mean would minimise the largest g / g_n, which "
+            "no rule uses)",
             f"L_rule      = {bound} + max(K_M - g_n, g_n - K_m) alpha = {rec['L_rule']:.4g}   "
             "(bounds only the unknown part h + (g - g_n) u of sigma^(r))",
             f"L           = {rec['margin']:g} L_rule = {rec['L']:.4g}   (differentiator_gain; "

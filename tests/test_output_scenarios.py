@@ -127,3 +127,51 @@ def test_car3_output_holds_over_100_s():
     for j in range(3):                          # the same figures on every window
         col = [row[j] for row in sups]
         assert max(col) <= 1.5 * min(col), (j, col)
+
+
+def test_known_scenarios_are_their_base_with_the_known_input():
+    """car3-output-known and chain4-output-known: the base output scenario with input_gain
+    (chain4: 1 = g; the car: 21.6, the centre of [K_m, K_M] = [19.9, 23.3]) and the study's
+    chosen differentiator (hosm.studies.known_input.CHOSEN); their exact-derivative twin is
+    the base's (the differentiator is unused there)."""
+    from hosm.tuning import PLANTS
+    car = PLANTS["car3"]
+    for name, gn, order, L in (("car3-output-known", 0.5 * (car["Km"] + car["KM"]), 2, 71.12),
+                               ("chain4-output-known", 1.0, 4, 20.0)):
+        s, base = sc.load(name), sc.load(name.removesuffix("-known"))
+        ctrl = s.parameters["controller"]
+        assert ctrl["input_gain"] == pytest.approx(gn, abs=1e-12)
+        assert (ctrl["differentiator_order"], ctrl["differentiator_gain"],
+                ctrl["discretization"]) == (order, L, 2)
+        assert s.connections == base.connections and s.metrics == base.metrics
+        assert (s.tau, s.stop, s.window, s.paper) == (base.tau, base.stop, base.window,
+                                                       base.paper)
+        assert exact_variant(s).connections == exact_variant(base).connections
+
+
+@pytest.mark.slow
+def test_chain4_output_known_at_1e_2():
+    # implicit, eq. (4), order 4, L = 20, g_n = 1, [10, 12]: measured 1.16e-4, 1.35e-3,
+    # 2.02e-2, 0.963 (exact 1.89e-4, 1.33e-3, 2.06e-2, 1.04): 0.61, 1.02, 0.98, 0.93 x exact
+    # (chain4-output without the input: 9.8, 7.9, 3.9, 1.4 x)
+    ours, exact, _ = row("chain4-output-known", 1e-2)
+    for j in range(4):
+        assert ours[j] <= 1.5 * exact[j], j
+
+
+@pytest.mark.slow
+def test_car3_output_known_at_1e_3():
+    # implicit, order 2, L = 71.12, g_n = 21.6, [25, 30]: measured 1.06e-3, 1.09e-2, 0.692
+    # (exact 1.39e-3, 1.05e-2, 0.589): 0.76, 1.04, 1.17 x exact (car3-output: 0.09, 0.83, 3.3 x)
+    ours, exact, _ = row("car3-output-known", 1e-3)
+    for j in range(3):
+        assert ours[j] <= 1.5 * exact[j], j
+
+
+@pytest.mark.slow
+def test_chain4_output_known_at_1e_4():
+    # measured 3.41e-12, 1.93e-9, 3.15e-6, 1.12e-2 (exact 2.74e-12, 1.99e-9, 3.39e-6,
+    # 1.12e-2): 1.24, 0.97, 0.93, 1.01 x exact (chain4-output: 30, 11.4, 3.7, 1.8 x)
+    ours, exact, _ = row("chain4-output-known", 1e-4)
+    for j in range(4):
+        assert ours[j] <= 1.5 * exact[j], j
