@@ -415,8 +415,8 @@ def _add_run_and_reproduce(sub, common):
                          "own tau): " + _scenario_help())
     rp.add_argument("--json", metavar="FILE", help="write the JSON report (schema in README)")
     rp.add_argument("--only", action="append", metavar="CASE",
-                    help="only these cases (chain4, car4, car3, car3-output, chain4-output); "
-                         "repeatable")
+                    help="only these cases (chain4, car4, car3, car3-output, chain4-output, "
+                         "car3-output-known, chain4-output-known); repeatable")
     rp.add_argument("--paper-only", action="store_true",
                     help="only the paper's rows (not the output-feedback rows)")
     rp.add_argument("--figures", metavar="DIR",
