@@ -33,7 +33,23 @@ unit's ``pull`` reads its inputs' sources; its ``step`` sets them and steps. So 
 order every read comes before any write, as FMI 3.0 asks ("Calling fmi3Get{VariableType}
 is not allowed after fmi3Set{VariableType} without calling fmi3DoStep in between"). The
 system is checked once by :func:`hosm.system.check_system`.
+
+One system, many runs: :class:`Cosimulation` extracts and instantiates the FMUs once and
+wires their connections; each :meth:`Cosimulation.run` resets them (``fmi2Reset`` /
+``fmi3Reset``, which both backends implement as "back to the state after instantiation"),
+sets that run's start values and goes through the life cycle from setting up to terminating.
+:func:`cosimulate` is one run of a new one. A sweep's worker keeps one for all its points.
+
+FMI 2.0 messages: the standard's logger is variadic, which ctypes cannot receive, so every
+message goes through fmpy's formatting proxy, which forwards to ONE target per process.
+That target is :data:`_FMI2_LOGGER`, made once with this module; it hands each message to
+the sink its ``componentEnvironment`` names (:class:`FMI2Callbacks`), so every run, and any
+other code of the process that makes its callbacks here, gets its own FMUs' messages and
+nothing points at freed memory.
 """
+import ctypes
+import tempfile
+import weakref
 import shutil
 from ctypes import byref
 
@@ -49,7 +65,7 @@ from hosm_core.closed_loop import Recorder, check_ordering, couple, hosm_times, 
 from hosm_core.errors import ScenarioError, SimulationError
 
 from .pythonfmu_support import HostRepairs
-from .system import check_system, fmu_variables
+from .system import check_start_values, check_system, fmu_variables
 
 STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 
@@ -120,8 +136,23 @@ class Slave:
         self.links = []       # (source Slave, its get arguments, our set arguments)
         self.readers = []     # (vr array, values, count) for recorded / monitored values
 
+    def extract(self, unzip_root=None):
+        """Extract the FMU (once) into a new folder of ``unzip_root`` (default: the system's
+        temporary folder); :meth:`free` removes it.
+
+        Parameters
+        ----------
+        unzip_root : str or Path, optional
+            Where the extraction folder is made.
+        """
+        if self.unzipdir is None:
+            self.unzipdir = extract(self.path, unzipdir=tempfile.mkdtemp(
+                prefix="hosm_fmu_", dir=unzip_root) if unzip_root else None)
+        return self.unzipdir
+
     def instantiate(self, log, logging_on):
-        """Extract the FMU and instantiate it with fmpy's ``FMU2Slave``.
+        """Instantiate the FMU (extracted by :meth:`extract` if it was not) with fmpy's
+        ``FMU2Slave``.
 
         Parameters
         ----------
@@ -131,7 +162,7 @@ class Slave:
             The FMU's ``loggingOn``.
         """
         callbacks = log.callbacks
-        self.unzipdir = extract(self.path)
+        self.extract()
         fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier,
                         instanceName=self.name)
@@ -271,6 +302,25 @@ class Slave:
             self.failed(st)
             raise _Failed(self.name, FMICallException(self.DO_STEP, st), t)
 
+    def reset(self):
+        """``fmi2Reset`` (``fmi3Reset``): the instance as it was just after instantiation,
+        ready for another run (the connections and readers are kept)."""
+        self.fmu.reset()
+
+    def release(self):
+        """Free the instance (once; errors ignored), keep the extracted folder: the next
+        :meth:`instantiate` makes a new instance from it."""
+        if self.fmu is not None:
+            if self.repairs is None or self.repairs.may_free(self.fatal):
+                try:
+                    self.fmu.freeInstance()
+                except Exception:  # the FMU is gone either way; the first error is the story
+                    pass
+            # else: a pythonfmu instance after fmi2Fatal with its references dropped: FMI
+            # 2.0 allows no further call, and fmi2FreeInstance would drop them again
+            self.fmu = None
+        self.fatal = False
+
     def failed(self, status):
         """Note the status of a call that failed (fmi2Fatal decides :meth:`free`).
 
@@ -282,18 +332,11 @@ class Slave:
         self.fatal = self.fatal or status == 4
 
     def free(self):
-        """Free the instance (once; errors ignored) and remove its unzipped folder."""
-        if self.fmu is not None:
-            if self.repairs is None or self.repairs.may_free(self.fatal):
-                try:
-                    self.fmu.freeInstance()
-                except Exception:  # the FMU is gone either way; the first error is the story
-                    pass
-            # else: a pythonfmu instance after fmi2Fatal with its references dropped: FMI
-            # 2.0 allows no further call, and fmi2FreeInstance would drop them again
-            self.fmu = None
+        """Free the instance (:meth:`release`) and remove its unzipped folder."""
+        self.release()
         if self.unzipdir:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
+            self.unzipdir = None
 
 
 class Slave3(Slave):
@@ -314,7 +357,7 @@ class Slave3(Slave):
         logging_on : bool
             The FMU's ``loggingOn``.
         """
-        self.unzipdir = extract(self.path)
+        self.extract()
         fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier,
                         instanceName=self.name)
@@ -362,30 +405,75 @@ class _Failed(Exception):
         self.name, self.error, self.t = name, error, t
 
 
-_PROXY_TARGET = None  # the callbacks fmpy's logger proxy points at (see _Log)
+def _route(env, instance, status, category, message):
+    """The one target of fmpy's logger proxy: the message to the sink of the callbacks the
+    FMU was given (its componentEnvironment points at their weak reference), or nowhere when
+    they are gone or were not made by :class:`FMI2Callbacks`."""
+    if not env:
+        return
+    owner = ctypes.cast(env, ctypes.POINTER(ctypes.py_object)).contents.value()
+    if owner is not None:
+        owner.sink(instance.decode(errors="replace"), status, category, message)
+
+
+# made once, never rebound: the proxy may call it at any time, from any FMU of the process
+_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_route)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
+
+
+class FMI2Callbacks:
+    """``fmi2CallbackFunctions`` whose logger hands each message, formatted, to ``sink``.
+
+    Give :attr:`struct` to ``FMU2Slave.instantiate(callbacks=...)`` and keep this object as
+    long as the instance lives (the FMU keeps a pointer to the struct). The messages of every
+    FMI 2.0 FMU of the process pass through fmpy's formatting proxy to :func:`_route`, which
+    reads the receiving callbacks from the componentEnvironment: two sets of callbacks (two
+    masters, a test harness beside a run) never receive each other's messages, whichever
+    was made last.
+
+    Parameters
+    ----------
+    sink : callable
+        ``sink(instance, status, category, message)``: ``instance`` a str, ``status`` the
+        fmi2Status, ``category`` and ``message`` bytes.
+    """
+
+    def __init__(self, sink):
+        self.sink = sink
+        self._env = ctypes.py_object(weakref.ref(self))
+        self.struct = _proxied(componentEnvironment=ctypes.addressof(self._env))
+
+    @staticmethod
+    def claim():
+        """Make :func:`_route` the proxy's target again. An FMU instantiated with fmpy's
+        default callbacks (``FMU2Slave.instantiate()`` without ``callbacks``, fmpy's
+        ``simulate_fmu``) takes it for fmpy's printer, which lives only as long as that FMU:
+        claim it before calls whose messages matter (every :meth:`Cosimulation.run` does)."""
+        _proxied()
+
+
+def _proxied(**fields):
+    """New callbacks on the router, registered with fmpy's proxy (which makes it the target
+    and puts itself in the struct's logger)."""
+    from fmpy.logging import addLoggerProxy
+    struct = fmi2CallbackFunctions(logger=_FMI2_LOGGER, allocateMemory=_ALLOCATE,
+                                   freeMemory=_FREE, **fields)
+    addLoggerProxy(byref(struct))
+    return struct
 
 
 class _Log:
-    """The FMUs' logger callbacks (FMI 2.0: one for all; FMI 3.0: one per instance, whose
-    messages do not name it); keeps the messages."""
+    """The FMUs' logger callbacks (FMI 2.0: :class:`FMI2Callbacks`; FMI 3.0: one per
+    instance, whose messages do not name it); keeps the messages."""
 
     def __init__(self):
         self.lines = []
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        from fmpy.logging import addLoggerProxy
-        addLoggerProxy(byref(callbacks))
-        self.callbacks = callbacks
-        # fmpy's formatting proxy forwards every FMU's messages, process-wide, to the logger of
-        # its last addLoggerProxy call: that logger must outlive this run, or an FMU that logs
-        # later (another master's, a user's) calls freed memory
-        global _PROXY_TARGET
-        _PROXY_TARGET = callbacks
+        self._fmi2 = FMI2Callbacks(self._sink)
+        self.callbacks = self._fmi2.struct
 
-    def _log(self, env, instance, status, category, message):
-        self._keep(instance.decode(errors="replace"), status, message)
+    def _sink(self, instance, status, category, message):
+        self._keep(instance, status, message)
 
     def _keep(self, instance, status, message):
         self.lines.append(f"[{STATUS[status] if 0 <= status < 6 else status}] "
@@ -439,8 +527,9 @@ def read_system(fmus, connections, start_values=None, record=None, order=None):
     return slaves, system
 
 
-def instantiate(slaves, log, logging_on):
-    """Instantiate every FMU of ``slaves``; a failure names the instance.
+def instantiate(slaves, log, logging_on, unzip_root=None):
+    """Extract (if not yet) and instantiate every FMU of ``slaves``; a failure names the
+    instance.
 
     Parameters
     ----------
@@ -450,24 +539,59 @@ def instantiate(slaves, log, logging_on):
         The master's log (its ``callbacks`` and ``failure``).
     logging_on : bool
         The FMUs' ``loggingOn``.
+    unzip_root : str or Path, optional
+        Where the extraction folders are made (default: the system's temporary folder).
     """
     for slave in slaves.values():
         try:
+            slave.extract(unzip_root)
             slave.instantiate(log, logging_on)
         except Exception as e:
             raise log.failure(f"instantiating '{slave.name}'", e) from None
 
 
-def initialize(slaves, system, start, stop, log):
-    """Set up, apply start values, enter initialization, propagate the connections in the
-    stepping order, exit initialization.
+def connect(slaves, system):
+    """Wire the connections of ``system`` between instantiated ``slaves``: each destination
+    reads all it takes from one source with one get (again after any new instantiation: the
+    links hold the instances' handles).
 
     Parameters
     ----------
     slaves : dict
         Instance name -> :class:`Slave`, instantiated.
     system : hosm.system.System
-        The checked system (start values, connections).
+        The checked system.
+    """
+    for slave in slaves.values():
+        slave.links = []
+    grouped = {}
+    for s, sv, d, dv in system.connections:
+        src, dst = grouped.setdefault((d, s), ([], []))
+        src.append(sv)
+        dst.append(dv)
+    for (d, s), (src, dst) in grouped.items():
+        slaves[d].connect(slaves[s], src, dst)
+
+
+def reset(slaves, log):
+    """``fmi2Reset`` / ``fmi3Reset`` every FMU: back to the state after instantiation; a
+    failure names the instance (as :func:`terminate`)."""
+    _each(slaves, log, "resetting", lambda slave: slave.reset())
+
+
+def initialize(slaves, system, values, start, stop, log):
+    """Set up, apply start values, enter initialization, propagate the connections in the
+    stepping order, exit initialization.
+
+    Parameters
+    ----------
+    slaves : dict
+        Instance name -> :class:`Slave`, instantiated and connected (:func:`connect`).
+    system : hosm.system.System
+        The checked system (connections, order).
+    values : dict
+        Instance -> {variable: start value of its type}
+        (:func:`hosm.system.check_start_values`).
     start, stop : float
         The experiment's start and stop time [s].
     log : object
@@ -477,19 +601,12 @@ def initialize(slaves, system, start, stop, log):
     try:
         for name, slave in slaves.items():
             where, current = f"setting up '{name}'", slave
-            slave.enter_initialization(start, stop, system.start_values.get(name, {}),
+            slave.enter_initialization(start, stop, values.get(name, {}),
                                        system.variables[name])
-        grouped = {}
-        for s, sv, d, dv in system.connections:
-            src, dst = grouped.setdefault((d, s), ([], []))
-            src.append(sv)
-            dst.append(dv)
-        for (d, s), (src, dst) in grouped.items():
-            slaves[d].connect(slaves[s], src, dst)
+        current = None
         for name in system.order:
             slaves[name].pull()
             slaves[name].push()
-        current = None
         for name, slave in slaves.items():
             where, current = f"initializing '{name}'", slave
             slave.fmu.exitInitializationMode()
@@ -598,43 +715,180 @@ def terminate(slaves, log):
     log : object
         The master's log.
     """
+    _each(slaves, log, "terminating", lambda slave: slave.fmu.terminate())
+
+
+def _each(slaves, log, what, call):
+    """``call(slave)`` for every slave; a failed FMI call is noted and raised as the log's
+    failure, "``what`` 'instance'"."""
     for name, slave in slaves.items():
         try:
-            slave.fmu.terminate()
+            call(slave)
         except FMICallException as e:
             slave.failed(e.status)
-            raise log.failure(f"terminating '{name}'", e) from None
+            raise log.failure(f"{what} '{name}'", e) from None
+
+
+class Cosimulation:
+    """A system of FMI 2.0 or 3.0 co-simulation FMUs, extracted, instantiated and wired
+    once, run any number of times at a fixed communication step.
+
+    The life cycle, split in two: the constructor reads the model descriptions and checks
+    the system (instances, connections, record, order); the first :meth:`run` extracts and
+    instantiates the FMUs and wires the connections. Each run then sets up, sets its start
+    values, initializes, steps and terminates; every run after the first starts with
+    ``fmi2Reset`` / ``fmi3Reset`` (an instance named in ``renew``, say a user's FMU whose
+    reset is not known to be complete, is freed and instantiated again from its extracted
+    folder instead). So a run equals the same run on new instances bit for bit when the
+    FMUs' reset restores the state after instantiation, as both backends of hosm do
+    (``tests/test_warm.py`` holds it).
+
+    A run that fails in an FMI call frees the instances (FMI 2.0 allows no call after
+    fmi2Fatal) and raises :class:`FMUError`; the next run instantiates them again. Anything
+    else that interrupts a run (its ``progress`` callback raising, say) leaves them to the
+    next run's reset. :meth:`close` (or leaving a ``with`` block) frees them and removes the
+    extracted folders.
+
+    Parameters
+    ----------
+    fmus : dict
+        Instance name -> path of the .fmu file.
+    connections : sequence of (src_instance, src_var, dst_instance, dst_var)
+        Real outputs to Real inputs.
+    record : sequence of (instance, var), optional
+        Real variables to record (default: every Real output).
+    order : sequence of str, optional
+        The Gauss-Seidel stepping order (default: the order of ``fmus``).
+    logging_on : bool
+        Turn the FMUs' logging on; messages are kept and shown with any failure.
+    renew : iterable of str
+        Instances instantiated anew for every run instead of reset.
+    unzip_root : str or Path, optional
+        Where the FMUs are extracted (default: the system's temporary folder).
+
+    Raises
+    ------
+    ScenarioError
+        An unknown instance or variable name.
+    FMUError
+        A missing or corrupt FMU.
+    """
+
+    def __init__(self, fmus, connections, record=None, order=None, logging_on=True,
+                 renew=(), unzip_root=None):
+        self.slaves, self.system = read_system(fmus, connections, None, record, order)
+        self.renew = tuple(renew)
+        unknown = sorted(set(self.renew) - set(self.slaves))
+        if unknown:
+            raise ScenarioError(f"renew: unknown instance '{unknown[0]}': expected one of "
+                                f"{', '.join(self.slaves)}")
+        self.logging_on = logging_on
+        self.unzip_root = unzip_root
+        self.log = _Log()
+        self.runs = 0          # runs on the current instances
+        self._live = False     # instantiated and wired
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _prepare(self):
+        """Instances ready for a run: instantiated the first time, after that reset (or, for
+        ``renew``, instantiated again)."""
+        if not self._live:
+            instantiate(self.slaves, self.log, self.logging_on, self.unzip_root)
+            connect(self.slaves, self.system)
+            self._live, self.runs = True, 0
+        elif self.runs:
+            if self.renew:
+                again = {n: self.slaves[n] for n in self.renew}
+                for slave in again.values():
+                    slave.release()
+                instantiate(again, self.log, self.logging_on, self.unzip_root)
+                connect(self.slaves, self.system)
+            reset({n: s for n, s in self.slaves.items() if n not in self.renew}, self.log)
+        self.runs += 1
+
+    def run(self, tau, stop, start_values=None, ordering="gauss-seidel", record_every=1,
+            start=0.0, progress=None, monitor=None):
+        """One co-simulation from ``start`` to ``stop`` at the step ``tau``.
+
+        Parameters
+        ----------
+        tau, stop, start : float
+            Communication step, stop and start time; (stop - start) must be a multiple of
+            tau.
+        start_values : dict, optional
+            instance -> {variable: value}, set before initialization (the rest keep the
+            FMUs' start values).
+        ordering : str
+            "gauss-seidel" (default) or "jacobi".
+        record_every : int
+            Keep every k-th communication point (t = start is always kept).
+        progress : callable, optional
+            Called as ``progress(steps_done)`` every 1 % of the steps (at most every 5000).
+        monitor : hosm_core.metrics.Monitor, optional
+            Fed with its columns ("inst.var", grouped by instance) after every step.
+
+        Returns
+        -------
+        numpy.ndarray
+            Structured array with ``time`` and ``"<instance>.<var>"`` fields.
+
+        Raises
+        ------
+        ScenarioError
+            A bad ordering or start value.
+        FMUError
+            An FMI call that failed; ``.result`` keeps the rows recorded up to the failure
+            and ``.log`` the FMUs' messages.
+        """
+        n = step_count(tau, stop, start)
+        ordering = check_ordering(ordering)
+        values = check_start_values(self.system.variables, start_values)
+        self.log.lines.clear()
+        FMI2Callbacks.claim()
+        try:
+            self._prepare()
+            # the stop time the FMUs get is the end of the last step as the master counts
+            # it: an FMI 3.0 FMU refuses a step past it
+            initialize(self.slaves, self.system, values, start, start + n * tau, self.log)
+            rec = recorder(self.slaves, self.system, n, tau, start, record_every, monitor,
+                           progress)
+            run(self.slaves, self.system, rec, hosm_times(tau, n, start), ordering, self.log,
+                self.system.record)
+            terminate(self.slaves, self.log)
+        except FMUError:
+            self._release()
+            raise
+        return rec.result(self.system.record)
+
+    def _release(self):
+        for slave in self.slaves.values():
+            slave.release()
+        self._live = False
+
+    def close(self):
+        """Free every instance and remove the extracted folders (once)."""
+        for slave in self.slaves.values():
+            slave.free()
+        self._live = False
 
 
 def cosimulate(fmus, connections, tau, stop, start_values=None, ordering="gauss-seidel",
                order=None, record=None, record_every=1, start=0.0, logging_on=True,
                progress=None, monitor=None):
-    """Co-simulate FMI 2.0 or 3.0 co-simulation FMUs at the fixed communication step ``tau``.
+    """Co-simulate FMI 2.0 or 3.0 co-simulation FMUs at the fixed communication step ``tau``:
+    one run of a new :class:`Cosimulation`, freed after it.
 
     Parameters
     ----------
-    fmus : dict
-        instance name -> path of the .fmu file.
-    connections : sequence of (src_instance, src_var, dst_instance, dst_var)
-        Real outputs to Real inputs.
-    tau, stop, start : float
-        Communication step, stop and start time; (stop - start) must be a multiple of tau.
-    start_values : dict, optional
-        instance -> {variable: value}, set before initialization.
-    ordering : str
-        "gauss-seidel" (default) or "jacobi".
-    order : sequence of str, optional
-        The Gauss-Seidel stepping order (default: the order of ``fmus``).
-    record : sequence of (instance, var), optional
-        Real variables to record (default: every Real output).
-    record_every : int
-        Keep every k-th communication point (t = start is always kept).
-    logging_on : bool
-        Turn the FMUs' logging on; messages are kept and shown with any failure.
-    progress : callable, optional
-        Called as ``progress(steps_done)`` every few thousand steps.
-    monitor : hosm_core.metrics.Monitor, optional
-        Fed with its columns ("inst.var", grouped by instance) after every step.
+    fmus, connections, order, record, logging_on
+        The system, as for :class:`Cosimulation`.
+    tau, stop, start_values, ordering, record_every, start, progress, monitor
+        The run, as for :meth:`Cosimulation.run`.
 
     Returns
     -------
@@ -643,25 +897,11 @@ def cosimulate(fmus, connections, tau, stop, start_values=None, ordering="gauss-
 
     Raises
     ------
-    ScenarioError
-        An unknown instance or variable name, a bad ordering.
-    FMUError
-        A missing or corrupt FMU, or an FMI call that failed; ``.result`` keeps the rows
-        recorded up to the failure and ``.log`` the FMUs' messages.
+    ScenarioError, FMUError
+        As for :class:`Cosimulation` and :meth:`Cosimulation.run`.
     """
-    n = step_count(tau, stop, start)
+    step_count(tau, stop, start)
     ordering = check_ordering(ordering)
-    slaves, system = read_system(fmus, connections, start_values, record, order)
-    log = _Log()
-    try:
-        instantiate(slaves, log, logging_on)
-        # the stop time the FMUs get is the end of the last step as the master counts it:
-        # an FMI 3.0 FMU refuses a step past it
-        initialize(slaves, system, start, start + n * tau, log)
-        rec = recorder(slaves, system, n, tau, start, record_every, monitor, progress)
-        run(slaves, system, rec, hosm_times(tau, n, start), ordering, log, system.record)
-        terminate(slaves, log)
-        return rec.result(system.record)
-    finally:
-        for slave in slaves.values():
-            slave.free()
+    with Cosimulation(fmus, connections, record, order, logging_on) as system:
+        return system.run(tau, stop, start_values, ordering, record_every, start, progress,
+                          monitor)

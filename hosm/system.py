@@ -89,6 +89,44 @@ def _variable(variables, inst, var, role, error, where="", models=None):
     return v
 
 
+def check_start_values(variables, start_values, *, error=ScenarioError, where="",
+                       models=None):
+    """``start_values`` checked and typed: instance -> {name: value of the declared type}.
+
+    Start values are set on parameters and inputs only, and converted to the declared type
+    by :func:`hosm_core.interface.parse_value` (the one typed-value parser). Checked once
+    per run by a system that runs many times (:class:`hosm.master.Cosimulation`), and by
+    :func:`check_system`.
+
+    Parameters
+    ----------
+    variables : dict
+        instance -> {name: variable with ``causality`` and ``type``}.
+    start_values : dict or None
+        instance -> {name: value}.
+    error, where, models
+        As for :func:`check_system`.
+    """
+    starts = {}
+    for inst, values in (start_values or {}).items():
+        if inst not in variables:
+            raise error(f"{where}start values for unknown instance '{inst}': expected one of "
+                        f"{', '.join(variables)}")
+        for name, value in values.items():
+            v = _variable(variables, inst, name, "start value", error, where, models)
+            if v.causality not in ("parameter", "input"):
+                raise error(f"{where}'{inst}.{name}' is an {v.causality}: start values may be "
+                            "set on parameters and inputs only")
+            try:
+                if hasattr(value, "item"):  # a numpy scalar: its Python value
+                    value = value.item()
+                starts.setdefault(inst, {})[name] = parse_value(value, v.type,
+                                                                f"{inst}.{name}")
+            except ParameterError as e:
+                raise error(f"{where}{e}") from None
+    return starts
+
+
 def check_system(variables, connections, start_values=None, record=None, order=None, *,
                  error=ScenarioError, where="", require_record=False, models=None):
     """Check a system once, before anything runs; return a :class:`System`.
@@ -136,23 +174,8 @@ def check_system(variables, connections, start_values=None, record=None, order=N
             raise error(f"{where}connection target {d}.{dv}: connected twice, expected once")
         seen.add((d, dv))
         conns.append((s, sv, d, dv))
-    starts = {}
-    for inst, values in (start_values or {}).items():
-        if inst not in variables:
-            raise error(f"{where}start values for unknown instance '{inst}': expected one of "
-                        f"{', '.join(variables)}")
-        for name, value in values.items():
-            v = var(inst, name, "start value")
-            if v.causality not in ("parameter", "input"):
-                raise error(f"{where}'{inst}.{name}' is an {v.causality}: start values may be "
-                            "set on parameters and inputs only")
-            try:
-                if hasattr(value, "item"):  # a numpy scalar: its Python value
-                    value = value.item()
-                starts.setdefault(inst, {})[name] = parse_value(value, v.type,
-                                                                f"{inst}.{name}")
-            except ParameterError as e:
-                raise error(f"{where}{e}") from None
+    starts = check_start_values(variables, start_values, error=error, where=where,
+                                models=models)
     if record is None:
         record = [(i, n) for i, vs in variables.items() for n, v in vs.items()
                   if v.causality == "output" and v.type == "Real"]

@@ -30,7 +30,7 @@ from fmpy.fmi1 import FMICallException
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
+from harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa: E402
                      same_bits)
 
 from hosm import models  # noqa: E402
@@ -55,12 +55,6 @@ FMI2_CS = {
     "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus",
     "fmi2GetStringStatus"}
 
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    """These tests call the FMUs directly: point fmpy's one logger proxy at the harness's
-    logger first (an earlier hosm.master run leaves it on a freed one)."""
-    _callbacks()
 
 
 @pytest.fixture(scope="module")

@@ -30,7 +30,7 @@ from fmpy.fmi1 import FMICallException
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
+from harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa: E402
                      same_bits)
 
 from hosm import models  # noqa: E402
@@ -47,10 +47,6 @@ def _fmi3_functions():
     import re
     return set(re.findall(r"FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", HEADER.read_text()))
 
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    _callbacks()
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,7 @@ from fmpy.fmi1 import FMICallException
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import LOG, Failure, NativeComponent, _callbacks, same_bits  # noqa: E402
+from harness import LOG, Failure, NativeComponent, same_bits  # noqa: E402
 
 from hosm_core.components import ControllerCore  # noqa: E402
 
@@ -37,10 +37,6 @@ CASES = {"arbitrary-order": {"r": 3, "differentiator": 1, "discretization": 1},
          "filtering": {"r": 3, "differentiator": 2, "filtering_order": 1, "discretization": 1}}
 FLAVOURS = ("python", "native", "native-fmi3")
 
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    _callbacks()
 
 
 def _path(fmu_dir, flavour):

@@ -8,16 +8,14 @@ way ``fmu_src/hosm_fmu_adapter.py`` makes it, so the two texts can be compared.
 """
 import random
 import shutil
-from ctypes import byref
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException, calloc, free
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
-from fmpy.logging import addLoggerProxy
 
+from hosm.master import FMI2Callbacks
 from hosm_core import components
 from hosm_core.errors import HosmError
 
@@ -61,7 +59,8 @@ class PyComponent:
 LOG = []
 
 
-def _logger(env, instance, status, category, message):
+def _logger(instance, status, category, message):
+    """The FMI 2.0 sink: into :data:`LOG`."""
     LOG.append((status, message.decode(errors="replace")))
 
 
@@ -70,24 +69,8 @@ def _logger3(env, status, category, message):
     LOG.append((status, message.decode(errors="replace")))
 
 
-_LOGGER = fmi2CallbackLoggerTYPE(_logger)
-_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
-_FREE = fmi2CallbackFreeMemoryTYPE(free)
-
-
-def _callbacks():
-    """Callbacks whose logger is fmpy's formatting proxy, pointed at :data:`LOG`.
-
-    The proxy forwards to ONE Python logger per process, the one of the last
-    ``addLoggerProxy`` call; ``hosm.master.cosimulate`` points it at its own logger, which is
-    freed when it returns. So this is called again before every FMI call: it points the
-    proxy back at :func:`_logger` (which lives as long as the module)."""
-    cb = fmi2CallbackFunctions()
-    cb.logger = _LOGGER
-    cb.allocateMemory = _ALLOCATE
-    cb.freeMemory = _FREE
-    addLoggerProxy(byref(cb))
-    return cb
+#: the FMI 2.0 callbacks of every harness instance (their messages reach :data:`LOG`)
+CALLBACKS = FMI2Callbacks(_logger)
 
 
 class NativeComponent:
@@ -112,7 +95,8 @@ class NativeComponent:
             self.fmu.enterInitializationMode(startTime=start)
             self.getReal, self.setReal = self.fmu.getFloat64, self.fmu.setFloat64
         else:
-            self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
+            FMI2Callbacks.claim()
+            self.fmu.instantiate(callbacks=CALLBACKS.struct, loggingOn=True)
             self.fmu.setupExperiment(startTime=start)
             self.set(params)
             self.fmu.enterInitializationMode()
@@ -136,7 +120,7 @@ class NativeComponent:
             self._call(setters[v.type], [v.valueReference], [convert(value)])
 
     def _call(self, fn, *args):
-        _callbacks()
+        FMI2Callbacks.claim()  # a test's fmpy FMU with default callbacks may have taken it
         mark = len(LOG)
         try:
             return fn(*args)
