@@ -263,7 +263,8 @@ def cmd_sweep(args):
                 scheduler=args.scheduler, workers=args.workers,
                 connect_timeout=args.connect_timeout, build_dir=args.build_dir,
                 resume=args.resume, timeout=args.timeout, quiet=args.quiet,
-                backend=args.backend, table_rows=args.table_rows, fmi=args.fmi)
+                backend=args.backend, table_rows=args.table_rows, fmi=args.fmi,
+                isolate=args.isolate)
 
 
 def cmd_crosscheck(args):
@@ -425,6 +426,11 @@ some failed (see the table), 2 on bad input (one line on stderr).""")
                    help="LocalCluster worker processes (default: one per core)")
     q.add_argument("--timeout", type=float, metavar="SECONDS",
                    help="stop a point after this long and report it failed")
+    q.add_argument("--isolate", action="store_true",
+                   help="run each point in a child process of its worker (0.3 to 2 s more "
+                        "per point), for FMUs that may crash their host or hang in a step; "
+                        "default: each worker instantiates the FMUs once and resets them "
+                        "between points")
     q.add_argument("--out", help="output folder (default: out/sweep-SCENARIO)")
     q.add_argument("--resume", action="store_true",
                    help="continue the sweep in --out: skip the points already finished ok")

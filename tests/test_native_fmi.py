@@ -56,7 +56,6 @@ FMI2_CS = {
     "fmi2GetStringStatus"}
 
 
-
 @pytest.fixture(scope="module")
 def native_dir(fmu_dir):
     return fmu_dir / "native"

@@ -48,7 +48,6 @@ def _fmi3_functions():
     return set(re.findall(r"FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", HEADER.read_text()))
 
 
-
 @pytest.fixture(scope="module")
 def fmi3_dir(fmu_dir):
     return fmu_dir / "native" / "fmi3"

@@ -3,6 +3,8 @@
 - the planner: products, canonical ids, seeded draws, bad input (fast, no cluster);
 - the tau sweep of chain4: log-log slopes within 0.5 of Levant's r - j = 4 - j;
 - a worker killed mid-sweep loses and duplicates nothing: results equal the uninterrupted run;
+- a point whose FMU crashes its process is one failed row (warm: its worker died twice, with
+  --isolate: its child), and every other point's row equals the point run alone;
 - an interrupted sweep resumed with --resume reruns no finished point;
 - the CLI: bad input is one line on stderr and a non-zero exit.
 """
@@ -15,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from hosm import builder, sweep
-from sweep_faults import WorkerKiller
+from sweep_faults import CRASH_D0, WorkerKiller, crashing_plant
 
 pytestmark = pytest.mark.integration
 
@@ -97,7 +99,7 @@ def test_bad_specifications_say_what_was_expected(kw, match):
 def test_a_failing_point_is_a_failed_row(tmp_path):
     """No FMUs where the job says: the task returns a failed row, it does not raise."""
     p = sweep.plan("chain4", grid=["tau=1e-2"])
-    row = sweep.run_point_process(sweep._job(p, p.points[0], tmp_path))
+    row = sweep.run_point_process(sweep.job(sweep.spec(p, tmp_path), p.points[0]))
     assert row["status"] == "failed" and "missing" in row["message"]
     assert row["id"] == p.points[0].id and row["sup"] is None
 
@@ -147,6 +149,38 @@ def test_a_killed_worker_loses_and_duplicates_nothing(client, build_dir, referen
     assert sorted(report.executed) == sorted(q.id for q in p.points)
     assert [same(r) for r in report.ordered()] == [same(r) for r in reference.ordered()]
     assert sweep.tau_slopes(p, report.rows) == sweep.tau_slopes(reference.plan, reference.rows)
+
+
+@pytest.fixture(scope="module")
+def crash_scenario(tmp_path_factory):
+    return crashing_plant(tmp_path_factory.mktemp("crash"))
+
+
+@pytest.mark.parametrize("isolate", [False, True], ids=["warm", "isolated"])
+def test_a_point_that_crashes_its_process_is_a_failed_row_and_no_other(
+        isolate, client, build_dir, crash_scenario, tmp_path):
+    p = sweep.plan(str(crash_scenario), grid=[f"plant.d0=0.5,{CRASH_D0!r},0.25,1.0,2.0,0.75"])
+    report = sweep.run_sweep(p, tmp_path, client=client, build_dir=build_dir, quiet=True,
+                             isolate=isolate)
+    written = lines(tmp_path / sweep.RESULTS)
+    assert sorted(r["id"] for r in written) == sorted(q.id for q in p.points)  # one row each
+    by_d0 = {dict(q.overrides)["plant.d0"]: report.rows[q.id] for q in p.points}
+    crashed = by_d0.pop(CRASH_D0)
+    assert crashed["status"] == "failed"
+    if isolate:
+        assert crashed["message"].startswith("the co-simulation process died (killed by "
+                                             "signal SIGSEGV)"), crashed["message"]
+    else:
+        assert crashed["message"].startswith("its worker process died while running it, and "
+                                             "again when it was run alone (KilledWorker)")
+        assert "--isolate" in crashed["message"]
+    spec = sweep.spec(p, build_dir)
+    for q in p.points:
+        d0 = dict(q.overrides)["plant.d0"]
+        if d0 != CRASH_D0:
+            alone = sweep.run_point(sweep.job(spec, q))
+            assert alone["status"] == "ok"
+            assert same(by_d0[d0]) == same(alone), d0
 
 
 def test_an_interrupted_sweep_resumes_without_rerunning(client, build_dir, tmp_path):

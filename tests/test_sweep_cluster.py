@@ -1,11 +1,12 @@
-"""Sweeps on a cluster started as users start one: ``dask scheduler`` and ``dask worker
---nworkers 2`` as separate processes on 127.0.0.1, the sweep reaching it by --scheduler.
+"""Sweeps on a cluster started as users start one: ``dask scheduler`` and two ``dask worker``
+processes (each with its nanny) on 127.0.0.1, the sweep reaching it by --scheduler.
 
-- the tau sweep of chain4 through the FMUs, uninterrupted, equals the LocalCluster's
-  figures (slopes within 0.5 of r - j, checked in tests/test_sweep.py) row for row here too;
-- a worker process killed (SIGKILL) while it runs a point: its nanny restarts it, the
-  scheduler reruns the point, and the results equal the uninterrupted run, with no point lost
-  and none written twice.
+- a Monte Carlo of chain4 through the native FMUs, uninterrupted: every row ok, and the
+  workers, warm, never imported matplotlib;
+- the same sweep with a worker process killed (SIGKILL) while it runs a chunk of points: its
+  nanny restarts it, the scheduler runs the chunk again, the sweep completes, the rows
+  written before the kill stay as they were, and the results equal the uninterrupted run,
+  with no point lost and none written twice.
 """
 import json
 import os
@@ -23,7 +24,6 @@ from sweep_faults import WorkerKiller
 pytestmark = pytest.mark.integration
 
 DASK = Path(sys.executable).parent / "dask"
-TAUS = "1e-2,5e-3,4e-3,3e-3,2e-3"   # chain4: horizon 12 s, window [10, 12]
 SAME = ("id", "overrides", "sample", "status", "sup", "convergence_time", "converged", "r")
 
 
@@ -45,7 +45,8 @@ def _stop(proc):
 
 @pytest.fixture(scope="module")
 def scheduler(tmp_path_factory):
-    """The address of a scheduler with two worker processes (one thread each)."""
+    """The address of a scheduler with two worker processes (two ``dask worker`` commands,
+    one thread each)."""
     d = tmp_path_factory.mktemp("cluster")
     file = d / "scheduler.json"
     log = open(d / "cluster.log", "w")
@@ -57,8 +58,9 @@ def scheduler(tmp_path_factory):
             assert procs[0].poll() is None, (d / "cluster.log").read_text()
             time.sleep(0.2)
         address = json.loads(file.read_text())["address"]
-        procs.append(_start(["worker", address, "--nworkers", "2", "--nthreads", "1",
-                             "--host", "127.0.0.1", "--no-dashboard"], log))
+        for _ in range(2):
+            procs.append(_start(["worker", address, "--nthreads", "1", "--host", "127.0.0.1",
+                                 "--no-dashboard"], log))
         from distributed import Client
         with Client(address, timeout=30) as c:
             c.wait_for_workers(2, timeout=60)
@@ -86,26 +88,28 @@ def _same(row):
 
 def test_a_worker_process_killed_mid_sweep_on_a_started_cluster(scheduler, build_dir,
                                                                tmp_path):
-    p = sweep.plan("chain4", grid=[f"tau={TAUS}"])
+    # chain4 (tau = 1e-2, 1200 steps, window [10, 12]), x(0) in [0.5, 1.5]
+    p = sweep.plan("chain4", samples=40, perturb=["plant.x0_0=0.5:1.5"])
     reference = sweep.run_sweep(p, tmp_path / "reference", scheduler=scheduler,
-                                build_dir=build_dir, quiet=True)
+                                build_dir=build_dir, quiet=True, backend="native")
     assert reference.cluster and scheduler in reference.cluster
-    assert all(r["status"] == "ok" for r in reference.rows.values())
-    slopes = sweep.tau_slopes(p, reference.rows)
+    assert all(r["status"] == "ok" and r["converged"] for r in reference.rows.values())
+    from distributed import Client
+    with Client(scheduler, timeout=30) as c:   # warm, and no figure drawn: no matplotlib
+        assert set(c.run(lambda: "matplotlib" in sys.modules).values()) == {False}
 
     kill_a_busy_worker = WorkerKiller()
     killed = kill_a_busy_worker.killed
-
     out = tmp_path / "killed"
     report = sweep.run_sweep(p, out, scheduler=scheduler, build_dir=build_dir, quiet=True,
-                             on_result=kill_a_busy_worker)
+                             backend="native", on_result=kill_a_busy_worker)
     assert killed["in_flight"] >= 1
     written = _lines(out / sweep.RESULTS)
     assert sorted(r["id"] for r in written) == sorted(q.id for q in p.points)  # no loss, no dup
+    before = kill_a_busy_worker.written
+    assert [r["id"] for r in written[:len(before)]] == before      # kept as written
     assert [_same(r) for r in report.ordered()] == [_same(r) for r in reference.ordered()]
-    assert sweep.tau_slopes(p, report.rows) == slopes
     # the killed worker's pid is gone and its nanny started another: still two workers
-    from distributed import Client
     with Client(scheduler, timeout=30) as c:
         c.wait_for_workers(2, timeout=60)
         pids = set(c.run(os.getpid).values())

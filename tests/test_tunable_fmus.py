@@ -38,7 +38,6 @@ CASES = {"arbitrary-order": {"r": 3, "differentiator": 1, "discretization": 1},
 FLAVOURS = ("python", "native", "native-fmi3")
 
 
-
 def _path(fmu_dir, flavour):
     sub = {"python": "", "native": "native", "native-fmi3": "native/fmi3"}[flavour]
     return fmu_dir / sub / "HosmController.fmu"

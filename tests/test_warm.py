@@ -5,9 +5,13 @@ bit for bit, on every backend and FMI version (issue 30).
   after the other on the same instances, against :func:`hosm.master.cosimulate` of each on
   new instances: every recorded column of every step equal bit for bit; a run that failed in
   an FMI call (the controller refuses sigma'' = inf) leaves the next run equal too;
+- a sweep's :class:`hosm.sweep.PointRunner` (what a Dask worker keeps): the rows of points run
+  one after the other, a failing point and a timed-out point among them, equal the rows of
+  each point run alone (a new runner), every figure;
 - the FMI 2.0 messages reach the callbacks the FMU was given, whichever callbacks were made
   last and after a master's run (no process-wide logger to point back).
 """
+import math
 import shutil
 
 import numpy as np
@@ -16,7 +20,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from hosm import master, scenario as sc
+from hosm import master, scenario as sc, sweep
 from hosm.master import FMUError
 
 pytestmark = pytest.mark.integration
@@ -30,6 +34,7 @@ RUNS = {
     "car3-output": (["window=1.5:2"], [["controller.alpha=25"], ["plant.v=9", "tau=2e-3"],
                                        ["ordering=jacobi"], []]),
 }
+FIGURES = ("id", "status", "message", "sup", "signals", "r", "convergence_time", "converged")
 
 
 def same_bits(a, b):
@@ -75,6 +80,31 @@ def test_after_a_failed_run_the_next_equals_the_run_alone(flavour, fmu_dir):
             system.run(bad.tau, bad.stop, bad.parameters)
         assert same_bits(system.run(good.tau, good.stop, good.parameters), _alone(fmus, good))
         assert system.runs == 1                # instantiated again after the failure
+
+
+@pytest.mark.parametrize("flavour", FLAVOURS)
+def test_a_runners_rows_equal_each_point_run_alone(flavour, fmu_dir):
+    """What a Dask worker does with its points, here in this process: a failing point
+    (x''' = 1e308 overflows) and a timed-out one between good ones cost only their own row."""
+    backend, fmi = FLAVOURS[flavour]
+    plan = sweep.plan("chain4", grid=["plant.x0_3=1.0,1e308,2.0", "controller.alpha=30,40"])
+    spec = sweep.spec(plan, fmu_dir, backend, fmi)
+    with sweep.PointRunner(spec) as runner:
+        rows = [runner.run(p) for p in plan.points]
+        stopped = runner.run(plan.points[0], timeout=1e-9)
+        after = runner.run(plan.points[-1])
+    alone = [sweep.run_point(sweep.job(spec, p)) for p in plan.points]
+    assert [[r[k] for k in FIGURES] for r in rows] == [[r[k] for k in FIGURES] for r in alone]
+    status = {dict(p.overrides)["plant.x0_3"]: r["status"] for p, r in zip(plan.points, rows)}
+    assert status == {1.0: "ok", 1e308: "failed", 2.0: "ok"}
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert len(failed) == 2 and all("expected a finite measurement" in r["message"]
+                                    for r in failed)
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert all(r["converged"] and r["sup"][0] < 1e-3 and math.isfinite(r["seconds"])
+               for r in ok)
+    assert stopped["status"] == "failed" and stopped["message"].startswith("timed out after")
+    assert [after[k] for k in FIGURES] == [rows[-1][k] for k in FIGURES]
 
 
 def test_fmi2_messages_reach_the_callbacks_of_their_fmu(fmu_dir):

@@ -228,14 +228,14 @@ def model_description(guid="{5ab3c7e2-6c0e-4c53-9d2e-2f1b7f3a0001}"):
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_c(folder):
-    """Compile the C plant with gcc against fmpy's FMI 2.0 headers and zip it as
-    ``folder/MassSpringDamper.fmu``."""
+def build_c(folder, source=C_SOURCE):
+    """Compile the C plant (``source``, by default :data:`C_SOURCE`) with gcc against fmpy's
+    FMI 2.0 headers and zip it as ``folder/MassSpringDamper.fmu``."""
     import fmpy
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     src = folder / "msd.c"
-    src.write_text(C_SOURCE)
+    src.write_text(source)
     so = folder / "MassSpringDamper.so"
     headers = Path(fmpy.__file__).parent / "c-code"
     subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared",

@@ -88,18 +88,17 @@ def format_rows(plan_, rows, limit=40):
         The most lines.
     """
     names = list(plan_.grid) + list(plan_.perturb)
-    width = {n: max([len(n), 10] + [len(_text(dict(p.overrides)[n])) for p in plan_.points
+    shown = plan_.points[:limit]
+    width = {n: max([len(n), 10] + [len(_text(dict(p.overrides)[n])) for p in shown
                                     if n in dict(p.overrides)]) for n in names}
-    n_sig = max((len(r["sup"]) for r in rows.values() if r.get("sup")), default=0)
+    found = {p.id: rows[p.id] for p in shown if p.id in rows}   # read once each
+    n_sig = max((len(r["sup"]) for r in found.values() if r.get("sup")), default=0)
     head = (f"{'#':>4}  " + " ".join(f"{n:>{width[n]}}" for n in names)
             + f"  {'status':<6} " + " ".join(f"{f'sigma^({j})':>10}" for j in range(n_sig))
             + f" {'t_conv':>7} conv")
     lines = [head]
-    for i, p in enumerate(plan_.points):
-        if i == limit:
-            lines.append(f"... {len(plan_.points) - limit} more rows in {RESULTS}")
-            break
-        row = rows.get(p.id)
+    for i, p in enumerate(shown):
+        row = found.get(p.id)
         vals = dict(p.overrides)
         cells = " ".join(f"{_text(vals[n]):>{width[n]}}" for n in names)
         if row is None:
@@ -114,6 +113,8 @@ def format_rows(plan_, rows, limit=40):
         if row["status"] != "ok":
             line += f"  {row['message']}"
         lines.append(line)
+    if len(plan_.points) > limit:
+        lines.append(f"... {len(plan_.points) - limit} more rows in {RESULTS}")
     return "\n".join(lines)
 
 

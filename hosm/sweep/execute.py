@@ -1,127 +1,36 @@
-"""Running a sweep: one point in an isolated child process, the Dask cluster (LocalCluster
-or --scheduler), retries and the report (see :mod:`hosm.sweep`)."""
+"""Running a sweep: the Dask cluster (LocalCluster or --scheduler), the points in chunks
+with a bounded number in flight, worker deaths, the results file and the report (see
+:mod:`hosm.sweep`; where each point runs: :mod:`hosm.sweep.points`).
+
+The client submits the points in chunks sized to about ``chunk_seconds`` of work each (one
+point per chunk until the first rows say what a point costs, one per chunk always with
+``isolate``), keeps two chunks per worker thread in flight, and writes each row to
+``results.jsonl`` as its chunk returns, one fsync per chunk. So the client's and the
+scheduler's memory do not grow with the sweep (the plan's points aside), and the per-task
+cost of Dask (milliseconds) is shared by a chunk's points.
+
+A worker that dies (a crash in an FMU, a killed process) is restarted by its nanny; the
+scheduler runs its chunks again elsewhere, up to ``distributed.scheduler.allowed-failures``
+times (the LocalCluster here: once). When it gives up on a chunk (``KilledWorker``), each of
+the chunk's points is run once more, alone, and from then on one chunk per worker thread is
+in flight (so that a crash takes no other chunk with it); a point whose second run ends the
+same way is a failed row that says so. The points of a chunk that did not crash are not
+lost, and every row written stays.
+"""
+import collections
 import contextlib
 import datetime
-import math
 import os
-import socket
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 
-from hosm_core.errors import HosmError
-
 from ..isolation import clean_sys_path
-from .plan import (CONTROLLER_MODEL, RESULTS, Plan, SchedulerError, SweepError,
-                   _check_point, _text)
+from . import points as _points
+from .plan import RESULTS, Plan, SchedulerError, SweepError
 from .results import ResultsFile
-
-
-# --- one point, in a worker --------------------------------------------------------------
-
-def _job(plan_, point, build_dir):
-    return {"id": point.id, "scenario": plan_.scenario.name,
-            "scenario_file": Path(plan_.scenario.source).name,
-            # a user's FMU named relative to the scenario file is found from its folder
-            "scenario_dir": str(Path(plan_.scenario.source).resolve().parent),
-            "scenario_text": plan_.scenario_text, "overrides": [list(o) for o in point.overrides],
-            "sample": point.sample, "threshold": plan_.threshold,
-            "build_dir": str(Path(build_dir).resolve())}
-
-
-def _row(job, status, message=None, **values):
-    row = {"id": job["id"], "scenario": job["scenario"],
-           "overrides": {n: v for n, v in job["overrides"]}, "sample": job["sample"],
-           "status": status, "message": message, "signals": None, "sup": None, "r": None,
-           "threshold": job["threshold"], "convergence_time": None, "converged": False,
-           "seconds": None, "wall": None, "worker": None, "finished": None}
-    row.update(values)
-    return row
-
-
-def run_point(job):
-    """Co-simulate one point through the FMUs in this process; return its row.
-
-    Every failure (a missing FMU, an FMI call that fails, a bad parameter) is a row with
-    status "failed" and a one-line message, never an exception.
-
-    Parameters
-    ----------
-    job : dict
-        The point: scenario text, overrides, build folder, backend, threshold.
-    """
-    from hosm_core import components
-    from hosm_core.closed_loop import step_count
-    from .. import scenario as sc
-    try:
-        base = sc.loads(job["scenario_text"], job["scenario_file"],
-                        base_dir=job.get("scenario_dir"))
-        s = base.with_overrides(sets=[f"{n}={_text(v)}" for n, v in job["overrides"]])
-        missing = [p for p in s.fmus(job["build_dir"]).values() if not Path(p).is_file()]
-        if missing and missing[0] in s.user_fmus().values():
-            return _row(job, "failed", f"the scenario's FMU {missing[0]} is missing on "
-                                       f"{socket.gethostname()}: expected it at the same path "
-                                       "on every worker")
-        if missing:
-            return _row(job, "failed", f"FMU {missing[0]} is missing on {socket.gethostname()}: "
-                                       "build the FMUs there first (hosm build --build-dir ...)")
-        ctrl = [i for i, m in s.models.items() if m == CONTROLLER_MODEL]
-        r = (s.parameters[ctrl[0]].get("r", components.COMPONENTS[CONTROLLER_MODEL]
-                                       .PARAMETERS["r"]) if ctrl else None)
-        t0 = time.perf_counter()
-        mon = sc.monitor(s)  # the figures at every step; two rows recorded
-        sc.run_fmus(s, job["build_dir"], record_every=step_count(s.tau, s.stop), monitor=mon)
-        seconds = time.perf_counter() - t0
-        sup = [float(v) for v in sc.accuracy(mon, s)]
-        t_c = sc.sigma_convergence_time(mon, s, threshold=job["threshold"])
-    except HosmError as e:
-        return _row(job, "failed", _one_line(e))
-    except Exception as e:  # not a user's mistake: name it, the sweep goes on
-        return _row(job, "failed", f"{type(e).__name__}: {_one_line(e)}")
-    finite = all(math.isfinite(v) for v in sup)
-    return _row(job, "ok", None if finite else "non-finite sigma in the window",
-                signals=list(s.metrics), sup=[v if math.isfinite(v) else None for v in sup],
-                r=r, convergence_time=t_c,
-                converged=bool(finite and t_c is not None and t_c <= s.window[0]),
-                seconds=seconds)
-
-
-def _one_line(e):
-    lines = [x.strip() for x in str(e).splitlines() if x.strip()]
-    return " / ".join(lines[:3]) or type(e).__name__
-
-
-def run_point_process(job, timeout=None):
-    """The Dask task: run :func:`run_point` in a fresh child process of this worker
-    (:mod:`hosm.isolation`; see the module docstring for why) and return its row. A crash or
-    a timeout is a failed row naming the signal or the time.
-
-    Parameters
-    ----------
-    job : dict
-        As for :func:`run_point`.
-    timeout : float, optional
-        Seconds after which the child is killed and the point reported failed.
-    """
-    from ..isolation import run_function
-    o = run_function("hosm.sweep.execute:run_point", (job,), timeout=timeout)
-    if o.crashed or not o.has_value:
-        if o.timed_out:
-            message = f"timed out after {timeout:g} s"
-        elif o.error is not None and not o.crashed:
-            message = f"{type(o.error).__name__}: {_one_line(o.error)}"
-        else:
-            tail = o.tail()
-            message = f"the co-simulation process died ({o.how()})" + (f": {tail}" if tail
-                                                                      else "")
-        row = _row(job, "failed", message)
-    else:
-        row = o.value
-    row["wall"] = o.seconds
-    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
-    return row
 
 
 # --- the cluster -------------------------------------------------------------------------
@@ -176,9 +85,10 @@ def connect(scheduler=None, workers=None, timeout=10.0, quiet=True):
     # the workers are spawned with this process's sys.path: not the FMUs' resources/ that
     # pythonfmu left on it (their bundled hosm_core would shadow the installed one)
     with clean_sys_path():
+        # a chunk whose worker died runs once more (allowed_failures), then point by point
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                               scheduler_kwargs={"dashboard": False},
+                               scheduler_kwargs={"dashboard": False, "allowed_failures": 1},
                                silence_logs=logging.ERROR if quiet else logging.WARNING)
     try:
         client = Client(cluster)
@@ -219,8 +129,9 @@ class SweepReport:
         The sweep.
     out : pathlib.Path
         Its output folder.
-    rows : dict
-        Id -> row, for every point of the plan that has one.
+    rows : hosm.sweep.results.Rows
+        Id -> row, for every point of the plan that has one, read from the results file on
+        access.
     executed : list of str
         The ids run by this call, in completion order.
     skipped : list of str
@@ -233,7 +144,7 @@ class SweepReport:
 
     plan: Plan
     out: Path
-    rows: dict
+    rows: object
     executed: list = field(default_factory=list)
     skipped: list = field(default_factory=list)
     seconds: float = 0.0
@@ -246,7 +157,7 @@ class SweepReport:
 
 def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_timeout=10.0,
               build_dir=None, resume=False, timeout=None, retries=2, quiet=False,
-              on_result=None, backend="python", fmi=2):
+              on_result=None, backend="python", fmi=2, isolate=False, chunk_seconds=0.5):
     """Run every point of ``plan_`` not yet finished, on Dask, writing OUT/results.jsonl.
 
     Parameters
@@ -269,7 +180,8 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
         Skip the points with an ok row in OUT/results.jsonl. Without it, a results file that
         already holds rows is an error.
     timeout : float, optional
-        Seconds after which one point is stopped and reported failed.
+        Seconds after which one point is stopped and reported failed (warm: checked between
+        steps, every 1 % of the run; isolated: the child is killed).
     retries : int
         Dask retries of a task that raised (a point's own failures are rows, not raises).
     on_result : callable, optional
@@ -282,6 +194,11 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
         Seconds to reach ``scheduler``.
     quiet : bool
         No progress bar.
+    isolate : bool
+        Run each point in a child process of its worker (:mod:`hosm.sweep.points`): for
+        FMUs that may crash their host or hang in a step.
+    chunk_seconds : float
+        The work per task the chunks are sized to [s].
 
     Returns
     -------
@@ -291,12 +208,10 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     from ..scenario import DEFAULT_BUILD_DIR
     out = Path(out)
     results = ResultsFile(out / RESULTS)
-    previous = results.read()
-    if previous and not resume:
-        raise SweepError(f"{results.path} already holds {len(previous)} results: pass --resume "
+    rows, found = results.index({p.id for p in plan_.points})
+    if found and not resume:
+        raise SweepError(f"{results.path} already holds {found} results: pass --resume "
                          "to continue that sweep, or choose another --out")
-    ids = {p.id for p in plan_.points}
-    rows = {pid: r for pid, r in previous.items() if pid in ids and r.get("status") == "ok"}
     todo = [p for p in plan_.points if p.id not in rows]
     report = SweepReport(plan_, out, rows, skipped=[p.id for p in plan_.points if p.id in rows])
     if not todo:
@@ -304,18 +219,23 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     # absolute here, so that the build (which reads a relative path from the repository) and
     # the workers (which read it from their working directory) agree
     build_dir = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
-    fmu_dir = backends.fmu_dir(build_dir, backend, fmi)  # the points read their FMUs here
+    spec_ = _points.spec(plan_, build_dir, backend, fmi)
+    ours = sorted({m for i, m in plan_.scenario.models.items() if plan_.scenario.is_ours(i)})
     with contextlib.ExitStack() as stack:
         if client is None:
             client = stack.enter_context(connect(scheduler, workers, connect_timeout, quiet))
         report.cluster = describe(client)
-        backends.ensure(build_dir, backend, quiet=True, fmi=fmi)
+        if ours:
+            backends.ensure(build_dir, backend, names=ours, quiet=True, fmi=fmi)
+        if not isolate:
+            from .warm import WarmPoints
+            client.register_plugin(WarmPoints())
         results.open()
         stack.callback(results.close)
         t0 = time.perf_counter()
         try:
-            _execute(client, plan_, todo, fmu_dir, results, report, timeout, retries, quiet,
-                     on_result)
+            _execute(client, spec_, todo, results, report, timeout, retries, quiet,
+                     on_result, isolate, chunk_seconds)
         except KeyboardInterrupt:
             print(f"hosm: sweep interrupted after {len(report.executed)} of {len(todo)} runs; "
                   f"{results.path} keeps them: run the same command with --resume to finish",
@@ -326,50 +246,142 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     return report
 
 
-def _execute(client, plan_, todo, build_dir, results, report, timeout, retries, quiet,
-             on_result):
-    from distributed import as_completed
+class Chunks:
+    """The points still to run, handed out in chunks of about ``seconds`` of work.
+
+    The cost of a point is the median wall time of the last chunk's rows; until a chunk has
+    come back, and always with ``size``, a chunk has that many points (1 by default). Near
+    the end a chunk is at most 1/(2 ``threads``) of what is left, so that the workers finish
+    together. Points given to :meth:`again` go first, one per chunk, once each.
+
+    Parameters
+    ----------
+    points : iterable of Point
+        The points, in order.
+    threads : int
+        The cluster's worker threads.
+    seconds : float
+        The work per chunk [s].
+    size : int, optional
+        A fixed chunk size.
+    """
+
+    MOST = 256
+
+    def __init__(self, points, threads, seconds=0.5, size=None):
+        self.todo = collections.deque(points)
+        self.single = collections.deque()
+        self.threads = max(1, int(threads))
+        self.seconds = seconds
+        self.size = size
+        self.cost = None
+        self.retried = set()    # ids run again after a KilledWorker
+        self.depth = 2          # chunks in flight per thread
+
+    def __len__(self):
+        return len(self.todo) + len(self.single)
+
+    def next(self):
+        """The next chunk (a list of points), or an empty list when none is left."""
+        if self.single:
+            return [self.single.popleft()]
+        k = self.size or 1
+        if self.size is None and self.cost:
+            k = max(1, min(self.MOST, int(self.seconds / self.cost),
+                           -(-len(self.todo) // (2 * self.threads))))
+        return [self.todo.popleft() for _ in range(min(k, len(self.todo)))]
+
+    def observe(self, rows):
+        """Take the cost of a point from a returned chunk's rows (their ``wall``)."""
+        walls = sorted(r["wall"] for r in rows if r.get("wall"))
+        if walls:
+            self.cost = walls[len(walls) // 2]
+
+    def again(self, points):
+        """Run the points of a chunk whose worker kept dying once more, one per chunk, with
+        one chunk per thread in flight from now on; return those already run again (their
+        second run ended the same way)."""
+        self.depth = 1
+        twice = [p for p in points if p.id in self.retried]
+        for p in points:
+            if p.id not in self.retried:
+                self.retried.add(p.id)
+                self.single.append(p)
+        return twice
+
+
+def _task_failure(error, isolate):
+    """The failed row's message for a point whose task raised ``error``."""
+    from distributed import KilledWorker
+    if isinstance(error, KilledWorker):
+        return (f"its worker process died while running it, and again when it was run "
+                f"alone ({type(error).__name__})"
+                + ("" if isolate else ": an FMU that crashes its host? run the sweep with "
+                   "--isolate (each point in its own process)"))
+    return f"{type(error).__name__}: {_points.one_line(error)}"
+
+
+def _execute(client, spec_, todo, results, report, timeout, retries, quiet, on_result,
+             isolate, chunk_seconds):
+    from distributed import KilledWorker, as_completed
     from ..progress import Progress
-    point_of = {}        # future key -> Point
-    pending = set()
-    bar = Progress(len(plan_.points), f"sweep {plan_.scenario.name}", "run", quiet=quiet,
-                   lines=10, initial=len(report.skipped))
+    task = _points.run_points_isolated if isolate else _points.run_points
+    threads = sum(client.nthreads().values()) or 1
+    chunks = Chunks(todo, threads, chunk_seconds, size=1 if isolate else None)
+    in_flight = {}            # future key -> (future, points)
+    done = as_completed()
+    bar = Progress(len(report.plan.points), f"sweep {report.plan.scenario.name}", "run",
+                   quiet=quiet, lines=10, initial=len(report.skipped))
+
+    def submit():
+        while len(in_flight) < chunks.depth * threads:
+            batch = chunks.next()
+            if not batch:
+                return
+            f = client.submit(task, spec_, [(p.id, p.overrides, p.sample) for p in batch],
+                              timeout, pure=False, retries=retries)
+            in_flight[f.key] = (f, batch)
+            done.add(f)
+
     try:
-        for p in todo:
-            f = client.submit(run_point_process, _job(plan_, p, build_dir), timeout,
-                              pure=False, retries=retries)
-            point_of[f.key] = p
-            pending.add(f)
-        for f in as_completed(list(pending)):
-            pending.discard(f)
-            p = point_of[f.key]
-            if p.id in report.rows:    # a second completion of the same point
-                f.release()
-                continue
+        submit()
+        for f in done:
+            _, batch = in_flight.pop(f.key)
             if f.status == "finished":
-                row = f.result()
+                rows = f.result()
             elif f.status == "cancelled":
                 raise SchedulerError(f"the Dask cluster dropped the sweep with "
                                      f"{len(todo) - len(report.executed)} runs unfinished: run "
                                      "the same command with --resume to finish")
             else:
                 e = f.exception()
-                row = _row(_job(plan_, p, build_dir), "failed",
-                           f"{type(e).__name__}: {_one_line(e)}")
-            # the row is ours now: a worker lost later must not make Dask run it again
+                if isinstance(e, KilledWorker):
+                    batch = chunks.again(batch)    # which of them killed it? each alone
+                message = _task_failure(e, isolate)
+                rows = [_points.row(_points.job(spec_, p), "failed", message) for p in batch]
+            # the rows are ours now: a worker lost later must not make Dask run them again
             f.release()
+            _write(rows, results, report, bar, client, on_result)
+            chunks.observe(rows)
+            submit()
+    finally:
+        bar.close()
+        if in_flight:
+            client.cancel([f for f, _ in in_flight.values()])
+
+
+def _write(rows, results, report, bar, client, on_result):
+    """Append a chunk's rows to the results file (one fsync) and note them in the report."""
+    try:
+        for row in rows:
+            if report.rows.is_ok(row["id"]):     # a second completion of the same point
+                continue
             row["finished"] = datetime.datetime.now(datetime.timezone.utc).isoformat(
                 timespec="milliseconds")
-            results.append(row)
-            if row["status"] == "ok":
-                report.rows[p.id] = row
-            else:
-                report.rows.setdefault(p.id, row)
-            report.executed.append(p.id)
+            report.rows.keep(row["id"], results.append(row), row["status"] == "ok")
+            report.executed.append(row["id"])
             bar.update(1)
             if on_result is not None:
                 on_result(row, client)
     finally:
-        bar.close()
-        if pending:
-            client.cancel(list(pending))
+        results.sync()
