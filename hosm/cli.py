@@ -46,17 +46,17 @@ def _scenario(args):
 _ENSURED = {}  # (build_dir, backend) -> FMU paths, checked once per command
 
 
-def _ensure_fmus(build_dir, quiet, backend="python", fmi=2):
-    """The FMUs, built when missing or stale; checked once per command. What was built is
-    said on stderr (one line per FMU), what was up to date is not."""
+def _ensure_fmus(build_dir, quiet, backend="python", fmi=2, names=None):
+    """The FMUs (``names``, default all), built when missing or stale; checked once per
+    command. What was built is said on stderr (one line per FMU), what was up to date is not."""
     import contextlib
     import io
     from .backends import ensure
-    key = (str(build_dir), backend, fmi)
+    key = (str(build_dir), backend, fmi, None if names is None else tuple(names))
     if key not in _ENSURED:
         said = io.StringIO()
         with contextlib.redirect_stdout(said):
-            _ENSURED[key] = ensure(build_dir, backend, quiet=quiet, fmi=fmi)
+            _ENSURED[key] = ensure(build_dir, backend, names=names, quiet=quiet, fmi=fmi)
         for line in said.getvalue().splitlines():
             if ": built " in line:
                 print(f"hosm: {line}", file=sys.stderr)
@@ -76,15 +76,16 @@ def _simulate(s, args, desc=None):
         option = f"--fmi {fmi}" if fmi != 2 else f"--backend {backend}"
         raise HosmError(f"{option} with --in-process: expected one of them (in process runs "
                         "hosm_core, no FMUs)")
-    t0 = time.perf_counter()
     n = step_count(s.tau, s.stop)
     every = every_for(n, getattr(args, "csv_rows", None) or 50_000)
     mon = sc.monitor(s)
+    if not args.in_process and not args.no_build and s.own_models():
+        # the scenario's own models only (a user's FMU is not built)
+        _ensure_fmus(args.build_dir, args.quiet, backend, fmi, names=s.own_models())
+    t0 = time.perf_counter()   # the co-simulation's time, not the build check's
     if args.in_process:  # (a user's FMU has no in-process twin: one line says so)
         result = sc.run_in_process(s, record_every=every, monitor=mon)
     else:
-        if not args.no_build:
-            _ensure_fmus(args.build_dir, args.quiet, backend, fmi)
         bar = Progress(n, desc or s.name, "step", quiet=args.quiet)
         try:
             result = sc.run_fmus(s, args.build_dir, progress=bar.set, record_every=every,

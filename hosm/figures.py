@@ -15,11 +15,8 @@ y - sigma at the car's own positions.
 import json
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure   # not pyplot: no GUI backend, no global figure list
 
 #: units the project's controller gives its output, meaning "whatever the plant's input is"
 _GENERIC = ("", "u", "1")
@@ -65,12 +62,12 @@ def _label(text, unit):
 
 def _save(fig, path):
     fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
     return path
 
 
 def _trajectory(result, x, y, sigma, out_dir, title):
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig = Figure(figsize=(7, 3.5))
+    ax = fig.subplots()
     ax.plot(result[x], result[y] - result[sigma], "k--", lw=1, label="path y = g(x)")
     ax.plot(result[x], result[y], lw=1.2, label="car (x, y)")
     ax.set_xlabel("x [m]")
@@ -82,8 +79,8 @@ def _trajectory(result, x, y, sigma, out_dir, title):
 
 def _sigma(result, columns, out_dir, title, window, paper, sups, units):
     t = result["time"]
-    fig, axes = plt.subplots(len(columns), 1, figsize=(8, 1.9 * len(columns) + 0.8),
-                             sharex=True, squeeze=False)
+    fig = Figure(figsize=(8, 1.9 * len(columns) + 0.8))
+    axes = fig.subplots(len(columns), 1, sharex=True, squeeze=False)
     for ax, (j, col) in zip(axes[:, 0], columns.items()):
         v = np.abs(result[col])
         positive = v[v > 0]
@@ -119,7 +116,8 @@ def _zoom(t, window):
 def _control(result, theta, u, out_dir, title, window, units, every):
     t = result["time"]
     rows = [c for c in (theta, u) if c] + ([u] if u else [])
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.3 * len(rows) + 0.6), squeeze=False)
+    fig = Figure(figsize=(8, 2.3 * len(rows) + 0.6))
+    axes = fig.subplots(len(rows), 1, squeeze=False)
     for k, (ax, col) in enumerate(zip(axes[:, 0], rows)):
         zoom = col == u and k == len(rows) - 1
         if zoom:

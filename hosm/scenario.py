@@ -100,6 +100,11 @@ class Scenario:
         """
         return inst not in self.fmu_files
 
+    def own_models(self):
+        """The sorted names of the project's models among the scenario's instances (the FMUs
+        that ``hosm build`` makes for it; none for a user's FMU)."""
+        return sorted({m for i, m in self.models.items() if self.is_ours(i)})
+
     def variables(self):
         """``{instance: {name: variable}}``: the interface tables of our models, the
         modelDescription of a user's FMU."""

@@ -25,6 +25,7 @@ folders that have one: that list is the project's one registry of models (inside
 FMU, where the build bundles the model's own folder, it holds that model alone).
 """
 import csv
+import functools
 import math
 import tomllib
 from pathlib import Path
@@ -100,8 +101,10 @@ def parse_value(text, kind, name="value"):
     raise ParameterError(f"type of {name} = {kind!r}: expected one of {', '.join(TYPES)}")
 
 
+@functools.cache
 def tables_root():
-    """The ``fmu_src`` folder next to the folder that holds ``hosm_core``."""
+    """The ``fmu_src`` folder next to the folder that holds ``hosm_core`` (resolved once: a
+    sweep's worker asks for it for every point)."""
     return Path(__file__).resolve().parent.parent / "fmu_src"
 
 

@@ -220,7 +220,7 @@ def run_sweep(plan_, out, *, client=None, scheduler=None, workers=None, connect_
     # the workers (which read it from their working directory) agree
     build_dir = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
     spec_ = _points.spec(plan_, build_dir, backend, fmi)
-    ours = sorted({m for i, m in plan_.scenario.models.items() if plan_.scenario.is_ours(i)})
+    ours = plan_.scenario.own_models()
     with contextlib.ExitStack() as stack:
         if client is None:
             client = stack.enter_context(connect(scheduler, workers, connect_timeout, quiet))
