@@ -46,7 +46,7 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.fmu_core_share
 	$(PY) -m benchmarks.core_ablation
 	$(PY) -m benchmarks.against_tree .
-	$(PY) -m benchmarks.sweep_workers
+	$(PY) -m benchmarks.sweep_throughput
 
 clean:
 	rm -rf build/*.fmu out .pytest_cache

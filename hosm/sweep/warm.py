@@ -6,6 +6,12 @@ thread, kept between tasks (see :mod:`hosm.sweep.points`).
 that its nanny restarted included. It extracts the FMUs into the worker's local folder (which
 Dask clears, even after the worker was killed) and frees them when the worker closes or the
 next sweep's points come.
+
+It also pauses the worker's statistical profiler while it is registered: every 10 ms that
+profiler takes the GIL to sample every thread's stack, which slowed the pure-Python stepping
+of a point by about a quarter (chain4 native on one LocalCluster worker: the co-simulations
+1.6 to 1.7 times their time in one process with it, 1.3 times without). The dashboard's
+profile page stays empty meanwhile; the teardown starts the profiler again.
 """
 import threading
 
@@ -20,11 +26,20 @@ class WarmPoints(WorkerPlugin):
     name = "hosm-warm-points"
     idempotent = True   # registered once per cluster: a second sweep reuses it
 
+    #: the worker's periodic callbacks that are paused while the plugin is registered
+    PAUSED = ("profile", "profile-cycle")
+
     def setup(self, worker):
         self._local = threading.local()
         self._runners = []
         self._lock = threading.Lock()
         self._root = worker.local_directory
+        self._paused = []
+        for name in self.PAUSED:
+            pc = worker.periodic_callbacks.get(name)
+            if pc is not None and pc.is_running():
+                pc.stop()
+                self._paused.append(pc)
 
     def runner(self, spec_):
         """This thread's runner of the sweep ``spec_`` (the previous sweep's closed).
@@ -51,6 +66,9 @@ class WarmPoints(WorkerPlugin):
             for runner in self._runners:
                 runner.close()
             self._runners.clear()
+        for pc in self._paused:
+            pc.start()
+        self._paused.clear()
 
 
 def worker_runner(spec_):
