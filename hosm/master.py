@@ -53,7 +53,6 @@ import weakref
 import shutil
 from ctypes import byref
 
-import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException, calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,

@@ -19,7 +19,6 @@ tests/test_native_fmi.py.
 """
 import math
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -28,15 +27,14 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "native"))
 
-from harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa: E402
+from helpers.harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa: E402
                      same_bits)
 
 from hosm import models  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (ASan, UBSan), Ecos
 
 MODELS = models.names("native")
 HEADER = Path(native.fmi_headers_dir()) / "fmi3Functions.h"
@@ -110,7 +108,7 @@ def test_reproducible_build(tmp_path):
     a = native.build(tmp_path / "a", names=["IntegratorChain"], quiet=True, fmi=3,
                      platforms="host")
     b = native.build(tmp_path / "b", names=["IntegratorChain"], quiet=True, fmi=3,
-                     platforms="host")
+                     platforms="host", force=True)  # afresh, not from the FMU cache
     assert a["IntegratorChain"].read_bytes() == b["IntegratorChain"].read_bytes()
     assert a["IntegratorChain"].parent == tmp_path / "a" / "native" / "fmi3"
 

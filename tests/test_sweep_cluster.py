@@ -19,9 +19,9 @@ from pathlib import Path
 import pytest
 
 from hosm import builder, sweep
-from sweep_faults import WorkerKiller
+from helpers.sweep_faults import WorkerKiller
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 DASK = Path(sys.executable).parent / "dask"
 SAME = ("id", "overrides", "sample", "status", "sup", "convergence_time", "converged", "r")

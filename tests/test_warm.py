@@ -23,7 +23,7 @@ from fmpy.fmi2 import FMU2Slave
 from hosm import master, scenario as sc, sweep
 from hosm.master import FMUError
 
-pytestmark = pytest.mark.integration
+pytestmark = pytest.mark.fmus
 
 FLAVOURS = {"python": ("python", 2), "native": ("native", 2), "native-fmi3": ("native", 3)}
 # chain4: the plant's derivatives measured; car3-output: sigma alone, the controller's own

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 
-from .plan import RESULTS, SweepError
+from .plan import SweepError
 
 
 # --- the results file --------------------------------------------------------------------

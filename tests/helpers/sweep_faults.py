@@ -10,7 +10,7 @@ import os
 import signal
 from pathlib import Path
 
-import user_plants
+from helpers import user_plants
 
 #: the plant's d0 at which its fmi2DoStep crashes the process (SIGSEGV)
 CRASH_D0 = 13.0
