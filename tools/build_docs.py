@@ -37,16 +37,18 @@ sys.path.insert(0, str(REPO))
 #: hosm_core, and the public parts of hosm a user scripts against
 API_MODULES = (
     [f"hosm_core.{m.name}" for m in pkgutil.iter_modules([str(REPO / "hosm_core")])]
-    + ["hosm.master", "hosm.scenario", "hosm.system", "hosm.models", "hosm.backends",
+    + ["hosm.master", "hosm.fmi_log", "hosm.scenario", "hosm.system", "hosm.models", "hosm.backends",
        "hosm.builder", "hosm.builder.common", "hosm.builder.pythonfmu", "hosm.builder.native",
        "hosm.builder.model_description", "hosm.builder.fmu_docs",
-       "hosm.sweep", "hosm.sweep.plan", "hosm.sweep.execute", "hosm.sweep.results",
+       "hosm.sweep", "hosm.sweep.plan", "hosm.sweep.points", "hosm.sweep.warm",
+       "hosm.sweep.execute", "hosm.sweep.results",
        "hosm.sweep.analysis", "hosm.studies.tuning"])
 
 #: the API reference's sections: title -> module prefix
 API_SECTIONS = {"The numerical core (hosm_core)": "hosm_core.",
-                "Co-simulation: master, system, scenarios": ("hosm.master", "hosm.system",
-                                                             "hosm.scenario", "hosm.backends"),
+                "Co-simulation: master, system, scenarios": ("hosm.master", "hosm.fmi_log",
+                                                             "hosm.system", "hosm.scenario",
+                                                             "hosm.backends"),
                 "Models and the build": ("hosm.models", "hosm.builder"),
                 "Sweeps on Dask": ("hosm.sweep",),
                 "Tuning": ("hosm.studies.tuning",)}

@@ -292,7 +292,13 @@ class Chunks:
         return [self.todo.popleft() for _ in range(min(k, len(self.todo)))]
 
     def observe(self, rows):
-        """Take the cost of a point from a returned chunk's rows (their ``wall``)."""
+        """Take the cost of a point from a returned chunk's rows (their ``wall``).
+
+        Parameters
+        ----------
+        rows : list of dict
+            The chunk's result rows.
+        """
         walls = sorted(r["wall"] for r in rows if r.get("wall"))
         if walls:
             self.cost = walls[len(walls) // 2]
@@ -300,7 +306,13 @@ class Chunks:
     def again(self, points):
         """Run the points of a chunk whose worker kept dying once more, one per chunk, with
         one chunk per thread in flight from now on; return those already run again (their
-        second run ended the same way)."""
+        second run ended the same way).
+
+        Parameters
+        ----------
+        points : list of Point
+            The chunk's points.
+        """
         self.depth = 1
         twice = [p for p in points if p.id in self.retried]
         for p in points:

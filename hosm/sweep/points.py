@@ -95,7 +95,13 @@ def row(job_, status, message=None, **values):
 
 
 def one_line(e):
-    """The first three non-empty lines of an exception's text, joined by " / "."""
+    """The first three non-empty lines of an exception's text, joined by " / ".
+
+    Parameters
+    ----------
+    e : BaseException
+        The exception.
+    """
     lines = [x.strip() for x in str(e).splitlines() if x.strip()]
     return " / ".join(lines[:3]) or type(e).__name__
 
@@ -314,6 +320,15 @@ def run_points(spec_, points, timeout=None):
 
 def run_points_isolated(spec_, points, timeout=None):
     """The Dask task of an ``--isolate`` sweep: each point in its own child process
-    (:func:`run_point_process`); their rows. ``spec_`` and ``points`` as for
-    :func:`run_points`; ``timeout`` per point, the child killed after it."""
+    (:func:`run_point_process`); their rows.
+
+    Parameters
+    ----------
+    spec_ : dict
+        The sweep's :func:`spec`, shared by the points.
+    points : list of (id, overrides, sample)
+        The chunk's points, run one after the other.
+    timeout : float, optional
+        Seconds per point after which its child is killed.
+    """
     return [run_point_process(job(spec_, p), timeout) for p in points]

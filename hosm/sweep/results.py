@@ -2,8 +2,8 @@
 (see :mod:`hosm.sweep`).
 
 The client holds no row in memory: it appends each row as it comes and keeps, per point, the
-place of its row in the file (:class:`Rows`), so a sweep of 10^5 points costs the client
-tens of bytes per point, not the row's kilobytes.
+place of its row in the file (:class:`Rows`: an offset and a flag per point id), not the
+row's fields.
 """
 import json
 import os
@@ -155,7 +155,13 @@ class Rows(Mapping):
             self._at[pid] = (offset, bool(ok))
 
     def is_ok(self, pid):
-        """Whether ``pid`` has an ok row."""
+        """Whether ``pid`` has an ok row.
+
+        Parameters
+        ----------
+        pid : str
+            The point id.
+        """
         return self._at.get(pid, (0, False))[1]
 
     def __getitem__(self, pid):

@@ -30,6 +30,13 @@ class WarmPoints(WorkerPlugin):
     PAUSED = ("profile", "profile-cycle")
 
     def setup(self, worker):
+        """On the worker: no runner yet; the profiler paused.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker the plugin is given to.
+        """
         self._local = threading.local()
         self._runners = []
         self._lock = threading.Lock()
@@ -62,6 +69,13 @@ class WarmPoints(WorkerPlugin):
         return fresh
 
     def teardown(self, worker):
+        """On the worker's close: every runner closed (the FMUs freed), the profiler resumed.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker the plugin was given to.
+        """
         with self._lock:
             for runner in self._runners:
                 runner.close()

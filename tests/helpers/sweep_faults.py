@@ -1,7 +1,7 @@
 """Shared by the sweep tests: faults to inject while a sweep runs.
 
 - :class:`WorkerKiller`: SIGKILL a worker process with a point in flight;
-- :func:`crashing_plant`: a user's C plant FMU (tests/user_plants.py's mass-spring-damper,
+- :func:`crashing_plant`: a user's C plant FMU (tests/helpers/user_plants.py's mass-spring-damper,
   compiled with gcc) whose fmi2DoStep raises SIGSEGV in its host when its parameter d0 is
   :data:`CRASH_D0`, and a scenario of the controller on it (written by hosm init-scenario's
   function): a point that kills whatever process runs it.
