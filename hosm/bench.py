@@ -38,7 +38,8 @@ from pathlib import Path
 
 from hosm_core import differentiators, laws, plants
 from hosm_core.closed_loop import simulate
-from hosm_core.components import ControllerCore
+
+from . import models
 
 TAU = 1e-3
 
@@ -181,7 +182,7 @@ def car3_pure(steps, tau=TAU):
     return (*sigma, u)
 
 
-def _car3(steps):
+def car3_scenario(steps):
     from . import scenario as sc
     return sc.load("car3").with_overrides(stop=steps * TAU, sets=[f"window=0:{steps * TAU}"])
 
@@ -195,7 +196,7 @@ def row_car3_pure(steps, build_dir):
 
 
 def row_car3_in_process(steps, build_dir):
-    s = _car3(steps)
+    s = car3_scenario(steps)
     return lambda: simulate(s.components(), s.connections, s.tau, s.stop, order=s.order,
                             record=s.record, record_every=steps)
 
@@ -215,7 +216,7 @@ def car3_fmu_row(backend, fmi=2):
         from . import scenario as sc
         from .backends import ensure
         ensure(build_dir, backend, quiet=True, fmi=fmi)
-        s = _car3(steps)
+        s = car3_scenario(steps)
         return lambda: sc.run_fmus(s, build_dir, record_every=steps, backend=backend, fmi=fmi)
     return factory
 
@@ -334,14 +335,16 @@ def goal_lines(ratios):
 
 
 def core_update_us(r, n=20_000, repeats=3):
-    """us per ControllerCore.do_step with the internal differentiator (arbitrary order,
-    Taylor) for relative degree r, and with the paper's cascade."""
+    """us per HosmController.do_step (the component, in process) with the internal
+    differentiator (arbitrary order, Taylor) for relative degree r, and with the paper's
+    cascade."""
+    controller = models.component("HosmController")
     res = {}
     for label, kw in (("arbitrary-order", dict(differentiator=1, discretization=1,
                                                differentiator_gain=2.0)),
                       ("cascade", dict(differentiator=0))):
         def run(kw=kw):
-            c = ControllerCore(r=r, alpha=2.0, **kw)
+            c = controller(r=r, alpha=2.0, **kw)
             inp = {"sigma": 0.0}
             for i in range(n):
                 inp["sigma"] = math.sin(i * 1e-3)

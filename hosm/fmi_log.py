@@ -100,7 +100,7 @@ def _proxied(**fields):
     return struct
 
 
-class _Log:
+class MasterLog:
     """The FMUs' logger callbacks (FMI 2.0: :class:`FMI2Callbacks`; FMI 3.0: one per
     instance, whose messages do not name it); keeps the messages."""
 
@@ -117,12 +117,29 @@ class _Log:
                           f"{instance}: {message.decode(errors='replace')}")
 
     def fmi3_logger(self, instance):
-        """The fmi3LogMessageCallback of the instance ``instance``."""
+        """The fmi3LogMessageCallback of one FMI 3.0 instance.
+
+        Parameters
+        ----------
+        instance : str
+            The instance's name, which its messages get.
+        """
         def log(env, status, category, message):
             self._keep(instance, status, message)
         return log
 
     def failure(self, where, err, result=None):
+        """The :class:`FMUError` of a failed call, with the FMU's own last error message.
+
+        Parameters
+        ----------
+        where : str
+            What failed ("step 180 at t = 1.8 of 'controller'", ...).
+        err : Exception
+            The failed call's exception.
+        result : numpy.ndarray, optional
+            The rows recorded up to the failure.
+        """
         msg = f"{where} failed ({err})"
         # the FMU's own reason is logged as ERROR; pythonfmu then adds a FATAL "unknown error"
         errors = ([m for m in self.lines if m.startswith("[ERROR]")]

@@ -54,7 +54,7 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 from hosm_core.closed_loop import Recorder, check_ordering, couple, hosm_times, step_count
 from hosm_core.errors import ScenarioError
 
-from .fmi_log import STATUS, FMI2Callbacks, FMUError, _Log  # noqa: F401 (hosm.master's API)
+from .fmi_log import STATUS, FMI2Callbacks, FMUError, MasterLog  # noqa: F401 (hosm.master's API)
 from .pythonfmu_support import HostRepairs
 from .system import check_start_values, check_system, fmu_variables
 
@@ -124,7 +124,7 @@ class Slave:
 
         Parameters
         ----------
-        log : _Log
+        log : hosm.fmi_log.MasterLog
             The master's log (its ``callbacks``).
         logging_on : bool
             The FMU's ``loggingOn``.
@@ -320,7 +320,7 @@ class Slave3(Slave):
 
         Parameters
         ----------
-        log : _Log
+        log : hosm.fmi_log.MasterLog
             Keeps the messages.
         logging_on : bool
             The FMU's ``loggingOn``.
@@ -663,7 +663,7 @@ class Cosimulation:
                                 f"{', '.join(self.slaves)}")
         self.logging_on = logging_on
         self.unzip_root = unzip_root
-        self.log = _Log()
+        self.log = MasterLog()
         self.runs = 0          # runs on the current instances
         self._live = False     # instantiated and wired
 

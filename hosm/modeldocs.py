@@ -4,17 +4,17 @@ reference result.
 ``python -m hosm.modeldocs`` rewrites, in every model folder (:mod:`hosm.models`), the block
 between the two markers below in ``README.md`` from ``interface.csv``, and
 ``<Model>_ref.csv``, the reference result of the model's cross-check experiment computed in
-process (:func:`hosm.toolchains.compare.cross_check_reference`); ``--check`` only reports the
+process (:func:`hosm.toolchains.crosscheck.cross_check_reference`); ``--check`` only reports the
 files that differ (exit status 1), which is what the tests run. Output start values are the
 component's outputs at the parameter defaults, as in the built FMUs.
 """
 import argparse
 import sys
 
-from hosm_core import interface
-from hosm_core.components import COMPONENTS
+from hosm_core.interface import expected
 
 from . import models as _models
+
 BEGIN = "<!-- variables: generated from interface.csv by `python -m hosm.modeldocs`; do not edit -->"
 END = "<!-- end of generated variables -->"
 
@@ -27,25 +27,23 @@ def _cell(value):
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def _range(row):
-    if row.min is None and row.max is None:
-        return ""
-    lo = "" if row.min is None else _cell(row.min)
-    hi = "" if row.max is None else _cell(row.max)
-    return f"{lo}..{hi}"
+def _allowed(row):
+    """What a parameter or input allows, in the words of its check's message (outputs:
+    nothing)."""
+    return "" if row.causality == "output" else expected(row)
 
 
 def variable_table(model):
     """The Markdown table of ``model``'s variables (name, causality, variability, type, start,
-    unit, range, meaning)."""
-    rows = interface.variables(model)
-    outputs = COMPONENTS[model]().outputs() if model in COMPONENTS else {}
-    lines = ["| name | causality | variability | type | start | unit | range | meaning |",
+    unit, what a value must be, meaning)."""
+    rows = _models.variables(model)
+    outputs = _models.component(model)().outputs()
+    lines = ["| name | causality | variability | type | start | unit | allowed | meaning |",
              "|---|---|---|---|---|---|---|---|"]
     for v in rows:
         start = outputs.get(v.name) if v.causality == "output" else v.start
         lines.append(f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | "
-                     f"{_cell(start)} | {v.unit} | {_range(v)} | {v.description} |")
+                     f"{_cell(start)} | {v.unit} | {_allowed(v)} | {v.description} |")
     return "\n".join(lines)
 
 
@@ -56,7 +54,7 @@ def models():
 def reference_text(model):
     """``<model>_ref.csv``: time and the cross-check outputs at every communication point,
     each value as its shortest round-trip decimal (so the file holds the doubles exactly)."""
-    from .toolchains.compare import cross_check_reference
+    from .toolchains.crosscheck import cross_check_reference
     ref, _, _ = cross_check_reference(model)
     names = list(ref)
     lines = [",".join(names)]

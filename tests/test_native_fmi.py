@@ -33,7 +33,6 @@ from helpers.harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa
                      same_bits)
 
 from hosm import models  # noqa: E402
-from hosm_core import interface  # noqa: E402
 from hosm.builder import native  # noqa: E402
 
 pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (ASan, UBSan), Ecos, libcosim
@@ -143,8 +142,8 @@ def test_misuse_fails_with_one_logged_line(native_dir):
     }
     expected = {
         "setReal on an output": "fmi2SetReal failed: u (value reference 43) is an output",
-        "zero step": "communicationStepSize = 0.0: expected a finite number > 0",
-        "time goes back": "currentCommunicationPoint = -5.0: expected 0.001",
+        "zero step": "communicationStepSize = 0: expected a finite number > 0",
+        "time goes back": "currentCommunicationPoint = -5: expected 0.001",
         "fixed parameter changed": "r = 4: expected no change after fmi2ExitInitializationMode",
         "enter init twice": "fmi2EnterInitializationMode failed: not allowed in state step "
                             "complete",
@@ -180,6 +179,8 @@ def _run(c, t0, n, tau=1e-3):
     return np.array(rows)
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=2, what="FMU2Slave: FMU state get/set "
+                       "and serialize/deserialize continue bit for bit")
 @pytest.mark.parametrize("model", MODELS)
 def test_fmu_state_round_trips(model, native_dir):
     """get/set and serialize/deserialize (into another instance) continue bit for bit;
@@ -261,6 +262,9 @@ def _driver(model, tmp_path, flags, fmi=2, source=DRIVER):
     return exe
 
 
+@pytest.mark.importer("c-host", backend="native", what="tests/native/driver.c under ASan "
+                       "and UBSan: the life cycle, every bad input, FMU state, the "
+                       "intermediate update (FMI 3.0)")
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("model", MODELS)
 def test_sanitizers_report_nothing(model, fmi, tmp_path):
@@ -320,12 +324,17 @@ def test_random_call_sequences(model, fmi, tmp_path):
     assert counts["errors"] > 0.1 * counts["calls"]
     assert 0.2 * counts["calls"] < counts["calls"] - counts["rejections"]
     # Discard: a rejected tunable value, and FMI 2.0's status queries
-    tunable = any(v.variability == "tunable" for v in interface.variables(model))
+    tunable = any(v.variability == "tunable" for v in models.variables(model))
     if fmi == 2 or tunable:
         assert counts["discards"] > 100
     else:
         assert counts["discards"] == 0
     assert counts["errors"] <= counts["lines"] <= counts["rejections"]
+    if fmi == 3:  # the intermediate update: outputs read in it, and every misuse refused
+        updates, misused = map(int, re.search(r"(\d+) intermediate updates, (\d+) with a "
+                                              r"refused call", proc.stdout).groups())
+        # at the fixed seeds LinearPlant has the fewest: 909 updates, 87 with a refused call
+        assert updates >= 500 and misused >= 50, proc.stdout
 
 
 #: (file in sources/, text, replacement): a logged line dropped, a state pointer trusted

@@ -28,8 +28,8 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 
-from helpers.harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa: E402
-                     same_bits)
+from helpers.harness import (LOG, NativeComponent, _logger3,  # noqa: E402
+                             rebuilt_from_sources, same_bits)
 
 from hosm import models  # noqa: E402
 from hosm.builder import native  # noqa: E402
@@ -131,7 +131,7 @@ def test_misuse_fails_with_one_logged_line(fmi3_dir):
                                          "r = 3: expected no change after "
                                          "fmi3ExitInitializationMode"),
         "zero step": (lambda f: f.doStep(0.0, 0.0),
-                      "communicationStepSize = 0.0: expected a finite number > 0"),
+                      "communicationStepSize = 0: expected a finite number > 0"),
         "skipped step": (lambda f: (f.doStep(0.0, 1e-3), f.doStep(2e-3, 1e-3)),
                          "currentCommunicationPoint = 0.002: expected 0.001"),
         "event mode": (lambda f: f.enterEventMode(), "fmi3EnterEventMode failed: not allowed "
@@ -180,6 +180,8 @@ def _run(c, t0, n, tau=1e-3):
                           .values()) for k in range(n)])
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=3, what="FMU3Slave: FMU state get/set "
+                       "and serialize/deserialize continue bit for bit")
 @pytest.mark.parametrize("model", MODELS)
 def test_fmu_state_round_trips(model, fmi3_dir):
     """get/set and serialize/deserialize (into another instance) continue bit for bit;
@@ -208,6 +210,60 @@ def test_fmu_state_round_trips(model, fmi3_dir):
     b.close()
 
 
+@pytest.mark.importer("fmpy", backend="native", fmi=3, what="FMU3Slave with an "
+                       "intermediateUpdate callback and the outputs as "
+                       "requiredIntermediateVariables: one update at the end of each step")
+@pytest.mark.parametrize("model", MODELS)
+def test_intermediate_update_through_fmpy(model, fmi3_dir):
+    """fmpy's FMU3Slave asks for the outputs in intermediate updates (what fmusim's
+    --record-intermediate-values does): the FMU calls back once at the end of each step, with
+    the Reference FMUs' flags, and the outputs read there are the step's; a required
+    variable that is not an output is refused at instantiation, in one line."""
+    from fmpy import extract
+    from fmpy.fmi3 import FMU3Slave
+    path = fmi3_dir / f"{model}.fmu"
+    md = read_model_description(str(path))
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    seen = []
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=model, instanceName="c")
+
+    def update(env, time, set_requested, get_allowed, finished, can_return_early,
+               early_requested, early_time):
+        seen.append((time, set_requested, get_allowed, finished, can_return_early,
+                     fmu.getFloat64(outputs)))
+        early_requested[0] = False
+
+    fmu.instantiate(logMessage=_logger3, intermediateUpdate=update,
+                    requiredIntermediateVariables=outputs)
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    assert seen == []
+    after = []
+    for k in range(5):
+        fmu.setFloat64(inputs, [math.sin(k + j) for j in range(len(inputs))])
+        fmu.doStep(k * 1e-2, 1e-2)
+        after.append(fmu.getFloat64(outputs))
+    assert [s[0] for s in seen] == [k * 1e-2 + 1e-2 for k in range(5)]
+    assert all(s[1:5] == (False, True, True, False) for s in seen)
+    assert [s[5] for s in seen] == after
+    fmu.terminate()
+    fmu.freeInstance()
+    before = len(LOG)
+    parameter_or_input = next(v.valueReference for v in md.modelVariables
+                              if v.causality in ("parameter", "input"))
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=model,
+                  instanceName="c").instantiate(
+            logMessage=_logger3, intermediateUpdate=update,
+            requiredIntermediateVariables=[outputs[0], parameter_or_input])
+    assert [m for _, m in LOG[before:]] == [
+        f"{model}: fmi3InstantiateCoSimulation failed: requiredIntermediateVariables[1] = "
+        f"{parameter_or_input}: expected the value reference of an output (the variables "
+        f"with intermediateUpdate = true)"]
+
+
 def test_fmpy_simulate_fmu_runs_them(fmu_dir):
     """A third master: fmpy's simulate_fmu (its FMI 3.0 co-simulation loop) gives the FMI
     2.0 FMU's results bit for bit (HosmController fed sigma = sin t, 10 s at 1e-2 s)."""
@@ -229,12 +285,12 @@ def test_ecos_runs_them(fmu_dir, tmp_path):
     tool, in a bare environment, on native/fmi3/Car3.ssp writes the CSV it writes for the
     FMI 2.0 native/Car3.ssp, but for the time columns FMI 3.0 adds (1 s)."""
     from hosm import scenario as sc
-    from hosm.toolchains import compare as tc
-    from hosm.toolchains import masters as em
+    from hosm.toolchains import ecos
+    from hosm.toolchains.ssp import write_car3_ssp
     s = sc.load("car3").with_overrides(stop=2.0, sets=["window=0:2", "ordering=jacobi"])
     rec = [("plant", "sigma"), ("plant", "sigma_d1"), ("controller", "u")]
     fmus = s.fmus(fmu_dir, "native", 3)
-    theirs = em.run_ecos(fmus, s.connections, s.parameters, s.tau, s.stop, rec)
+    theirs = ecos.run_ecos(fmus, s.connections, s.parameters, s.tau, s.stop, rec)
     ours = sc.run_fmus(s, fmu_dir, backend="native", fmi=3)
     for inst, var in rec:
         assert same_bits(theirs[f"{inst}.{var}"], ours[f"{inst}.{var}"]), var
@@ -242,8 +298,8 @@ def test_ecos_runs_them(fmu_dir, tmp_path):
     for label, folder in (("fmi2", fmu_dir / "native"), ("fmi3", fmu_dir / "native" / "fmi3")):
         out = tmp_path / label
         out.mkdir()
-        tc.write_car3_ssp(folder)
-        cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(em._ecos_executable()), "simulate",
+        write_car3_ssp(folder)
+        cmd = ["env", "-i", "PATH=/usr/bin:/bin", str(ecos.ecos_executable()), "simulate",
                "--path", str(folder / "Car3.ssp"), "--stepSize", "0.001", "--startTime", "0",
                "--stopTime", "1.0005", "--parameterSet", "initialValues", "--noParallel"]
         proc = subprocess.run(cmd, cwd=out, stdin=subprocess.DEVNULL, capture_output=True,

@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 
-from .plan import RESULTS, _text
+from .plan import RESULTS, override_text
 
 
 # --- figures of merit --------------------------------------------------------------------
@@ -89,7 +89,7 @@ def format_rows(plan_, rows, limit=40):
     """
     names = list(plan_.grid) + list(plan_.perturb)
     shown = plan_.points[:limit]
-    width = {n: max([len(n), 10] + [len(_text(dict(p.overrides)[n])) for p in shown
+    width = {n: max([len(n), 10] + [len(override_text(dict(p.overrides)[n])) for p in shown
                                     if n in dict(p.overrides)]) for n in names}
     found = {p.id: rows[p.id] for p in shown if p.id in rows}   # read once each
     n_sig = max((len(r["sup"]) for r in found.values() if r.get("sup")), default=0)
@@ -100,7 +100,7 @@ def format_rows(plan_, rows, limit=40):
     for i, p in enumerate(shown):
         row = found.get(p.id)
         vals = dict(p.overrides)
-        cells = " ".join(f"{_text(vals[n]):>{width[n]}}" for n in names)
+        cells = " ".join(f"{override_text(vals[n]):>{width[n]}}" for n in names)
         if row is None:
             lines.append(f"{i:>4}  {cells}  {'-':<6}")
             continue

@@ -12,8 +12,9 @@ import numpy as np
 from hosm_core.errors import HosmError
 from hosm_core.interface import parse_value
 
+from ..scenario import DEFAULT_CONVERGED_BELOW  # noqa: F401 (the band's one default)
+
 RESULTS = "results.jsonl"
-DEFAULT_CONVERGED_BELOW = 1e-2
 CONTROLLER_MODEL = "HosmController"
 TOP_LEVEL_FLOAT = ("tau", "stop")
 
@@ -49,7 +50,7 @@ class Point:
     @property
     def sets(self):
         """The overrides as ``NAME=VALUE`` strings for :meth:`Scenario.with_overrides`."""
-        return [f"{n}={_text(v)}" for n, v in self.overrides]
+        return [f"{n}={override_text(v)}" for n, v in self.overrides]
 
     def label(self, skip=()):
         """``name=value, ...`` of the overrides not in ``skip``, every value in full (``-``
@@ -60,7 +61,8 @@ class Point:
         skip : iterable of str
             Names left out.
         """
-        return ", ".join(f"{n}={_text(v)}" for n, v in self.overrides if n not in skip) or "-"
+        return ", ".join(f"{n}={override_text(v)}" for n, v in self.overrides
+                         if n not in skip) or "-"
 
 
 @dataclass
@@ -103,7 +105,14 @@ class Plan:
         return self.samples > 0
 
 
-def _text(value):
+def override_text(value):
+    """A point's override value as ``--set`` writes it (true/false, a float's repr).
+
+    Parameters
+    ----------
+    value : bool or int or float or str
+        The value.
+    """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -166,7 +175,7 @@ def _canonical(name, text, default, flag):
     return number(text)
 
 
-def parse_grid(scenario, items):
+def parse_grid(scenario, items, flags=()):
     """``["NAME=V1,V2,...", ...]`` -> {NAME: [values]} (canonical values, in order).
 
     Parameters
@@ -175,24 +184,34 @@ def parse_grid(scenario, items):
         The base scenario (names are checked against it).
     items : sequence of str
         The ``--grid`` values.
+    flags : sequence of str
+        The option of each item, for the messages (default ``--grid``); an item of
+        ``--set`` holds one value.
     """
-    grid = {}
-    for item in items or ():
-        name, rhs = _split_assignment(item, "--grid", "V1,V2,...")
-        default = _check_name(scenario, name, "--grid")
+    grid, given = {}, {}
+    flags = list(flags) + ["--grid"] * (len(items or ()) - len(flags))
+    for item, flag in zip(items or (), flags):
+        one = flag == "--set"
+        name, rhs = _split_assignment(item, flag, "VALUE" if one else "V1,V2,...")
+        default = _check_name(scenario, name, flag)
         texts = [t.strip() for t in rhs.split(",")]
+        if one and len(texts) != 1:
+            raise SweepError(f"--set {item!r}: expected one value (several: --grid "
+                             f"{name}={rhs})")
         if not rhs or any(not t for t in texts):
-            raise SweepError(f"--grid {item!r}: expected NAME=V1,V2,... with at least one "
-                             "value and no empty ones")
+            raise SweepError(f"{flag} {item!r}: expected NAME={'VALUE' if one else 'V1,V2,...'}"
+                             " with at least one value and no empty ones")
         if name in grid:
-            raise SweepError(f"--grid {name}: given twice: expected each NAME once")
-        values = [_canonical(name, t, default, "--grid") for t in texts]
+            twice = ("given twice: expected each NAME once" if given[name] == flag else
+                     f"both in {given[name]} and {flag}: expected it in one")
+            raise SweepError(f"{flag} {name}: {twice}")
+        values = [_canonical(name, t, default, flag) for t in texts]
         seen = set()
         for t, v in zip(texts, values):
             if v in seen:
-                raise SweepError(f"--grid {item!r}: value {t} appears twice")
+                raise SweepError(f"{flag} {item!r}: value {t} appears twice")
             seen.add(v)
-        grid[name] = values
+        grid[name], given[name] = values, flag
     return grid
 
 
@@ -248,8 +267,7 @@ def point_id(scenario_name, scenario_text, threshold, overrides):
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
-def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
-         converged_below=DEFAULT_CONVERGED_BELOW):
+def plan(scenario, grid=(), samples=0, perturb=(), seed=0, converged_below=None, sets=()):
     """Validate a sweep and list its points.
 
     Parameters
@@ -265,8 +283,13 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
         ``INSTANCE.PARAMETER=LOW:HIGH``, drawn uniformly; the same draws for every grid point.
     seed : int
         Seed of ``numpy.random.default_rng``.
-    converged_below : float
-        The convergence threshold eps on ``|sigma|`` (units of sigma), > 0.
+    converged_below : float, optional
+        The convergence threshold eps on ``|sigma|`` (units of sigma), > 0 (default: the
+        scenario's ``converged_below``, :data:`hosm.scenario.DEFAULT_CONVERGED_BELOW` when
+        it gives none).
+    sets : sequence of str
+        ``NAME=VALUE``: the same value at every point (``hosm sweep --set``; a grid of one
+        value, listed before the grids).
 
     Returns
     -------
@@ -283,7 +306,7 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
     id_text = text + "".join(  # a rebuilt user FMU is another sweep
         f"\n# fmu {inst} sha256 {hashlib.sha256(Path(path).read_bytes()).hexdigest()}"
         for inst, path in sorted(base.user_fmus().items()))
-    g = parse_grid(base, grid)
+    g = parse_grid(base, [*(sets or ()), *(grid or ())], flags=["--set"] * len(sets or ()))
     p = parse_perturb(base, perturb)
     samples = int(samples or 0)
     if samples < 0:
@@ -300,6 +323,8 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
     if not g and not samples:
         raise SweepError("nothing to sweep: expected at least one --grid NAME=V1,V2,... or "
                          "--samples N --perturb NAME=LOW:HIGH")
+    if converged_below is None:
+        converged_below = base.converged_below
     try:
         threshold = float(converged_below)
     except (TypeError, ValueError):
@@ -325,13 +350,21 @@ def plan(scenario, grid=(), samples=0, perturb=(), seed=0,
                 continue
             seen.add(pid)
             point = Point(pid, overrides, k)
-            _check_point(base, point)
+            check_point(base, point)
             points.append(point)
     return Plan(base, text, points, g, p, samples, int(seed), threshold)
 
 
-def _check_point(base, point):
-    """The scenario must accept the point's overrides and build its components."""
+def check_point(base, point):
+    """The scenario must accept the point's overrides and build its components.
+
+    Parameters
+    ----------
+    base : hosm.scenario.Scenario
+        The sweep's scenario.
+    point : Point
+        The point whose overrides are checked (SweepError naming it otherwise).
+    """
     try:
         s = base.with_overrides(sets=point.sets)
         s.check_parameters()
@@ -340,3 +373,47 @@ def _check_point(base, point):
         if msg.startswith("--set "):          # with_overrides names its own flag
             msg = msg.split(": ", 1)[-1]
         raise SweepError(f"point {point.label()}: {msg}") from None
+
+
+def gain_notes(plan_):
+    """One line for each controller whose alpha the sweep changes while its differentiator's
+    L is in use: L follows alpha by the tuning rule (``differentiator_gain = "rule"``), or L
+    stays fixed, at the scenario's value (tuned for one alpha; the rule's L grows with it) or
+    at the one value the sweep gives it (``--set``). Nothing when the sweep varies L too.
+
+    Parameters
+    ----------
+    plan_ : Plan
+        The sweep's plan.
+
+    Returns
+    -------
+    list of str
+    """
+    from .. import models
+    s, lines = plan_.scenario, []
+    changed = {**{n: v for n, v in plan_.grid.items()}, **plan_.perturb}
+    for inst, model in s.models.items():
+        if model != CONTROLLER_MODEL or not s.is_ours(inst):
+            continue
+        p = {**models.component(model).PARAMETERS, **s.parameters[inst]}
+        alpha, gain = f"{inst}.alpha", f"{inst}.differentiator_gain"
+        given = plan_.grid.get(gain)     # one value (--set): L fixed all the same
+        if (alpha not in changed or gain in plan_.perturb or (given and len(given) > 1)
+                or p["derivative_source"] != 0 or p["differentiator"] not in (1, 2)):
+            continue
+        if given:
+            lines.append(f"note: {alpha} changes while {gain} stays L = {given[0]:g} at every "
+                         "point (the tuning rule's L = 2 (C + K_M alpha) grows with alpha)")
+        elif inst in s.rule_gains:
+            t = s.tuning
+            lines.append(f"{gain} follows {alpha} by the tuning rule: L = "
+                         f"{t.get('margin', 2.0):g} (C + K_M |alpha|), C = {t['C']:g}, "
+                         f"K_M = {t['KM']:g} ([tuning] of the scenario)")
+        else:
+            lines.append(f"note: {alpha} changes while {gain} stays L = "
+                         f"{p['differentiator_gain']:g}, the scenario's value for alpha = "
+                         f"{p['alpha']:g} (the tuning rule's L = 2 (C + K_M alpha) grows with "
+                         f"alpha): to make L follow it, write differentiator_gain = \"rule\" "
+                         "and a [tuning] table with the plant's C, Km, KM in the scenario")
+    return lines

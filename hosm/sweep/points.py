@@ -24,7 +24,7 @@ from pathlib import Path
 
 from hosm_core.errors import HosmError
 
-from .plan import CONTROLLER_MODEL, _text
+from .plan import CONTROLLER_MODEL, override_text
 
 
 def spec(plan_, build_dir, backend="python", fmi=2):
@@ -192,18 +192,18 @@ class PointRunner:
         timeout : float, optional
             Seconds after which the point is stopped (between two steps) and failed.
         """
-        from hosm_core import components
         from hosm_core.closed_loop import step_count
-        from .. import scenario as sc
+        from .. import models, scenario as sc
         started = time.perf_counter()
         j = job(self.spec, point)
         try:
-            s = self.base().with_overrides(sets=[f"{n}={_text(v)}" for n, v in j["overrides"]])
+            s = self.base().with_overrides(sets=[f"{n}={override_text(v)}"
+                                                 for n, v in j["overrides"]])
             system, missing = self.system(s)
             if missing:
                 return self._stamped(row(j, "failed", missing), started)
             ctrl = [i for i, m in s.models.items() if m == CONTROLLER_MODEL]
-            r = (s.parameters[ctrl[0]].get("r", components.COMPONENTS[CONTROLLER_MODEL]
+            r = (s.parameters[ctrl[0]].get("r", models.component(CONTROLLER_MODEL)
                                            .PARAMETERS["r"]) if ctrl else None)
             mon = sc.monitor(s)  # the figures at every step; two rows recorded
             t0 = time.perf_counter()
@@ -212,7 +212,7 @@ class PointRunner:
                        progress=_deadline(timeout, started))
             seconds = time.perf_counter() - t0
             sup = [float(v) for v in sc.accuracy(mon, s)]
-            t_c = sc.sigma_convergence_time(mon, s, threshold=j["threshold"])
+            converged, t_c = sc.convergence(mon, s, threshold=j["threshold"])
         except PointTimeout as e:
             return self._stamped(row(j, "failed", str(e)), started)
         except HosmError as e:
@@ -224,9 +224,7 @@ class PointRunner:
         return self._stamped(row(
             j, "ok", None if finite else "non-finite sigma in the window",
             signals=list(s.metrics), sup=[v if math.isfinite(v) else None for v in sup],
-            r=r, convergence_time=t_c,
-            converged=bool(finite and t_c is not None and t_c <= s.window[0]),
-            seconds=seconds), started)
+            r=r, convergence_time=t_c, converged=converged, seconds=seconds), started)
 
     @staticmethod
     def _stamped(out, started):

@@ -14,7 +14,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.logging import addLoggerProxy
 
-from hosm_core.components import COMPONENTS
+from hosm import models
 
 H = 2.0 ** -7
 FATAL = 4
@@ -38,7 +38,7 @@ class Log:
 
 def reference(model, params, input_name, values):
     """Outputs after initialization and after each step, from the in-process component."""
-    cls = COMPONENTS[model]
+    cls = models.component(model)
     core = cls(**params)
     rows = [core.outputs()]
     inputs = dict.fromkeys(cls.INPUTS, 0.0)
@@ -54,7 +54,7 @@ def stepwise_input(model, input_name, values):
     fmpy interpolates Real inputs linearly; at a time listed twice it takes the value after the
     jump (``after_event=True`` in co-simulation), so the sample at t_k is exactly values[k].
     """
-    inputs = COMPONENTS[model].INPUTS
+    inputs = models.component(model).INPUTS
     rows = []
     for k, v in enumerate(values):
         row = [v if name == input_name else 0.0 for name in inputs]
@@ -101,7 +101,7 @@ def setup(fmu, params):
 
 
 def read_outputs(fmu, model):
-    names = COMPONENTS[model].OUTPUTS
+    names = models.component(model).OUTPUTS
     return dict(zip(names, fmu.getReal([fmu.variables[n].valueReference for n in names])))
 
 

@@ -7,8 +7,8 @@ import math
 
 NAN, INF = math.nan, math.inf
 
-#: (model, parameters): every check of components.py / controller.py / laws.py / plants.py,
-#: and the Python arithmetic errors (OverflowError of x ** y) that the C code reproduces
+#: (model, parameters): the table's checks, every rule the models' setups add, and the Python
+#: arithmetic errors (OverflowError of x ** y) that the C code reproduces
 BAD_PARAMETERS = [
     ("HosmController", {"r": 0}), ("HosmController", {"r": 9}),
     ("HosmController", {"law": 2}), ("HosmController", {"law": -1}),
@@ -68,7 +68,7 @@ BAD_PARAMETERS = [
     ("LinearPlant", {"d_phase_1": INF}), ("LinearPlant", {"ref_frequency_3": -0.5}),
     ("LinearPlant", {"ref_amplitude_1": 1e300, "ref_frequency_1": 1e10}),  # output -inf
     ("LinearPlant", {"A_1_1": 1e300}),                      # C A^2 x = inf * 0: output nan
-    ("LinearPlant", {"A_4_4": NAN, "B_8": INF}),            # beyond n: ignored, runs
+    ("LinearPlant", {"A_4_4": NAN, "B_8": INF}),            # beyond n: unused, still checked
     ("RobustDifferentiator", {"filtering_order": 4}),
     ("RobustDifferentiator", {"filtering_order": -1, "discretization": 5}),
     ("HosmController", {"differentiator_gain": 1.7e308}),  # the cascade's 1.1 L overflows
