@@ -214,3 +214,24 @@ def test_quiet_keeps_the_results_and_the_files_written_only(tmp_path, fmu_dir):
     loud, quiet = hosm(tmp_path, *args), hosm(tmp_path, "-q", *args)
     assert "alpha       = 10" in loud.stdout
     assert quiet.stdout == "wrote Mine.toml: next, hosm run Mine.toml\n"
+
+
+def test_the_own_plant_path_comes_first_and_the_index_answers_it():
+    """Issue 26 item 8 (fast): the guide opens with write -> hosm fmu -> init-scenario -> run
+    (its first section and first shell block; the block itself runs in
+    tests/test_doc_blocks.py), and the index's quick answers and its user guides lead there."""
+    guide = GUIDE.read_text()
+    sections = re.findall(r"^## (.+)$", guide, re.M)
+    assert sections[0] == "Write, build, couple, run"
+    block = re.search(r"```sh\n(.*?)```", guide, re.S)[1]
+    steps = [block.index(c) for c in ("cat > ActuatedMSD.py", "hosm fmu ActuatedMSD.py",
+                                      "hosm init-scenario ActuatedMSD.fmu",
+                                      "hosm run ActuatedMSD.toml --expect-converged")]
+    assert steps == sorted(steps)
+    assert guide.index(block) < guide.index(f"## {sections[1]}")
+    index = (REPO / "docs" / "index.md").read_text()
+    quick = index[index.index("**Quick answers**"):index.index("![")]
+    rows = [r for r in quick.splitlines() if r.startswith("| ") and "guides/own-plant" in r]
+    assert len(rows) == 1 and "plant of your own" in rows[0], rows
+    guides = index[index.index(":caption: User guides"):].split("```")[0].split()
+    assert [g for g in guides if g.startswith("guides/")][0] == "guides/own-plant"
