@@ -33,13 +33,17 @@ def _allowed(row):
     return "" if row.causality == "output" else expected(row)
 
 
+#: the columns of :func:`variable_table` (the documentation site lays the last one out under
+#: each variable: docs/_ext/hosm_docs.py)
+HEADER = ("name", "causality", "variability", "type", "start", "unit", "allowed", "meaning")
+
+
 def variable_table(model):
     """The Markdown table of ``model``'s variables (name, causality, variability, type, start,
     unit, what a value must be, meaning)."""
     rows = _models.variables(model)
     outputs = _models.component(model)().outputs()
-    lines = ["| name | causality | variability | type | start | unit | allowed | meaning |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
     for v in rows:
         start = outputs.get(v.name) if v.causality == "output" else v.start
         lines.append(f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | "

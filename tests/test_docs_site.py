@@ -148,10 +148,9 @@ def test_each_variable_table_fits_the_page_column_with_its_meanings_below(site):
     if not Path(CHROMIUM).is_file():
         pytest.fail(f"{CHROMIUM} is missing: run tools/install_chromium.sh (Debian's chromium)")
     from hosm import models
-    from hosm_core import interface
     measured = variable_tables(html)
     for (name, width), tables in sorted(measured.items()):
-        described = sum(bool(v.description.strip()) for v in interface.variables(name))
+        described = sum(bool(v.description.strip()) for v in models.variables(name))
         assert len(tables) == 1, (name, width, tables)
         t = tables[0]
         print(f"{name} at {width} px: table {t['table']:.0f} px, column {t['column']} px, "

@@ -118,24 +118,23 @@ def _source(app, docname, source):
         source[0] = "\n".join(escape_pipes(lines))
 
 
-#: the header of the generated variable tables (hosm.modeldocs.variable_table)
-VARIABLE_HEADER = ["name", "causality", "variability", "type", "start", "unit", "range",
-                   "meaning"]
 
 
 def meaning_below(app, doctree, docname):
-    """Rewrite each variable table of ``doctree`` (the header :data:`VARIABLE_HEADER`) into
-    seven columns, each variable's row followed by a row holding its meaning across all
+    """Rewrite each variable table of ``doctree`` (the header :data:`hosm.modeldocs.HEADER`)
+    into seven columns, each variable's row followed by a row holding its meaning across all
     seven (an entry with ``morecols = 6``, docutils' column span), marked with the class
     ``variable-meaning``."""
     from docutils import nodes
+
+    from hosm.modeldocs import HEADER
     for table in list(doctree.findall(nodes.table)):
         group = next(iter(table.findall(nodes.tgroup)), None)
         head = next(iter(group.findall(nodes.thead)), None) if group else None
-        if head is None or [e.astext().strip() for e in head.findall(nodes.entry)] != \
-                VARIABLE_HEADER:
+        if head is None or tuple(e.astext().strip() for e in head.findall(nodes.entry)) != \
+                HEADER:
             continue
-        width = len(VARIABLE_HEADER) - 1
+        width = len(HEADER) - 1
         specs = [c for c in group.children if isinstance(c, nodes.colspec)]
         group.remove(specs[-1])
         group["cols"] = width
