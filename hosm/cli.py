@@ -4,7 +4,7 @@ paper's table, sweep, plot, bench.
 Every user mistake ends in one line on stderr and exit status 2, never a traceback. The
 handlers here are thin: each reads its options and calls a library function with typed
 arguments (:func:`hosm.sweep.main`, :func:`hosm.tuning.run`,
-:func:`hosm.toolchains.compare.crosscheck`, :func:`hosm.reproduce.run`, ...). The global
+:func:`hosm.toolchains.crosscheck.crosscheck`, :func:`hosm.reproduce.run`, ...). The global
 options (``--build-dir``, ``--quiet``) are one parent parser shared by every command, so they
 may come before or after it.
 """
@@ -121,7 +121,7 @@ def _simulate(s, args, desc=None):
 
 def cmd_build(args):
     from . import builder
-    from .toolchains.compare import build_extras
+    from .toolchains.ssp import build_extras
     backends = args.backend or tuple(builder.BACKENDS)
     built = builder.build(args.build_dir, names=args.models or None, backends=backends,
                         force=args.force, quiet=args.quiet, platforms=args.platforms)
@@ -270,7 +270,8 @@ def cmd_tune(args):
     return run(r=args.r, C=args.C, Km=args.Km, KM=args.KM, alpha=args.alpha,
                margin=args.margin, plant=args.plant, measure=args.measure or (),
                tau=args.tau, discretization=args.discretization,
-               filtering_order=args.filtering_order, C_alpha=args.C_alpha)
+               filtering_order=args.filtering_order, C_alpha=args.C_alpha,
+               input_gain=args.input_gain)
 
 
 def cmd_init_scenario(args):
@@ -328,17 +329,27 @@ def cmd_sweep(args):
 
 
 def cmd_crosscheck(args):
-    from .toolchains.compare import crosscheck
+    from .toolchains.crosscheck import crosscheck
     return crosscheck(args.out, build_dir=args.build_dir, backend=args.backend,
                       validate=not args.no_validate, masters=args.masters,
                       scenarios=args.scenarios, quiet=args.quiet)
 
 
 def cmd_ssp(args):
-    from .toolchains.compare import scenario_ssp
+    from .toolchains.ssp import scenario_ssp
     print(scenario_ssp(args.scenario, out=args.out, tau=args.tau, stop=args.stop,
                        sets=args.set or (), backend=args.backend, build_dir=args.build_dir,
                        quiet=args.quiet))
+    return 0
+
+
+def cmd_compatibility(args):
+    from . import compatibility
+    written = compatibility.write(test_records=args.records, by_hand_file=args.by_hand,
+                                  json_out=args.json, page=args.page)
+    if not args.quiet:
+        for path in written:
+            print(f"compatibility: written {path}")
     return 0
 
 
@@ -539,6 +550,20 @@ def _add_toolchains(sub, common):
     backend_argument(s, "python (default) or native: whose FMUs the SSP holds (a user's FMU "
                         "goes in as it is)", fmi=False)
     s.set_defaults(func=cmd_ssp)
+
+    from .compatibility import BY_HAND, JSON_OUT, PAGE, TEST_RECORDS
+    k = sub.add_parser("compatibility", parents=[common],
+                       help="the compatibility information: which importer ran which FMU, with "
+                            "what result, from the importer tests' records and the runs made "
+                            "by hand")
+    k.add_argument("--records", default=str(TEST_RECORDS),
+                   help="the importer tests' records (written by every pytest run of a test "
+                        "marked importer; default: %(default)s)")
+    k.add_argument("--by-hand", default=str(BY_HAND),
+                   help="the runs made by hand (default: %(default)s)")
+    k.add_argument("--json", default=str(JSON_OUT), help="the JSON file (default: %(default)s)")
+    k.add_argument("--page", default=str(PAGE), help="the Markdown page (default: %(default)s)")
+    k.set_defaults(func=cmd_compatibility)
 
 
 def parser():

@@ -94,7 +94,7 @@ def summary(results):
 
 
 def python_env():
-    from hosm.toolchains.masters import embedded_python_env
+    from hosm.toolchains.common import embedded_python_env
     return embedded_python_env()
 
 
@@ -117,6 +117,8 @@ def native_sums(host, fmu_dir, tmp_path_factory):
     return sums
 
 
+@pytest.mark.importer("c-host", backend="python", what="tests/chost/host.c (dlopen, 300 "
+                       "steps, exit) in fresh processes: the results, and no abort at exit")
 @pytest.mark.parametrize("model", MODELS)
 def test_pythonfmu_fmu_never_aborts_a_c_host_at_exit(host, fmu_dir, native_sums, model,
                                                      tmp_path):
@@ -128,6 +130,8 @@ def test_pythonfmu_fmu_never_aborts_a_c_host_at_exit(host, fmu_dir, native_sums,
         assert sums == {native_sums[model]}, (model, mode, sums, native_sums[model])
 
 
+@pytest.mark.importer("c-host", backend="native", what="tests/chost/host.c (dlopen, 300 "
+                       "steps, exit) in fresh processes: the results, and no abort at exit")
 @pytest.mark.parametrize("model", MODELS)
 def test_native_fmu_never_aborts_a_c_host_at_exit(host, fmu_dir, native_sums, model, tmp_path):
     from hosm import backends
