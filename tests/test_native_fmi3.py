@@ -28,7 +28,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 
-from helpers.harness import (LOG, NativeComponent, _logger3,  # noqa: E402
+from helpers.harness import (LOG, NativeComponent, logger3,  # noqa: E402
                              rebuilt_from_sources, same_bits)
 
 from hosm import models  # noqa: E402
@@ -235,7 +235,7 @@ def test_intermediate_update_through_fmpy(model, fmi3_dir):
                      fmu.getFloat64(outputs)))
         early_requested[0] = False
 
-    fmu.instantiate(logMessage=_logger3, intermediateUpdate=update,
+    fmu.instantiate(logMessage=logger3, intermediateUpdate=update,
                     requiredIntermediateVariables=outputs)
     fmu.enterInitializationMode(startTime=0.0)
     fmu.exitInitializationMode()
@@ -256,7 +256,7 @@ def test_intermediate_update_through_fmpy(model, fmi3_dir):
     with pytest.raises(Exception, match="Failed to instantiate"):
         FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=model,
                   instanceName="c").instantiate(
-            logMessage=_logger3, intermediateUpdate=update,
+            logMessage=logger3, intermediateUpdate=update,
             requiredIntermediateVariables=[outputs[0], parameter_or_input])
     assert [m for _, m in LOG[before:]] == [
         f"{model}: fmi3InstantiateCoSimulation failed: requiredIntermediateVariables[1] = "

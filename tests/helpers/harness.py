@@ -90,7 +90,7 @@ def _logger(instance, status, category, message):
     LOG.append((status, message.decode(errors="replace")))
 
 
-def _logger3(env, status, category, message):
+def logger3(env, status, category, message):
     """The fmi3LogMessageCallback: into :data:`LOG` as well."""
     LOG.append((status, message.decode(errors="replace")))
 
@@ -116,7 +116,7 @@ class NativeComponent:
         self.fmu = kind(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.model, instanceName=name)
         if self.fmi3:
-            self.fmu.instantiate(loggingOn=True, logMessage=_logger3)
+            self.fmu.instantiate(loggingOn=True, logMessage=logger3)
             self.set(params)
             self.fmu.enterInitializationMode(startTime=start)
             self.getReal, self.setReal = self.fmu.getFloat64, self.fmu.setFloat64
