@@ -15,7 +15,7 @@ differentiator (docs/design/known-input.md, "Control integrators"). Checked here
 """
 import pytest
 
-from helpers.harness import NativeComponent, PyComponent, _callbacks, same_bits
+from helpers.harness import NativeComponent, PyComponent, same_bits
 from helpers.harness import controller_loop as _loop
 
 pytestmark = pytest.mark.fmus
@@ -25,11 +25,6 @@ CHAIN4_OUTPUT = {"r": 4, "law": 0, "alpha": 40.0, "discrete_delta": True,
                  "differentiator_gain": 95.31, "discretization": 2}
 CHAIN4_PLANT = {"n": 4, "reference": 1, "x0_0": 1.0, "x0_1": 1.0, "x0_2": 1.0, "x0_3": 1.0}
 LINKS = [("plant", "sigma", "controller", "sigma"), ("controller", "u", "plant", "u")]
-
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    _callbacks()
 
 
 def _config(ctrl, pp, tau, steps, gain):
