@@ -193,7 +193,8 @@ def cmd_run(args):
             print(f"hosm: results up to t = {partial['time'][-1]:.9g} saved in {path}",
                   file=sys.stderr)
         raise
-    rec = case_record(s, sc.accuracy(mon, s), seconds, sc.convergence(mon, s))
+    rec = case_record(s, sc.accuracy(mon, s), seconds, sc.convergence(mon, s),
+                      sc.chattering(mon, s))
     print(f"{s.name}: tau = {s.tau:g} s, horizon [0, {s.stop:g}] s, window "
           f"[{s.window[0]:g}, {s.window[1]:g}] s, {s.ordering}"
           + (", in process" if args.in_process else
@@ -208,7 +209,8 @@ def cmd_run(args):
 
 
 #: the settings of ``hosm reproduce``, for its measurement file's metadata
-REPRODUCE_WHAT = ("Every row of Levant (2001)'s table and the output-feedback rows, co-simulated "
+REPRODUCE_WHAT = ("Every row of Levant (2001)'s table, the output-feedback rows and the "
+                  "implicit-law rows beside their explicit twins, co-simulated "
                   "through the built FMUs by hosm.master (Gauss-Seidel, controller first), "
                   "with the scenario files' settings (hosm/scenarios/*.toml): the paper's "
                   "initial conditions, horizons 12 s (chain4), 20 s (car4), 30 s (car3), the "
@@ -218,7 +220,8 @@ REPRODUCE_WHAT = ("Every row of Levant (2001)'s table and the output-feedback ro
 def cmd_reproduce(args):
     from . import reproduce
     from .measurement import meta
-    from .report import SCHEMA, FACTOR, format_output_table, format_table, verdict
+    from .report import (SCHEMA, FACTOR, format_implicit_table, format_output_table,
+                         format_table, verdict)
     started = meta("The paper's table through the FMUs (hosm reproduce)", REPRODUCE_WHAT)
     if args.in_process and (args.backend != "python" or args.fmi != 2):
         option = f"--fmi {args.fmi}" if args.fmi != 2 else f"--backend {args.backend}"
@@ -242,10 +245,18 @@ def cmd_reproduce(args):
               "differentiator, the tuning rule's L), beside the paper and the same loop fed "
               "exact derivatives; through the FMUs, windows as the paper's rows")
         print(format_output_table(beyond))
+    implicit = reproduce.implicit_records(rows, results, args.set or ())
+    if implicit:
+        print()
+        print("Beyond the paper: the implicit law (law_discretization = 1, input_gain = g_n) "
+              "beside the same loop with the explicit law; sup |sigma^(j)| over the window, "
+              "explicit / implicit (above 1: the implicit law is more accurate), and the "
+              "chattering of u over the window")
+        print(format_implicit_table(implicit))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps({"schema": SCHEMA, "meta": started,
-                                               "cases": records + beyond},
+                                               "cases": records + beyond + implicit},
                                               indent=2))
         print(f"wrote {args.json}")
     written = [p for res in results for p in res["written"] if p.endswith(".png")]

@@ -56,9 +56,9 @@ def within(ratio, factor=FACTOR):
     return all(r is not None and math.isfinite(r) and 1 / factor <= r <= factor for r in ratio)
 
 
-def case_record(scenario, ours, seconds, convergence):
+def case_record(scenario, ours, seconds, convergence, chattering=None):
     """The record of one run: its settings, the sups beside the paper's figures and their
-    ratios, the convergence verdict and the wall time.
+    ratios, the convergence verdict, the chattering of u and the wall time.
 
     Parameters
     ----------
@@ -71,6 +71,9 @@ def case_record(scenario, ours, seconds, convergence):
     convergence : (bool, float or None)
         :func:`hosm.scenario.convergence` of the run: converged, and t_c (recorded only
         when converged; null otherwise).
+    chattering : dict, optional
+        :func:`hosm.scenario.chattering` of the run (``tv_per_s``, ``saturated_share``);
+        null when the scenario has no controller.
     """
     paper = scenario.paper_values()
     r = ratios(ours, paper)
@@ -81,7 +84,8 @@ def case_record(scenario, ours, seconds, convergence):
                 paper=list(paper) if paper else None, ratio=r, within_factor=FACTOR,
                 ok=within(r) if paper else None, converged=bool(converged),
                 converged_below=scenario.converged_below,
-                convergence_time=t_c if converged else None, seconds=seconds)
+                convergence_time=t_c if converged else None,
+                chattering=dict(chattering) if chattering else None, seconds=seconds)
 
 
 def convergence_line(rec):
@@ -118,11 +122,22 @@ def format_tau(tau):
     return f"{tau:.3e}"
 
 
+def chattering_columns(rec, j):
+    """The chattering columns of a table line: TV(u) per second and the share of the window's
+    steps at abs(u) = alpha, on the sigma line (j = 0) of a record that has them, blank
+    otherwise."""
+    c = rec.get("chattering")
+    if j or not c:
+        return f"{'':>9} {'':>8}"
+    return f"{c['tv_per_s']:>9.3g} {100 * c['saturated_share']:>7.1f}%"
+
+
 def format_table(records):
-    """One line per case and derivative: case, tau, j, ours, paper, ratio."""
+    """One line per case and derivative: case, tau, j, ours, paper, ratio; on the sigma line
+    the chattering of u over the window (:func:`chattering_columns`)."""
     w = max([8] + [len(rec["case"]) for rec in records])
     lines = [f"{'case':<{w}} {'tau':>8} {'j':>2} {'sup|sigma^(j)|':>15} {'paper':>10} "
-             f"{'ratio':>7}  window"]
+             f"{'ratio':>7} {'TV(u)/s':>9} {'|u|=alph':>8}  window"]
     for rec in records:
         for j, o in enumerate(rec["ours"]):
             p = rec["paper"][j] if rec["paper"] else None
@@ -130,7 +145,8 @@ def format_table(records):
             flag = "" if r is None or 1 / FACTOR <= r <= FACTOR else "  (> 3x)"
             lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {o:>15.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>10} "
-                         f"{(f'{r:.2f}' if r is not None else '-'):>7}  "
+                         f"{(f'{r:.2f}' if r is not None else '-'):>7} "
+                         f"{chattering_columns(rec, j)}  "
                          f"[{rec['window'][0]:g}, {rec['window'][1]:g}]{flag}")
     return "\n".join(lines)
 
@@ -162,12 +178,12 @@ def exact_variant(scenario):
     return replace(scenario, parameters=params, connections=tuple(conns)).validate()
 
 
-def output_record(scenario, ours, exact, seconds, convergence):
+def output_record(scenario, ours, exact, seconds, convergence, chattering=None):
     """:func:`case_record` plus ``exact`` (the exact-derivative sups), ``exact_ratio``
     (ours / exact), ``goals`` (sigma at least 10x below the paper; sigma within 1.5x of the
     exact run; every derivative within 1.5x of the exact run) and ``sigma_goal`` (which of the
     first two the table shows for sigma, :data:`SIGMA_GOALS`)."""
-    rec = case_record(scenario, ours, seconds, convergence)
+    rec = case_record(scenario, ours, seconds, convergence, chattering)
     er = [o / e if e else None for o, e in zip(ours, exact)]
     rec["exact"] = list(exact)
     rec["exact_ratio"] = er
@@ -184,9 +200,10 @@ def output_record(scenario, ours, exact, seconds, convergence):
 
 
 def format_output_table(records):
-    """The "beyond the paper" table: ours (output feedback) / paper / exact derivatives."""
+    """The "beyond the paper" table: ours (output feedback) / paper / exact derivatives, and
+    the output loop's chattering of u on the sigma line."""
     lines = [f"{'case':<14} {'tau':>6} {'j':>2} {'output fb':>10} {'paper':>9} {'/paper':>8} "
-             f"{'exact der.':>10} {'/exact':>7}  goal"]
+             f"{'exact der.':>10} {'/exact':>7} {'TV(u)/s':>9} {'|u|=alph':>8}  goal"]
     for rec in records:
         for (j, o), (met, goal, _) in zip(enumerate(rec["ours"]), goal_checks(rec)):
             p = rec["paper"][j] if rec["paper"] else None
@@ -196,7 +213,58 @@ def format_output_table(records):
             goal = f"{'met' if met else 'MISSED'} ({goal})"
             lines.append(f"{rec['case']:<14} {format_tau(rec['tau']):>6} {j:>2} {o:>10.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>9} {(f'{rp:.3g}' if rp else '-'):>8} "
-                         f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7}  {goal}")
+                         f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7} "
+                         f"{chattering_columns(rec, j)}  {goal}")
+    return "\n".join(lines)
+
+
+# --- beyond the paper: the implicit law beside the explicit one ------------------------------
+
+#: The implicit-law rows of ``hosm reproduce``: (implicit scenario, tau, the explicit twin's
+#: row as (case, kind) of :class:`hosm.reproduce.Row`). The twins are the same loops with
+#: ``law_discretization = 0``: chain4, car3-output fed the exact derivatives
+#: (:func:`exact_variant`), and the two output-feedback loops.
+IMPLICIT_ROWS = [("chain4-implicit", 1e-2, ("chain4", "paper")),
+                 ("chain4-implicit", 1e-4, ("chain4", "paper")),
+                 ("car3-implicit", 1e-3, ("car3-output", "exact")),
+                 ("car3-implicit", 2e-5, ("car3-output", "exact")),
+                 ("chain4-implicit-output", 1e-2, ("chain4-output", "output")),
+                 ("chain4-implicit-output", 1e-4, ("chain4-output", "output")),
+                 ("car3-implicit-output", 1e-3, ("car3-output", "output")),
+                 ("car3-implicit-output", 2e-5, ("car3-output", "output"))]
+
+
+def implicit_record(scenario, ours, explicit, seconds, convergence, chattering,
+                    explicit_chattering, explicit_case):
+    """:func:`case_record` of an implicit-law row plus ``explicit_case``, ``explicit`` (the
+    explicit twin's sups), ``explicit_over_implicit`` (explicit / implicit, per sigma^(j);
+    above 1: the implicit law is more accurate) and ``explicit_chattering``."""
+    rec = case_record(scenario, ours, seconds, convergence, chattering)
+    rec["explicit_case"] = explicit_case
+    rec["explicit"] = list(explicit)
+    rec["explicit_over_implicit"] = [e / o if o else None for e, o in zip(explicit, ours)]
+    rec["explicit_chattering"] = dict(explicit_chattering) if explicit_chattering else None
+    return rec
+
+
+def format_implicit_table(records):
+    """The implicit law's table: per case, tau and j the explicit twin's sup, the implicit
+    one's and explicit / implicit; on the sigma line the chattering of u of both (TV(u)
+    per second, the share of the window's steps at abs(u) = alpha)."""
+    w = max([8] + [len(rec["case"]) for rec in records])
+    lines = [f"{'case':<{w}} {'tau':>8} {'j':>2} {'explicit':>10} {'implicit':>10} "
+             f"{'expl/impl':>9}   TV(u)/s expl -> impl   |u|=alpha expl -> impl  window"]
+    for rec in records:
+        for j, (e, o) in enumerate(zip(rec["explicit"], rec["ours"])):
+            q = rec["explicit_over_implicit"][j]
+            ce, ci = rec.get("explicit_chattering"), rec.get("chattering")
+            chat = (f"{ce['tv_per_s']:>9.3g} -> {ci['tv_per_s']:<9.3g} "
+                    f"{100 * ce['saturated_share']:>9.1f}% -> "
+                    + f"{100 * ci['saturated_share']:.1f}%".ljust(6) if j == 0 and ce and ci
+                    else f"{'':<44}")
+            lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {e:>10.3e} "
+                         f"{o:>10.3e} {(f'{q:.3g}' if q is not None else '-'):>9}   {chat}  "
+                         f"[{rec['window'][0]:g}, {rec['window'][1]:g}]")
     return "\n".join(lines)
 
 

@@ -33,8 +33,9 @@ class Row:
     tau : float
         The communication step [s].
     kind : str
-        ``"paper"``, ``"output"`` (sigma alone fed back) or ``"exact"`` (its
-        exact-derivative twin).
+        ``"paper"``, ``"output"`` (sigma alone fed back), ``"exact"`` (its
+        exact-derivative twin) or ``"implicit"`` (a scenario of the implicit law, beside its
+        explicit twin: :data:`hosm.report.IMPLICIT_ROWS`).
     figures : bool
         Write the CSV and the figures of this run (into ``DIR/<case>/tau=<tau>/``).
     """
@@ -46,7 +47,8 @@ class Row:
 
     @property
     def label(self):
-        what = {"paper": "", "output": " sigma alone", "exact": " exact derivatives"}
+        what = {"paper": "", "output": " sigma alone", "exact": " exact derivatives",
+                "implicit": " implicit law"}
         return f"{self.name} tau={self.tau:g}{what[self.kind]}"
 
     @property
@@ -80,9 +82,9 @@ def plan(scenarios=(), only=(), paper_only=False):
     only : sequence of str
         Only these case names (of the paper's cases and output rows).
     paper_only : bool
-        No output-feedback rows.
+        No output-feedback rows and no implicit-law rows.
     """
-    from .report import OUTPUT_ROWS
+    from .report import IMPLICIT_ROWS, OUTPUT_ROWS
     if scenarios:
         return [r for s in scenarios for r in rows_of(s)]
     rows = [r for case in PAPER_CASES if not only or case in only for r in rows_of(case)]
@@ -90,6 +92,13 @@ def plan(scenarios=(), only=(), paper_only=False):
         for case, tau in OUTPUT_ROWS:
             if not only or case in only:
                 rows += [Row(case, tau, "output", figures=True), Row(case, tau, "exact")]
+        for case, tau, (twin, kind) in IMPLICIT_ROWS:
+            if only and case not in only:
+                continue
+            rows.append(Row(case, tau, "implicit", figures=True))
+            have = {(r.case, r.tau, r.kind) for r in rows}
+            need = [kind] + (["exact"] if kind == "output" else [])
+            rows += [Row(twin, tau, k) for k in need if (twin, tau, k) not in have]
     return rows
 
 
@@ -141,11 +150,12 @@ def run_row(job, progress=None):
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     converged, t_c = sc.convergence(mon, s)
     out = dict(sups=[float(v) for v in sc.accuracy(mon, s)], seconds=seconds, cpu=cpu,
-               converged=converged, convergence_time=t_c, written=[])
+               converged=converged, convergence_time=t_c, chattering=sc.chattering(mon, s),
+               written=[])
     if figures_dir:
         from .figures import write_run
         from .report import case_record
-        rec = case_record(s, out["sups"], seconds, (converged, t_c))
+        rec = case_record(s, out["sups"], seconds, (converged, t_c), out["chattering"])
         _, paths = write_run(s, result, rec, figures_folder(figures_dir, s), job.get("csv_rows"))
         out["written"] = [str(p) for p in paths]
     return out
@@ -296,9 +306,34 @@ def records(rows, results, sets=()):
         s = sc.load(r.case).with_overrides(tau=r.tau, sets=sets)
         if r.kind == "paper":
             paper.append(case_record(s, res["sups"], res["seconds"],
-                                     (res["converged"], res["convergence_time"])))
+                                     (res["converged"], res["convergence_time"]),
+                                     res.get("chattering")))
         elif r.kind == "output":
             exact = by_key[(r.case, r.tau, "exact")]
             beyond.append(output_record(s, res["sups"], exact["sups"], res["seconds"],
-                                        (res["converged"], res["convergence_time"])))
+                                        (res["converged"], res["convergence_time"]),
+                                        res.get("chattering")))
     return paper, beyond
+
+
+def implicit_records(rows, results, sets=()):
+    """The records of the implicit-law rows beside their explicit twins
+    (:func:`hosm.report.implicit_record`), in the order of ``rows``; the parameters as
+    :func:`records`'.
+    """
+    from . import scenario as sc
+    from .report import IMPLICIT_ROWS, implicit_record
+    twins = {(case, tau): twin for case, tau, twin in IMPLICIT_ROWS}
+    by_key = {(r.case, r.tau, r.kind): res for r, res in zip(rows, results)}
+    out = []
+    for r, res in zip(rows, results):
+        if r.kind != "implicit":
+            continue
+        twin_case, twin_kind = twins[(r.case, r.tau)]
+        twin = by_key[(twin_case, r.tau, twin_kind)]
+        s = sc.load(r.case).with_overrides(tau=r.tau, sets=sets)
+        out.append(implicit_record(s, res["sups"], twin["sups"], res["seconds"],
+                                   (res["converged"], res["convergence_time"]),
+                                   res.get("chattering"), twin.get("chattering"),
+                                   f"{twin_case} ({twin_kind})"))
+    return out

@@ -186,15 +186,22 @@ class Monitor:
     first_below : bool
         Also keep what :meth:`convergence_time` needs for ``hold_until_end=False`` (the
         prefix minima, which grow slowly as ever smaller values come).
+    controls : sequence of str
+        More columns, pushed after ``names``' values, whose samples inside the window are
+        kept whole for :meth:`chattering` (memory: the window's steps, not the horizon's).
+        They have no sup and no convergence time.
     """
 
-    def __init__(self, names, window=None, chunk=1024, first_below=False):
-        self.names = list(names)
+    def __init__(self, names, window=None, chunk=1024, first_below=False, controls=()):
+        self.metrics = list(names)
+        self.controls = [c for c in controls if c not in self.metrics]
+        self.names = self.metrics + self.controls
         self.window = _check_window(window)
         self.chunk = int(chunk)
         self._rows = []
-        self._sup = WindowSup(len(self.names), self.window)
-        self._exceed = {name: Exceedance(first_below) for name in self.names}
+        self._sup = WindowSup(len(self.metrics), self.window)
+        self._exceed = {name: Exceedance(first_below) for name in self.metrics}
+        self._kept_t, self._kept = [], []
         self.count = 0
         self.t_last = None
 
@@ -233,9 +240,16 @@ class Monitor:
             self._add(block[:, 0], block[:, 1:])
 
     def _add(self, t, x):
+        m = len(self.metrics)
+        if self.controls:
+            inside = (np.ones(t.shape, bool) if self.window is None else
+                      (t >= self.window[0]) & (t <= self.window[1]))
+            self._kept_t.append(t[inside])
+            self._kept.append(x[inside, m:])
+            x = x[:, :m]
         self._sup.add(t, x)
         a = np.abs(x)
-        for k, name in enumerate(self.names):
+        for k, name in enumerate(self.metrics):
             self._exceed[name].add(t, a[:, k])
         self.count += t.size
         if t.size:
@@ -261,7 +275,41 @@ class Monitor:
         -------
         float
         """
-        return self.sups()[self.names.index(name)]
+        return self.sups()[self.metrics.index(name)]
+
+    def window_samples(self, name):
+        """The times and values of the control column ``name`` inside the window.
+
+        Parameters
+        ----------
+        name : str
+            One of ``controls``.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+        """
+        self.flush()
+        if name not in self.controls:
+            _fail("control", name, f"one of the monitor's controls {self.controls}")
+        k = self.controls.index(name)
+        t = np.concatenate(self._kept_t) if self._kept_t else np.empty(0)
+        u = (np.concatenate([b[:, k] for b in self._kept]) if self._kept else np.empty(0))
+        return t, u
+
+    def chattering(self, name, alpha):
+        """:func:`chattering` of the control column ``name`` over the window, from every
+        step's sample.
+
+        Parameters
+        ----------
+        name : str
+            One of ``controls``.
+        alpha : float
+            The law's magnitude.
+        """
+        t, u = self.window_samples(name)
+        return chattering(t, u, alpha)
 
     def convergence_time(self, name, threshold, hold_until_end=True):
         """As :func:`convergence_time` for the column ``name``.

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from hosm import reproduce
-from hosm.report import OUTPUT_ROWS, verdict
+from hosm.report import IMPLICIT_ROWS, OUTPUT_ROWS, verdict
 
 
 def _rec(case, tau, ours, paper):
@@ -86,8 +86,13 @@ def test_the_rows_come_from_the_scenarios():
     assert [(r.case, r.tau) for r in rows if r.kind == "exact"] == OUTPUT_ROWS
     # the figures: every row at each of its taus, the output-feedback rows too (not their
     # exact twins)
-    assert [(r.case, r.tau) for r in rows if r.figures] == paper + OUTPUT_ROWS
+    # the implicit-law rows, each after the rows that hold its explicit twin already
+    implicit = [(r.case, r.tau) for r in rows if r.kind == "implicit"]
+    assert implicit == [(c, t) for c, t, _ in IMPLICIT_ROWS]
+    assert len(rows) == len(paper) + 2 * len(OUTPUT_ROWS) + len(IMPLICIT_ROWS)
+    assert [(r.case, r.tau) for r in rows if r.figures] == paper + OUTPUT_ROWS + implicit
     assert not any(r.figures for r in rows if r.kind == "exact")
+    assert reproduce.plan(paper_only=True) == [r for r in rows if r.kind == "paper"]
 
 
 @pytest.mark.fmus

@@ -76,7 +76,9 @@ def monte_carlo(plan_, rows):
 
 
 def format_rows(plan_, rows, limit=40):
-    """The table of runs: one line per point (at most ``limit``).
+    """The table of runs: one line per point (at most ``limit``), with the sups, the
+    chattering of u over the window (TV(u) per second, the share of steps at abs(u) = alpha:
+    :func:`hosm.scenario.chattering`) and the convergence.
 
     Parameters
     ----------
@@ -93,7 +95,7 @@ def format_rows(plan_, rows, limit=40):
     n_sig = max((len(r["sup"]) for r in rows.values() if r.get("sup")), default=0)
     head = (f"{'#':>4}  " + " ".join(f"{n:>{width[n]}}" for n in names)
             + f"  {'status':<6} " + " ".join(f"{f'sigma^({j})':>10}" for j in range(n_sig))
-            + f" {'t_conv':>7} conv")
+            + f" {'TV(u)/s':>9} {'|u|=alph':>8} {'t_conv':>7} conv")
     lines = [head]
     for i, p in enumerate(plan_.points):
         if i == limit:
@@ -107,9 +109,12 @@ def format_rows(plan_, rows, limit=40):
             continue
         sup = row["sup"] or [None] * n_sig
         t_c = row["convergence_time"]
+        c = row.get("chattering")
+        chat = (f" {c['tv_per_s']:>9.3g} {100 * c['saturated_share']:>7.1f}%" if c
+                else f" {'-':>9} {'-':>8}")
         line = (f"{i:>4}  {cells}  {row['status']:<6} "
                 + " ".join(f"{s:>10.3e}" if s is not None else f"{'-':>10}" for s in sup)
-                + f" {(f'{t_c:.3f}' if t_c is not None else '-'):>7} "
+                + chat + f" {(f'{t_c:.3f}' if t_c is not None else '-'):>7} "
                 + ("yes" if row["converged"] else "no"))
         if row["status"] != "ok":
             line += f"  {row['message']}"

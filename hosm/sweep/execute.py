@@ -46,6 +46,7 @@ def _row(job, status, message=None, **values):
     row = {"id": job["id"], "scenario": job["scenario"],
            "overrides": {n: v for n, v in job["overrides"]}, "sample": job["sample"],
            "status": status, "message": message, "signals": None, "sup": None, "r": None,
+           "chattering": None,
            "threshold": job["threshold"], "convergence_time": None, "converged": False,
            "seconds": None, "wall": None, "worker": None, "finished": None}
     row.update(values)
@@ -86,6 +87,7 @@ def run_point(job):
         seconds = time.perf_counter() - t0
         sup = [float(v) for v in sc.accuracy(mon, s)]
         converged, t_c = sc.convergence(mon, s, threshold=job["threshold"])
+        chattering = sc.chattering(mon, s)
     except HosmError as e:
         return _row(job, "failed", _one_line(e))
     except Exception as e:  # not a user's mistake: name it, the sweep goes on
@@ -93,7 +95,8 @@ def run_point(job):
     finite = all(math.isfinite(v) for v in sup)
     return _row(job, "ok", None if finite else "non-finite sigma in the window",
                 signals=list(s.metrics), sup=[v if math.isfinite(v) else None for v in sup],
-                r=r, convergence_time=t_c, converged=converged, seconds=seconds)
+                r=r, chattering=chattering, convergence_time=t_c, converged=converged,
+                seconds=seconds)
 
 
 def _one_line(e):
