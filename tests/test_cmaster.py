@@ -14,8 +14,9 @@ pytestmark = pytest.mark.fmus
 STEPS = 2000
 
 
-def _in_process(steps):
-    s = sc.load("car3").with_overrides(stop=steps * 1e-3, sets=[f"window=0:{steps * 1e-3}"])
+def _in_process(steps, scenario="car3", sets=()):
+    s = sc.load(scenario).with_overrides(stop=steps * 1e-3,
+                                         sets=[f"window=0:{steps * 1e-3}", *sets])
     return simulate(s.components(), s.connections, s.tau, s.stop, order=s.order,
                     record=[("plant", v) for v in ("sigma", "sigma_d1", "sigma_d2",
                                                    "sigma_d3")] + [("controller", "u")])
@@ -32,6 +33,23 @@ def test_car3_under_the_c_master_equals_the_in_process_loop():
     assert want[-1] != 0.0
     assert res["floor-cmaster-native"].results == [0.0]
     assert res["car3-cmaster-native"].us_per_step > 0.0
+
+
+def test_the_implicit_cost_benchmark_times_the_implicit_loop():
+    """benchmarks.implicit_cmaster's systems (car3-implicit, its explicit twin, car3),
+    2000 steps of tau = 1e-3: each ends on the in-process loop's doubles, and the implicit
+    and explicit loops differ (what the ratio compares is the two laws)."""
+    from benchmarks import implicit_cmaster
+    res = cmaster.run(implicit_cmaster.systems(), STEPS, repeats=1)
+    names = ("plant.sigma", "plant.sigma_d1", "plant.sigma_d2", "plant.sigma_d3",
+             "controller.u")
+    for name, scenario, sets in (("car3-implicit", "car3-implicit", ()),
+                                 ("car3-implicit@explicit", "car3-implicit",
+                                  ["controller.law_discretization=0"]),
+                                 ("car3", "car3", ())):
+        out = _in_process(STEPS, scenario, sets)
+        assert res[name].results == [out[f][-1] for f in names], name
+    assert res["car3-implicit"].results != res["car3-implicit@explicit"].results
 
 
 def test_study_mode_sups_records_and_stop():

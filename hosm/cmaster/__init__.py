@@ -181,11 +181,13 @@ def _native_fmus(build_dir, build):
     return {p.stem: p for p in fmu_dir(build_dir, "native").glob("*.fmu")}
 
 
-def car3_system(build_dir=None, name="car3-cmaster-native", build=True):
-    """Scenario car3 on the native FMUs, its order and parameters; prints the last sigma,
-    sigma', sigma'', sigma''' and u."""
+def car3_system(build_dir=None, name="car3-cmaster-native", build=True, scenario="car3",
+                sets=()):
+    """Scenario car3 (or another car scenario, with ``NAME=VALUE`` overrides ``sets``) on the
+    native FMUs, its order and parameters; prints the last sigma, sigma', sigma'',
+    sigma''' and u."""
     from hosm import scenario as sc
-    s = sc.load("car3")
+    s = sc.load(scenario).with_overrides(sets=list(sets))
     models = _native_fmus(build_dir, build)
     fmus = {inst: models[model] for inst, model in s.models.items()}
     conns = [tuple(c) for c in s.connections]
