@@ -101,7 +101,7 @@ def test_a_sweep_point_carries_the_chattering_into_its_table(fmu_dir):
     same as `hosm run`'s, and the table prints it."""
     from hosm import sweep
     plan = sweep.plan("chain4", grid=["tau=1e-2"])
-    row = sweep.run_point(sweep.point_job(plan, plan.points[0], fmu_dir))
+    row = sweep.run_point(sweep.job(sweep.spec(plan, fmu_dir), plan.points[0]))
     assert row["status"] == "ok", row["message"]
     s = sc.load("chain4")
     res = sc.run_in_process(s, record_every=1)

@@ -17,19 +17,14 @@ import random
 import numpy as np
 import pytest
 
-from helpers.harness import (LOG, Failure, NativeComponent, PyComponent, TunedCore, _callbacks,
-                             gist, random_config, same_bits, tuned_open_loop)
+from helpers.harness import (LOG, Failure, NativeComponent, PyComponent, TunedCore, gist,
+                             random_config, same_bits, tuned_open_loop)
 from helpers.harness import controller_loop as _loop
 
 pytestmark = pytest.mark.fmus
 
 N_LOOPS, N_PYTHONFMU = 40, 5
 TAU, STEPS = 1e-3, 400
-
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    _callbacks()
 
 
 def _implicit_config(seed):

@@ -29,7 +29,7 @@ from fmpy.fmi1 import FMICallException
 
 
 from helpers.native_cases import FMI2_CS
-from helpers.harness import (LOG, NativeComponent, _callbacks, rebuilt_from_sources,  # noqa: E402
+from helpers.harness import (LOG, NativeComponent, rebuilt_from_sources,  # noqa: E402
                      same_bits)
 
 from hosm import models  # noqa: E402
@@ -39,12 +39,6 @@ pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc (ASan, UBSan), Ecos, l
 
 MODELS = models.names("native")
 DRIVER = Path(__file__).resolve().parent / "native" / "driver.c"
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    """These tests call the FMUs directly: point fmpy's one logger proxy at the harness's
-    logger first (an earlier hosm.master run leaves it on a freed one)."""
-    _callbacks()
 
 
 @pytest.fixture(scope="module")

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from helpers.harness import (LOG, Failure, NativeComponent, TunedCore, _callbacks, gist,
-                             same_bits, tuned_open_loop)
+from helpers.harness import (LOG, Failure, NativeComponent, TunedCore, gist, same_bits,
+                             tuned_open_loop)
 from hosm import models
 
 HosmController = models.component("HosmController")
@@ -34,11 +34,6 @@ CASES = {"arbitrary-order": {"r": 3, "differentiator": 1, "discretization": 1},
          "cascade": {"r": 3},
          "filtering": {"r": 3, "differentiator": 2, "filtering_order": 1, "discretization": 1}}
 FLAVOURS = ("python", "native", "native-fmi3")
-
-
-@pytest.fixture(autouse=True)
-def _logger_proxy():
-    _callbacks()
 
 
 def _path(fmu_dir, flavour):
