@@ -22,10 +22,11 @@ import numpy as np
 from hosm_core.closed_loop import check_ordering, simulate, step_count
 from hosm_core.errors import HosmError, ParameterError, ScenarioError
 from hosm_core.interface import check_value, parse_value
-from hosm_core.metrics import Monitor, chattering as metrics_chattering
+from hosm_core.metrics import Monitor
 from hosm_core.validation import one_of
 
 from . import models as _models
+from .chattering import chattering, control_of  # noqa: F401 (the run's figures)
 from . import userfmu
 from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # noqa: F401 (the commands' default)
 from .system import check_system, model_variables
@@ -644,44 +645,6 @@ def monitor(scenario):
     control = control_of(scenario)
     return Monitor(scenario.metrics, scenario.window,
                    controls=[control[0]] if control else ())
-
-
-def control_of(scenario):
-    """The applied control of the scenario's controller and its magnitude: ``("inst.u",
-    alpha)`` of its first HosmController (alpha as set, else the model's default); None when
-    it has none.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario.
-    """
-    ctrl = [i for i, m in scenario.models.items() if m == "HosmController"]
-    if not ctrl:
-        return None
-    alpha = scenario.parameters.get(ctrl[0], {}).get(
-        "alpha", _models.component("HosmController").PARAMETERS["alpha"])
-    return f"{ctrl[0]}.u", float(alpha)
-
-
-def chattering(result, scenario):
-    """The chattering figures of the scenario's control u over its window
-    (:func:`hosm_core.metrics.chattering`: ``tv_per_s``, the total variation of u per second,
-    and ``saturated_share``, the share of the window's steps at abs(u) = abs(alpha)); None
-    when the scenario has no HosmController. ``result`` as in :func:`accuracy` (a monitor
-    from :func:`monitor`, or a record of every step holding u).
-
-    The controller's k control integrators are inside the FMU, whose output is the applied u;
-    the law's output u^(k) is not an output of the FMU, so its figures are not given here.
-    The parameters are :func:`accuracy`'s.
-    """
-    control = control_of(scenario)
-    if control is None:
-        return None
-    name, alpha = control
-    if isinstance(result, Monitor):
-        return result.chattering(name, alpha)
-    return metrics_chattering(result["time"], result[name], alpha, scenario.window)
 
 
 def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,

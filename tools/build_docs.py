@@ -41,7 +41,8 @@ from hosm import models as _models  # noqa: E402 (the checkout's, found through 
 API_MODULES = (
     [f"hosm_core.{m.name}" for m in pkgutil.iter_modules([str(REPO / "hosm_core")])]
     + [_models.component(name).__module__ for name in _models.names()]
-    + ["hosm.master", "hosm.fmi_log", "hosm.scenario", "hosm.system", "hosm.models",
+    + ["hosm.master", "hosm.fmi_log", "hosm.scenario", "hosm.chattering", "hosm.system",
+       "hosm.models",
        "hosm.backends", "hosm.builder", "hosm.builder.common", "hosm.builder.pythonfmu",
        "hosm.builder.native", "hosm.builder.model_description", "hosm.builder.fmu_docs",
        "hosm.sweep", "hosm.sweep.plan", "hosm.sweep.points", "hosm.sweep.warm",
@@ -52,6 +53,7 @@ API_SECTIONS = {"The numerical core (hosm_core)": "hosm_core.",
                 "The models' components (fmu_src/<Model>/model.py)": "fmu_src.",
                 "Co-simulation: master, system, scenarios": ("hosm.master", "hosm.fmi_log",
                                                              "hosm.system", "hosm.scenario",
+                                                             "hosm.chattering",
                                                              "hosm.backends"),
                 "Models and the build": ("hosm.models", "hosm.builder"),
                 "Sweeps on Dask": ("hosm.sweep",),
