@@ -135,14 +135,40 @@ def _fmt(value):
     return "" if value is None else str(value)
 
 
+def _chattering_cells(c):
+    """TV(u)/s and the saturated share of an implicit-law record, explicit -> implicit."""
+    e, i = c.get("explicit_chattering"), c.get("chattering")
+    if not (e and i):
+        return "", ""
+    return (f"{e['tv_per_s']:.3g} -> {i['tv_per_s']:.3g}",
+            f"{100 * e['saturated_share']:.1f} % -> {100 * i['saturated_share']:.1f} %")
+
+
+def _implicit_table(cases):
+    """The implicit-law rows of a reproduce report (``hosm.report.implicit_record``)."""
+    rows = []
+    for c in cases:
+        for j, o in enumerate(c["ours"]):
+            cells = _chattering_cells(c) if j == 0 else ("", "")
+            rows.append([c["case"], c["tau"], c["window"], j, c["explicit"][j], o,
+                         c["explicit_over_implicit"][j], *cells])
+    return {"title": "Beyond the paper: the implicit law",
+            "text": "The loops with law_discretization = 1 beside the same loops with the "
+                    "explicit law; TV(u)/s and the share of the window's steps at "
+                    "abs(u) = alpha, explicit -> implicit.",
+            "columns": ["case", "tau", "window [s]", "j", "explicit", "implicit",
+                        "explicit / implicit", "TV(u)/s", "at alpha"], "rows": rows}
+
+
 def _tables(doc):
     """The tables of a measurement file: its own ``tables``, or those of a known format
     (``hosm reproduce --json``, ``hosm bench --json``)."""
     if "tables" in doc:
         return doc["tables"]
     if doc.get("schema") == "hosm-reproduce/1":
-        paper = [c for c in doc["cases"] if "exact" not in c]
+        paper = [c for c in doc["cases"] if "exact" not in c and "explicit" not in c]
         beyond = [c for c in doc["cases"] if "exact" in c]
+        implicit = [c for c in doc["cases"] if "explicit" in c]
         out = [{"title": "The paper's table",
                 "text": "sup abs(sigma^(j)) over the window, through the FMUs: ours / the "
                         "paper's (ratio); within 3x is the target.",
@@ -162,6 +188,8 @@ def _tables(doc):
                                   (c["paper"] or [None] * 9)[j], c["ratio"][j], c["exact"][j],
                                   c["exact_ratio"][j]]
                                  for c in beyond for j, o in enumerate(c["ours"])]})
+        if implicit:
+            out.append(_implicit_table(implicit))
         return out
     if "rows" in doc and "ratios" in doc:
         return [{"title": "Rows", "text": f"{doc['steps']} and {doc['steps'] // 10} steps of "
