@@ -28,7 +28,7 @@ def chattering(result, scenario):
     """The chattering figures of the scenario's control u over its window
     (:func:`hosm_core.metrics.chattering`: ``tv_per_s``, the total variation of u per second,
     and ``saturated_share``, the share of the window's steps at abs(u) = abs(alpha)); None
-    when the scenario has no HosmController. ``result`` as in :func:`hosm.scenario.accuracy` (a
+    when the scenario has no HosmController or its window holds fewer than two samples. ``result`` as in :func:`hosm.scenario.accuracy` (a
     monitor from :func:`hosm.scenario.monitor`, or a record of every step holding u).
 
     The controller's k control integrators are inside the FMU, whose output is the applied u;
@@ -46,5 +46,11 @@ def chattering(result, scenario):
         return None
     name, alpha = control
     if isinstance(result, metrics.Monitor):
-        return result.chattering(name, alpha)
-    return metrics.chattering(result["time"], result[name], alpha, scenario.window)
+        t, u = result.window_samples(name)
+    else:
+        t, u = result["time"], result[name]
+        inside = (t >= scenario.window[0]) & (t <= scenario.window[1])
+        t, u = t[inside], u[inside]
+    if t.size < 2 or not t[-1] > t[0]:   # no span: no rate (the sups still stand)
+        return None
+    return metrics.chattering(t, u, alpha)

@@ -188,7 +188,7 @@ class Monitor:
         prefix minima, which grow slowly as ever smaller values come).
     controls : sequence of str
         More columns, pushed after ``names``' values, whose samples inside the window are
-        kept whole for :meth:`chattering` (memory: the window's steps, not the horizon's).
+        kept whole for :meth:`window_samples` (memory: the window's steps, not the horizon's).
         They have no sup and no convergence time.
     """
 
@@ -296,20 +296,6 @@ class Monitor:
         t = np.concatenate(self._kept_t) if self._kept_t else np.empty(0)
         u = (np.concatenate([b[:, k] for b in self._kept]) if self._kept else np.empty(0))
         return t, u
-
-    def chattering(self, name, alpha):
-        """:func:`chattering` of the control column ``name`` over the window, from every
-        step's sample.
-
-        Parameters
-        ----------
-        name : str
-            One of ``controls``.
-        alpha : float
-            The law's magnitude.
-        """
-        t, u = self.window_samples(name)
-        return chattering(t, u, alpha)
 
     def convergence_time(self, name, threshold, hold_until_end=True):
         """As :func:`convergence_time` for the column ``name``.

@@ -110,3 +110,13 @@ def test_a_sweep_point_carries_the_chattering_into_its_table(fmu_dir):
     head, line = sweep.format_rows(plan, {plan.points[0].id: row}).splitlines()[:2]
     assert "TV(u)/s" in head and "100.0%" in line
     assert f"{row['chattering']['tv_per_s']:.3g}" in line
+
+
+def test_a_window_of_one_sample_has_no_chattering_figure_but_keeps_its_sups():
+    """window [11.995, 12] at tau = 1e-2 (the last step alone): no TV rate, the sups stand."""
+    s = sc.load("chain4").with_overrides(sets=["window=11.995:12"])
+    mon = sc.monitor(s)
+    sc.run_in_process(s, monitor=mon)
+    assert mon.window_samples("controller.u")[0].tolist() == [12.0]
+    assert sc.chattering(mon, s) is None
+    assert len(sc.accuracy(mon, s)) == 4
