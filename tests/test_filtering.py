@@ -162,7 +162,7 @@ def test_filtering_order_zero_is_the_standard_differentiator():
     a = RobustDifferentiator(order=3, L=2.0, discretization=1, filtering_order=0)
     b = RobustDifferentiator(order=3, L=2.0, discretization=1)
     for k in range(200):
-        x = {"f": math.sin(0.01 * k)}
+        x = {"f": math.sin(0.01 * k), "w": 0.0}
         assert a.do_step(0.01 * k, 0.01, x) == b.do_step(0.01 * k, 0.01, x)
 
 

@@ -29,7 +29,7 @@ def core_rows(params, values):
     core = RobustDifferentiator(**params)
     rows = []
     for k, v in enumerate(values):
-        out = core.do_step(k * TAU, TAU, {"f": v})
+        out = core.do_step(k * TAU, TAU, {"f": v, "w": 0.0})
         rows.append([out[f"z_{i}"] for i in range(3)])
     return rows
 

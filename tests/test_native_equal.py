@@ -279,8 +279,8 @@ def test_robust_differentiator_bit_equal(seed, native_dir):
               "discretization": seed % 3}
     tau = rng.choice([1e-3, 1e-2, 5e-2])
     a, w = rng.uniform(-2, 2), rng.uniform(0.5, 3)
-    inputs = [{"f": a * (k * tau) ** 2 + math.sin(w * k * tau) + rng.uniform(-1e-3, 1e-3)}
-              for k in range(400)]
+    inputs = [{"f": a * (k * tau) ** 2 + math.sin(w * k * tau) + rng.uniform(-1e-3, 1e-3),
+               "w": 0.0} for k in range(400)]
     runs = []
     for c in (PyComponent("RobustDifferentiator", params),
               NativeComponent(native_dir / "RobustDifferentiator.fmu", params)):
@@ -304,7 +304,7 @@ def test_filtering_differentiator_bit_equal(nd, nf, disc, native_dir):
               "filtering_order": nf}
     tau = rng.choice([1e-3, 1e-2, 5e-2])
     inputs = [{"f": math.sin(2 * k * tau) + (0.1 if (k // 3) % 2 else -0.1)
-               + rng.uniform(-1e-3, 1e-3)} for k in range(500)]
+               + rng.uniform(-1e-3, 1e-3), "w": 0.0} for k in range(500)]
     runs = []
     for c in (PyComponent("RobustDifferentiator", params),
               NativeComponent(native_dir / "RobustDifferentiator.fmu", params)):

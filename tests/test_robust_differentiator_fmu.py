@@ -57,7 +57,7 @@ def test_component_is_the_differentiator_with_outputs_after_the_step(disc):
     ref = RobustExactDifferentiator(3, 2.0, disc)
     assert core.outputs() == {f"z_{i}": 0.0 for i in range(8)}
     for k in range(300):
-        out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
+        out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU), "w": 0.0})
         y = ref.update(signal(k * TAU), TAU)
         z = predict(y, TAU) if disc == 2 else [float(v) for v in ref.state[:4]]
         assert [out[f"z_{i}"] for i in range(4)] == z
@@ -78,7 +78,7 @@ def test_outputs_estimate_the_signal_at_the_end_of_the_step(disc):
     core = RobustDifferentiator(order=3, L=2.0, discretization=disc)
     at_end, at_start = 0.0, 0.0
     for k in range(int(20 / TAU)):
-        out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
+        out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU), "w": 0.0})
         if k * TAU >= 10:
             at_end = max(at_end, abs(out["z_0"] - signal((k + 1) * TAU)))
             at_start = max(at_start, abs(out["z_0"] - signal(k * TAU)))
@@ -90,7 +90,8 @@ def test_implicit_outputs_are_exact_on_a_cubic_at_the_end_of_the_step():
     # at L = 50), the outputs are the derivatives at t_k + tau of the cubic through the last 4
     # samples, i.e. of f itself; the estimates at t_k would be off by tau f^(i+1) (9e-3 on z_2)
     core = RobustDifferentiator(**CUBIC_PARAMS)
-    rows = [core.outputs()] + [dict(core.do_step(k * TAU, TAU, {"f": cubic(0, k * TAU)}))
+    rows = [core.outputs()] + [dict(core.do_step(k * TAU, TAU, {"f": cubic(0, k * TAU),
+                                                                 "w": 0.0}))
                                for k in range(256)]
     assert_exact_on_the_cubic(rows, 160)
 
@@ -98,8 +99,8 @@ def test_implicit_outputs_are_exact_on_a_cubic_at_the_end_of_the_step():
 def test_component_reference_result():
     # README.md, "Reference result"
     core = RobustDifferentiator(order=1, L=1.0, discretization=0)
-    core.do_step(0.0, 0.25, {"f": 0.0})
-    out = core.do_step(0.25, 0.25, {"f": 0.25})
+    core.do_step(0.0, 0.25, {"f": 0.0, "w": 0.0})
+    out = core.do_step(0.25, 0.25, {"f": 0.25, "w": 0.0})
     assert out["z_0"] == 0.1875
     assert out["z_1"] == pytest.approx(0.275, abs=1e-15)
     assert all(out[f"z_{i}"] == 0.0 for i in range(2, 8))
@@ -112,7 +113,7 @@ def test_estimates_converge_on_a_smooth_signal(disc):
     core = RobustDifferentiator(order=3, L=2.0, discretization=disc)
     worst = [0.0] * 4
     for k in range(int(20 / TAU)):
-        out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
+        out = core.do_step(k * TAU, TAU, {"f": signal(k * TAU), "w": 0.0})
         t1 = (k + 1) * TAU
         if t1 >= 10:
             for i in range(4):
@@ -169,7 +170,8 @@ def test_slave_equals_the_core_bitwise_and_restores_its_state(params):
     s.exit_initialization_mode()
     core = RobustDifferentiator(**params)
     for k in range(100):
-        assert fast.step(s, k * TAU, TAU, f=signal(k * TAU)) == core.do_step(k * TAU, TAU, {"f": signal(k * TAU)})
+        x = {"f": signal(k * TAU), "w": 0.0}
+        assert fast.step(s, k * TAU, TAU, **x) == core.do_step(k * TAU, TAU, x)
     saved = s._get_fmu_state()
     first = [fast.step(s, k * TAU, TAU, f=signal(k * TAU)) for k in range(100, 150)]
     s._set_fmu_state(saved)

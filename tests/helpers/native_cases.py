@@ -91,8 +91,9 @@ BAD_STEPS = [
     ("IntegratorChain", {"n": 3}, 1e150, [{"u": 1.0}]),   # tau ** 3 overflows
     ("HosmController", {"differentiator": 1, "discretization": 2}, 1e-200,
      [{"sigma": 1.0}]),                                     # L tau^(n+1) below 1e-300
-    ("RobustDifferentiator", {"discretization": 2}, 1e120, [{"f": 1.0}]),
-    ("RobustDifferentiator", {}, 1.0, [{"f": 1.0}, {"f": NAN}]),
+    ("RobustDifferentiator", {"discretization": 2}, 1e120, [{"f": 1.0, "w": 0.0}]),
+    ("RobustDifferentiator", {}, 1.0, [{"f": 1.0, "w": 0.0}, {"f": NAN, "w": 0.0}]),
+    ("RobustDifferentiator", {}, 1.0, [{"f": 1.0, "w": 2.0}, {"f": 1.0, "w": INF}]),
     ("LinearPlant", {}, 1.0, [{"u": 0.1}, {"u": NAN}]),
     ("LinearPlant", {"A_2_2": 0.2}, 1e4, [{"u": 1.0}]),    # e^(A tau) overflows
     ("LinearPlant", {"A_1_1": 1e300, "C_1": 0.0, "C_2": 1.0}, 1e10,
