@@ -10,17 +10,16 @@ which call failed and what the reason names, whatever digits each writes.
 import random
 import re
 import shutil
-from ctypes import byref
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException, calloc, free
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
-from fmpy.logging import addLoggerProxy
 
 from hosm import models
+from hosm.master import FMI2Callbacks
+from hosm_core.closed_loop import simulate
 from hosm_core.errors import HosmError
 
 
@@ -86,33 +85,18 @@ class PyComponent:
 LOG = []
 
 
-def _logger(env, instance, status, category, message):
+def _logger(instance, status, category, message):
+    """The FMI 2.0 sink: into :data:`LOG`."""
     LOG.append((status, message.decode(errors="replace")))
 
 
-def _logger3(env, status, category, message):
+def logger3(env, status, category, message):
     """The fmi3LogMessageCallback: into :data:`LOG` as well."""
     LOG.append((status, message.decode(errors="replace")))
 
 
-_LOGGER = fmi2CallbackLoggerTYPE(_logger)
-_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
-_FREE = fmi2CallbackFreeMemoryTYPE(free)
-
-
-def _callbacks():
-    """Callbacks whose logger is fmpy's formatting proxy, pointed at :data:`LOG`.
-
-    The proxy forwards to ONE Python logger per process, the one of the last
-    ``addLoggerProxy`` call; ``hosm.master.cosimulate`` points it at its own logger, which is
-    freed when it returns. So this is called again before every FMI call: it points the
-    proxy back at :func:`_logger` (which lives as long as the module)."""
-    cb = fmi2CallbackFunctions()
-    cb.logger = _LOGGER
-    cb.allocateMemory = _ALLOCATE
-    cb.freeMemory = _FREE
-    addLoggerProxy(byref(cb))
-    return cb
+#: the FMI 2.0 callbacks of every harness instance (their messages reach :data:`LOG`)
+CALLBACKS = FMI2Callbacks(_logger)
 
 
 class NativeComponent:
@@ -132,12 +116,13 @@ class NativeComponent:
         self.fmu = kind(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.model, instanceName=name)
         if self.fmi3:
-            self.fmu.instantiate(loggingOn=True, logMessage=_logger3)
+            self.fmu.instantiate(loggingOn=True, logMessage=logger3)
             self.set(params)
             self.fmu.enterInitializationMode(startTime=start)
             self.getReal, self.setReal = self.fmu.getFloat64, self.fmu.setFloat64
         else:
-            self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
+            FMI2Callbacks.claim()
+            self.fmu.instantiate(callbacks=CALLBACKS.struct, loggingOn=True)
             self.fmu.setupExperiment(startTime=start)
             self.set(params)
             self.fmu.enterInitializationMode()
@@ -161,7 +146,7 @@ class NativeComponent:
             self._call(setters[v.type], [v.valueReference], [convert(value)])
 
     def _call(self, fn, *args):
-        _callbacks()
+        FMI2Callbacks.claim()  # a test's fmpy FMU with default callbacks may have taken it
         mark = len(LOG)
         try:
             return fn(*args)
@@ -355,3 +340,55 @@ def random_linear_config(seed):
     tau = rng.choice([1e-3, 2e-3, 5e-3, 1e-2])
     steps = rng.choice([200, 400, 600])
     return ctrl, "LinearPlant", pp, connections, tau, steps
+
+
+def controller_loop(make, config):
+    """One closed loop of :func:`random_config`'s shape, the components made by
+    ``make(model, params)`` (:class:`PyComponent` or a :class:`NativeComponent` factory):
+    ``(record of controller.u and plant.sigma, None)`` or ``(None, the failure's line)``."""
+    ctrl, plant, pp, connections, tau, steps = config
+    comps = {}
+    try:
+        comps["controller"] = make("HosmController", ctrl)
+        comps["plant"] = make(plant, pp)
+        res = simulate(comps, connections, tau, steps * tau,
+                       record=[("controller", "u"), ("plant", "sigma")])
+        return res, None
+    except Failure as f:
+        return None, str(f)
+    finally:
+        for c in comps.values():
+            if hasattr(c, "close"):
+                c.close()
+
+
+class TunedCore:
+    """A hosm_core component behind the harness's component calls; ``set()`` is its
+    ``retune()`` (the FMU's setReal between two steps)."""
+
+    def __init__(self, model, params):
+        self.core = models.component(model)(**params)
+
+    def set(self, values):
+        self.core.retune(**values)
+
+    def do_step(self, t, tau, inputs):
+        return self.core.do_step(t, tau, inputs)
+
+    def close(self):
+        pass
+
+
+def tuned_open_loop(c, changes, steps, tau, signal, outputs):
+    """``steps`` steps of ``c`` fed ``{"sigma": signal(k)}``, ``changes[k]`` set before step
+    k: the array of ``outputs`` per step (``c`` closed at the end)."""
+    rows = []
+    try:
+        for k in range(steps):
+            if k in changes:
+                c.set(changes[k])
+            out = c.do_step(k * tau, tau, {"sigma": signal(k)})
+            rows.append([out[name] for name in outputs])
+    finally:
+        c.close()
+    return np.array(rows)
