@@ -26,6 +26,7 @@ from hosm_core.metrics import Monitor
 from hosm_core.validation import one_of
 
 from . import models as _models
+from .chattering import chattering, control_of  # noqa: F401 (the run's figures)
 from . import userfmu
 from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # noqa: F401 (the commands' default)
 from .system import check_system, model_variables
@@ -641,7 +642,9 @@ def monitor(scenario):
     scenario : Scenario
         The scenario.
     """
-    return Monitor(scenario.metrics, scenario.window)
+    control = control_of(scenario)
+    return Monitor(scenario.metrics, scenario.window,
+                   controls=[control[0]] if control else ())
 
 
 def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,

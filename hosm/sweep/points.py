@@ -88,7 +88,8 @@ def row(job_, status, message=None, **values):
     out = {"id": job_["id"], "scenario": job_["scenario"],
            "overrides": {n: v for n, v in job_["overrides"]}, "sample": job_["sample"],
            "status": status, "message": message, "signals": None, "sup": None, "r": None,
-           "threshold": job_["threshold"], "convergence_time": None, "converged": False,
+           "chattering": None, "threshold": job_["threshold"], "convergence_time": None,
+           "converged": False,
            "seconds": None, "wall": None, "worker": None, "finished": None}
     out.update(values)
     return out
@@ -213,6 +214,7 @@ class PointRunner:
             seconds = time.perf_counter() - t0
             sup = [float(v) for v in sc.accuracy(mon, s)]
             converged, t_c = sc.convergence(mon, s, threshold=j["threshold"])
+            chattering = sc.chattering(mon, s)
         except PointTimeout as e:
             return self._stamped(row(j, "failed", str(e)), started)
         except HosmError as e:
@@ -224,7 +226,8 @@ class PointRunner:
         return self._stamped(row(
             j, "ok", None if finite else "non-finite sigma in the window",
             signals=list(s.metrics), sup=[v if math.isfinite(v) else None for v in sup],
-            r=r, convergence_time=t_c, converged=converged, seconds=seconds), started)
+            r=r, chattering=chattering, convergence_time=t_c, converged=converged,
+            seconds=seconds), started)
 
     @staticmethod
     def _stamped(out, started):
