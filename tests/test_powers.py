@@ -188,7 +188,7 @@ def test_c_twin_bit_for_bit(tmp_path):
     """hosm_rpow, hosm_power_plan + hosm_power_apply and hosm_ipow (fmu_src/native/
     hosm_powers.c, built with the native FMUs' flags) against rpow and ipow: every plan, every
     fallback, 0, subnormals, huge values, inf, NaN and the overflow errors: the same doubles
-    (or the same error text) on every case."""
+    (or the same error class) on every case."""
     exe = tmp_path / "powers_check"
     subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-ffp-contract=off", "-I", str(REPO / "fmu_src" / "native"), "-o", str(exe),
@@ -204,7 +204,9 @@ def test_c_twin_bit_for_bit(tmp_path):
     for (op, num, den, x), c_line in zip(cases, out):
         py = _python(op, num, den, x)
         if isinstance(py, str) or c_line.startswith("ERROR"):
-            ok = py == c_line
+            # the same error class ("ERROR OverflowError"); the texts differ by design: the C
+            # side names |x| and y, Python's ** says CPython's words (issue 27: no py_repr)
+            ok = isinstance(py, str) and py.split(":")[0] == c_line.split(":")[0]
         else:
             c = float.fromhex(c_line)
             ok = same(py, c) and (py != py or math.copysign(1.0, py) == math.copysign(1.0, c))

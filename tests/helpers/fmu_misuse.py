@@ -21,6 +21,7 @@ finalized (``pyState: set``: the state in which its exit path touches freed memo
 import argparse
 import atexit
 import concurrent.futures
+import csv
 import ctypes
 import math
 import os
@@ -31,6 +32,12 @@ import sys
 import time
 from ctypes import byref
 from pathlib import Path
+
+#: HosmController's ``u``: its value reference is its row in interface.csv (the build numbers
+#: the rows from 0), read here so that a new parameter row does not break the expected line
+with open(Path(__file__).resolve().parents[2] / "fmu_src" / "HosmController" / "interface.csv",
+          newline="", encoding="utf-8") as _table:
+    _CONTROL_VR = [row["name"] for row in csv.DictReader(_table)].index("u")
 
 FATAL = 4
 ERROR = 3
@@ -182,8 +189,8 @@ CASES = {
                           "fmi2DoStep", "currentCommunicationPoint = 0.002: expected 0.001"),
     # --- variables -------------------------------------------------------------------------
     "setreal_output_instantiated": ("HosmController", lambda u: u.set(u=5.0),
-                                    "fmi2SetReal", "u (value reference 43) is an output: "
-                                    "expected no fmi2SetReal on outputs"),
+                                    "fmi2SetReal", f"u (value reference {_CONTROL_VR}) is an "
+                                    "output: expected no fmi2SetReal on outputs"),
     "setreal_output_initialization": ("HosmController", lambda u: (u.setup(), u.set(u=5.0)),
                                       "fmi2SetReal", "is an output"),
     "setreal_output_running": ("HosmController", lambda u: (u.init(), u.set(u=5.0)),
