@@ -1,6 +1,7 @@
 """The package as users get it: a wheel, installed into a fresh environment, builds the FMUs
 from an empty folder and runs them."""
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -17,9 +18,18 @@ pytestmark = pytest.mark.xdist_group("wheel")  # one worker, one wheel
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
     """(the wheel, pip's output): ``pip wheel`` of the checkout once (build isolation, as a
-    user builds it; default verbosity, so that its warnings show)."""
+    user builds it; default verbosity, so that its warnings show).
+
+    The sources are copied first, without ``build/``, ``.venv`` and ``.git``: setuptools builds
+    in the source tree's ``build/``, which the suite's other workers fill at the same time (a
+    fresh clone's ``make test`` once failed here with ``File exists:
+    'build/bdist.linux-x86_64/wheel/hosm-0.1.0.dist-info'``)."""
     out = tmp_path_factory.mktemp("wheels")
-    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", out, REPO],
+    src = tmp_path_factory.mktemp("wheel-src") / "hosm"
+    shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "out", "*.egg-info", "__pycache__", ".pytest_cache"))
+    (src / "build").mkdir()
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", out, src],
                           cwd=out, capture_output=True, text=True, timeout=900)
     text = proc.stdout + proc.stderr
     assert proc.returncode == 0, text[-3000:]
