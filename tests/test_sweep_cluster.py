@@ -108,7 +108,17 @@ def test_a_worker_process_killed_mid_sweep_on_a_started_cluster(scheduler, build
     assert sorted(r["id"] for r in written) == sorted(q.id for q in p.points)  # no loss, no dup
     before = kill_a_busy_worker.written
     assert [r["id"] for r in written[:len(before)]] == before      # kept as written
-    assert [_same(r) for r in report.ordered()] == [_same(r) for r in reference.ordered()]
+    # every point equals its reference run, but for one the issue allows "marked failed": a
+    # point of the killed worker's that Dask gave up on, its message saying so (a fresh clone's
+    # make test once had one such row, with the suite's other worker loading the cores)
+    ours, theirs = report.ordered(), reference.ordered()
+    failed = [r for r in ours if r["status"] == "failed"]
+    assert len(failed) <= killed["in_flight"], [r["message"] for r in failed]
+    assert all("worker process died" in r["message"] for r in failed), \
+        [r["message"] for r in failed]
+    assert [_same(r) for r in ours if r["status"] == "ok"] == \
+        [_same(t) for r, t in zip(ours, theirs) if r["status"] == "ok"]
+    assert len(ours) == len(theirs)
     # the killed worker's pid is gone and its nanny started another: still two workers
     with Client(scheduler, timeout=30) as c:
         c.wait_for_workers(2, timeout=60)
