@@ -325,9 +325,9 @@ class Chunks:
 def _task_failure(error, isolate):
     """The failed row's message for a point whose task raised ``error``."""
     from distributed import KilledWorker
-    if isinstance(error, KilledWorker):
+    if isinstance(error, KilledWorker) or error is None:
         return (f"its worker process died while running it, and again when it was run "
-                f"alone ({type(error).__name__})"
+                f"alone ({type(error).__name__ if error is not None else 'future lost'})"
                 + ("" if isolate else ": an FMU that crashes its host? run the sweep with "
                    "--isolate (each point in its own process)"))
     return f"{type(error).__name__}: {_points.one_line(error)}"
@@ -367,7 +367,10 @@ def _execute(client, spec_, todo, results, report, timeout, retries, quiet, on_r
                                      "the same command with --resume to finish")
             else:
                 e = f.exception()
-                if isinstance(e, KilledWorker):
+                # a future lost with its worker can end with no exception at all (seen under
+                # load on a started scheduler: status not finished, exception None): the same
+                # case as KilledWorker, its points run again alone
+                if isinstance(e, KilledWorker) or e is None:
                     batch = chunks.again(batch)    # which of them killed it? each alone
                 message = _task_failure(e, isolate)
                 rows = [_points.row(_points.job(spec_, p), "failed", message) for p in batch]
