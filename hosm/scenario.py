@@ -412,8 +412,24 @@ def available():
                   if p.name.endswith(".toml"))
 
 
-def _find(name):
-    """(text, source) of a shipped scenario by name or of a scenario file by path."""
+def find(name):
+    """The TOML text of a scenario and where it was read from, before any check.
+
+    Parameters
+    ----------
+    name : str
+        A scenario shipped with the package or a ``.toml`` path (as for :func:`load`).
+
+    Returns
+    -------
+    tuple of str
+        (text, source): the file's text and its path.
+
+    Raises
+    ------
+    ScenarioError
+        No such shipped scenario, or no such file.
+    """
     path = Path(name)
     if path.suffix == ".toml":
         if not path.is_file():
@@ -436,7 +452,7 @@ def load(name):
         A scenario shipped with the package (``chain4``, ``car3``, ...) or a ``.toml`` path
         (a component's relative ``fmu`` path is read from the file's folder).
     """
-    text, source = _find(name)
+    text, source = find(name)
     return loads(text, source)
 
 

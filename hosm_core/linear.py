@@ -86,8 +86,18 @@ def one_norm(X):
     return best
 
 
-def _row_times(c, A):
-    """The row vector ``c A`` (entry k summed over i = 0.. from 0.0)."""
+def row_times(c, A):
+    """The row vector ``c A`` (entry k summed over i = 0.. from 0.0): the rows ``C A^j`` of
+    the relative degree and of the observability bound are built by it, in this order of
+    summation (the C model's ``lp_row_times`` sums alike, so both find the same degree).
+
+    Parameters
+    ----------
+    c : list of float
+        A row vector of length n.
+    A : list of list of float
+        An n x n matrix as a list of rows.
+    """
     n = len(c)
     out = []
     for k in range(n):
@@ -278,11 +288,11 @@ def output_rows(A, B, C):
         if not (g - g == 0.0 and bound - bound == 0.0):
             raise ParameterError(f"C A^{j} B = {g!r} (|C| |A|^{j} |B| = {bound!r}): expected "
                                  "finite numbers (the entries of A are too large)")
-        row = _row_times(row, A)
+        row = row_times(row, A)
         rows.append(tuple(row))
         if abs(g) > RELATIVE_DEGREE_RTOL * bound:
             return j + 1, tuple(rows), g
-        arow = _row_times(arow, absA)
+        arow = row_times(arow, absA)
     raise ParameterError(f"C A^(j-1) B = 0 for j = 1..{n}: u does not reach y (the transfer "
                          "function C (sI - A)^-1 B is zero); expected a relative degree in "
                          f"1..{n}")

@@ -49,7 +49,7 @@ def test_bad_input_is_one_line(tmp_path, capsys, args, pattern):
 def test_a_misspelt_key_of_a_scenario_file_is_one_line_before_anything_runs(tmp_path, capsys):
     """Issue 26: ``odering = "jacobi"`` ran Gauss-Seidel with exit status 0 and no word."""
     from hosm import scenario
-    text = scenario._find("chain4")[0].replace('ordering = "gauss-seidel"',
+    text = scenario.find("chain4")[0].replace('ordering = "gauss-seidel"',
                                                 'odering = "jacobi"', 1)
     (tmp_path / "my.toml").write_text(text)
     rc, out, err = hosm_in_process(capsys, "run", str(tmp_path / "my.toml"), "--out",

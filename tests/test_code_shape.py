@@ -134,6 +134,17 @@ def test_no_private_name_crosses_a_module():
     assert found == {}
 
 
+def test_no_test_reaches_a_private_name_of_the_product():
+    """The tests too use the product's public names only (``tests/`` and ``tests/helpers``):
+    what a test needs of a module is part of its interface, or is tested through it."""
+    names = {_name(p): p for p in _modules()}
+    tests = sorted(p for p in (REPO / "tests").rglob("*.py") if "__pycache__" not in p.parts)
+    assert len(tests) > 50
+    found = {str(p.relative_to(REPO)): uses for p in tests
+             if (uses := _private_uses(p, _name(p), set(names)))}
+    assert found == {}
+
+
 def test_the_private_name_check_sees_both_forms(tmp_path):
     """The check above finds ``from M import _x`` and ``M._x``, deferred or not."""
     path = tmp_path / "probe.py"

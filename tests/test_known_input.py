@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hosm import scenario as sc
 from hosm.studies import known_input as study
 from hosm.studies.differentiators import SLOPE_TAUS, sine
 from hosm_core.differentiators import (
@@ -531,7 +532,7 @@ def test_shipped_loop_is_the_study_loop_without_input():
     name, tau = "chain4-output", 1e-2
     v = study.Variant("shipped", 0, IMPLICIT, lipschitz=95.31)
     assert study.known_input_sups(name, tau, v, gn=0.0) == \
-        study.sups(study._scenario(name, tau))
+        study.sups(sc.load(name).with_overrides(tau=tau))
 
 
 @pytest.mark.parametrize("name,tau", [("chain4-output", 1e-2), ("car3-output", 1e-3)])

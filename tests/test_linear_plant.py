@@ -121,7 +121,7 @@ def test_relative_degree_ignores_rounding_noise():
     doubles, below 1e-12 |C| |A| |B| = 6e-13, so it counts as zero and r = 3, not 2."""
     A = [[1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0], [0.0] * 4]
     B, C = [0.0, 0.0, 0.0, 1.0], [0.1, 0.2, -0.3, 0.0]
-    assert linear.dot(linear._row_times(C, A), B) == pytest.approx(
+    assert linear.dot(linear.row_times(C, A), B) == pytest.approx(
         5.55e-17, rel=1e-2)
     p = LinearPlant(A, B, C)
     assert (p.r, p.gain) == (3, pytest.approx(0.1))

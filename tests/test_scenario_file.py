@@ -14,7 +14,7 @@ from hosm.report import case_record
 from hosm.tuning import suggest
 from hosm_core.errors import ScenarioError
 
-CHAIN4 = sc._find("chain4")[0]
+CHAIN4 = sc.find("chain4")[0]
 TOP = ("name, description, tau, stop, window, ordering, order, metrics, connections, "
        "components, paper, record, converged_below, tuning")
 
