@@ -13,8 +13,17 @@ native ones with ``PATH`` only.
 Asserted per FMU and mode over :data:`RUNS` processes, two at a time: every process exits 0
 after printing its result line, and the sum of |outputs| after the last step is the same in
 every run and the same digits for the pythonfmu and the native FMU (the backends are equal bit
-for bit). Cost on the 2-core machine: about 2 minutes, nearly all of it the 500 pythonfmu
-processes (about 0.2 s of CPU each for TrivialFloor, 0.45 s for the FMUs that import numpy).
+for bit).
+
+Why :data:`RUNS` = 20 processes per FMU and mode catch the defect: before ``guard_exit``,
+this host aborted in 50 of 50 ``nofree`` runs of each numpy FMU. A regression that brings
+back even a quarter of that rate passes 20 runs with probability 0.75^20 = 0.3 %. The
+``free`` mode aborted in none of 50 runs even then; its runs check that freeing the instance
+and closing the library stays clean, and a path that breaks that does so in every run.
+``-n 50`` below is the longer count the README's figures were measured with.
+Cost on the 2-core machine: 200 pythonfmu processes (about 0.2 s of CPU each for
+TrivialFloor, 0.3 to 0.45 s for the FMUs that import numpy); 50 a mode took 500, 154 s of CPU
+for the module.
 
 ``python tests/test_c_host.py BUILD_DIR [-n RUNS]`` prints the same counts for any build folder
 (for a before/after comparison).
@@ -39,7 +48,7 @@ SOURCE = HERE / "chost" / "host.c"
 MODELS = ("HosmController", "KinematicCar", "IntegratorChain", "RobustDifferentiator",
           "TrivialFloor")
 MODES = ("free", "nofree")
-RUNS = 50
+RUNS = 20
 STEPS = 300
 NATIVE_ENV = {"PATH": "/usr/bin:/bin"}
 LINE = re.compile(r"ok (\w+) steps=(\d+) outputs=(\d+) sum=(\S+)")
