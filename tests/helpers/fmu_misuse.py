@@ -436,10 +436,13 @@ def soak(build_dir, repeat, jobs=2, repro=None, cases=None, unzip_root=None, rep
         plan = [p for p in plan if p[0] in cases]
     rows = []
     try:
-        with concurrent.futures.ThreadPoolExecutor(jobs) as pool:
-            for name, job, kind in plan:
+        pool = concurrent.futures.ThreadPoolExecutor(jobs)
+        try:
+            # every run submitted at once: the pool never waits for a case's last run alone
+            runs = [[pool.submit(_one, job) for _ in range(repeat)] for _, job, _ in plan]
+            for (name, _, kind), futures in zip(plan, runs):
                 row = {"case": name, "runs": 0, "crashes": 0, "sample": None, "line": None}
-                for o, line in pool.map(_one, [job] * repeat):
+                for o, line in (f.result() for f in futures):
                     row["runs"] += 1
                     bad = o.crashed or not line
                     if kind == "own" and not bad:
@@ -456,6 +459,8 @@ def soak(build_dir, repeat, jobs=2, repro=None, cases=None, unzip_root=None, rep
                 rows.append(row)
                 if report is not None:
                     report(row)
+        finally:
+            pool.shutdown(cancel_futures=True)  # an interrupted soak starts no more runs
     finally:
         if own is not None:
             shutil.rmtree(own, ignore_errors=True)
