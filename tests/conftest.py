@@ -40,6 +40,7 @@ from hosm import builder
 from hosm.compatibility import TestRecords
 
 _RECORDS = pytest.StashKey()
+_BARE_ID = pytest.StashKey()  # a test's node id without pytest-xdist's ``@group``
 
 
 def pytest_configure(config):
@@ -55,7 +56,8 @@ def pytest_runtest_makereport(item, call):
     params = dict(getattr(getattr(item, "callspec", None), "params", {}))
     for mark in marks:
         values = dict(mark.kwargs, importer=mark.args[0])
-        item.config.stash[_RECORDS].add(item.nodeid, report.outcome, values, params,
+        item.config.stash[_RECORDS].add(item.stash.get(_BARE_ID, item.nodeid),
+                                        report.outcome, values, params,
                                         report.duration)
 
 
@@ -67,13 +69,34 @@ def pytest_sessionfinish(session):
 BY_NEED = ("fmus", "tools", "slow")
 
 
+@pytest.hookimpl(trylast=True)  # after pytest-xdist's, which names the groups
 def pytest_collection_modifyitems(config, items):
+    _keep_xdist_groups(items)
     for item in items:
         fixtures = getattr(item, "fixturenames", ())
         if "fmu_dir" in fixtures or "all_platforms_dir" in fixtures:
             item.add_marker(pytest.mark.fmus)
         if any(item.get_closest_marker(m) for m in BY_NEED):
             item.add_marker(pytest.mark.integration)
+
+
+def _keep_xdist_groups(items):
+    """Make pytest-xdist's ``--dist loadgroup`` see the ``xdist_group`` marks on pytest 9.2.
+
+    pytest-xdist 3.8 names a test's group by renaming the test ``<node id>@<group>`` on the
+    worker, through the attribute ``_nodeid``, which pytest 9.2 no longer reads (its node id
+    is a structured ``NodeId``; pytest-xdist issue 1386, open). The groups were then lost
+    without a word: each worker built the documentation site, the wheel and the C masters
+    itself. Here the rename is carried into the structured id; on a pytest that still reads
+    ``_nodeid``, or a pytest-xdist that renames through the id, nothing changes.
+    tests/test_xdist_groups.py holds a group to one worker.
+    """
+    for item in items:
+        wanted = item.__dict__.get("_nodeid")
+        if isinstance(wanted, str) and wanted != item.nodeid and hasattr(item, "_id"):
+            from _pytest.nodeid import NodeId
+            item.stash[_BARE_ID] = item.nodeid
+            item._id = NodeId.parse(wanted)
 
 
 @pytest.fixture(scope="session")
@@ -105,7 +128,13 @@ def docs_site(fmu_dir, tmp_path_factory):
 @pytest.fixture(scope="session")
 def all_platforms_dir(tmp_path_factory):
     """A folder holding the native FMUs as ``hosm build`` makes them by default: a binary
-    for every platform of :data:`hosm.builder.platforms.PLATFORMS` (built once per session)."""
+    for every platform of :data:`hosm.builder.platforms.PLATFORMS` (built once per session).
+
+    Its tests (tests/test_native_platforms.py) and the documentation's blocks (whose scratch
+    folder is a ``hosm build`` of every platform) take ``xdist_group("all_platforms")``: on a
+    fresh clone one worker builds the platforms' binaries (and the module's C masters), while
+    the other runs other tests instead of waiting on the FMU cache's lock for the same
+    build."""
     d = tmp_path_factory.mktemp("fmus_all")
     builder.build(d, quiet=True, backends=("native",), platforms="all")
     return d / builder.NATIVE_SUBDIR

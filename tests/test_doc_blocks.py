@@ -86,6 +86,7 @@ def _env():
 
 
 @pytest.mark.fmus
+@pytest.mark.xdist_group("all_platforms")  # one scratch build (conftest)
 @pytest.mark.parametrize("block", RUN, ids=[f"{p}:{n}" for p, n, *_ in RUN])
 def test_block_runs(block, scratch, tmp_path):
     page, line, lang, code, _ = block

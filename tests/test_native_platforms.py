@@ -38,7 +38,8 @@ from hosm import models  # noqa: E402
 from hosm import scenario as sc  # noqa: E402
 from hosm.builder import native, platforms  # noqa: E402
 
-pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # wine, qemu, llvm-lipo
+pytestmark = [pytest.mark.fmus, pytest.mark.tools,  # wine, qemu, llvm-lipo
+              pytest.mark.xdist_group("all_platforms")]  # one worker: one build (conftest)
 
 MODELS = models.names("native")
 RUN_HERE = ("x86_64-linux", "aarch64-linux", "x86_64-windows")
