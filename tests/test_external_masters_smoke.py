@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 from hosm.toolchains import crosscheck, ssp as ssp_writer  # noqa: E402
 from hosm.toolchains import common, ecos, libcosim  # noqa: E402
 
-pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
+pytestmark = [pytest.mark.fmus, pytest.mark.tools,  # libcosim, Ecos
+              pytest.mark.xdist_group("external_smoke")]  # one worker: the module fixtures once (conftest)
 
 ATOL = 1e-12
 TAU = 0.1

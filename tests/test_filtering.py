@@ -262,6 +262,7 @@ def table():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("noise_table")  # one worker: the table once
 def test_study_goals_on_the_three_noises(table):
     # measured, [10, 20], every discretization: square n_f = 2: z_1 164-166x, z_2 14.7-14.8x;
     # n_f = 3: 400-419x, 23.4-23.7x; n_f = 1 meets z_1 (34x) but not z_2 (6.3x). Uniform:
@@ -279,6 +280,7 @@ def test_study_goals_on_the_three_noises(table):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("noise_table")
 def test_telegraph_goal_is_below_the_linear_floor(table):
     # the best-tuned steady-state Kalman filter, tuned on this realization, reaches only
     # 0.78 (z_1) and 1.13 (z_2); 10x below the standard (1.46, 1.22) would be 0.146, 0.122:

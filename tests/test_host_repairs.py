@@ -18,7 +18,8 @@ import sys
 
 import pytest
 
-pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
+pytestmark = [pytest.mark.fmus, pytest.mark.tools,  # libcosim, Ecos
+              pytest.mark.xdist_group("host_repairs")]  # one worker: the module fixtures once (conftest)
 
 BASE = '''
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real

@@ -79,6 +79,7 @@ def plant(tmp_path_factory):
 
 
 @pytest.mark.fmus
+@pytest.mark.xdist_group("guide_plant")  # one worker: the plant once
 def test_hosm_fmu_makes_the_guides_plant_run_where_hosm_cannot_be_imported(plant, tmp_path):
     rc, out = probe(plant / "ActuatedMSD.fmu", tmp_path)
     assert rc == 0, out
@@ -118,6 +119,7 @@ def _run(plant, fmu_dir, out, *extra):
 
 
 @pytest.mark.fmus
+@pytest.mark.xdist_group("guide_plant")  # one worker: the plant once
 def test_the_guides_actuated_plant_converges_with_the_bounds_the_tuning_guide_gives(plant,
                                                                                    fmu_dir):
     p = hosm(plant, "init-scenario", "ActuatedMSD.fmu", "--sigma", "x", "--u", "F", "--r", "3",

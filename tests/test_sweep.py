@@ -19,7 +19,7 @@ import pytest
 from hosm import builder, sweep
 from helpers.sweep_faults import CRASH_D0, WorkerKiller, crashing_plant
 
-pytestmark = pytest.mark.fmus
+pytestmark = [pytest.mark.fmus, pytest.mark.xdist_group("sweep")]  # one worker: the module fixtures once (conftest)
 
 REPO = Path(__file__).resolve().parent.parent
 # horizon 12 s, window [10, 12] (the paper's), every tau divides 12

@@ -39,7 +39,8 @@ from hosm.toolchains import common, ecos, fmpy_ssp, libcosim, registry  # noqa: 
 from hosm import backends, builder, cli, scenario as sc  # noqa: E402
 from hosm.toolchains import compare as tc  # noqa: E402
 
-pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # libcosim, Ecos
+pytestmark = [pytest.mark.fmus, pytest.mark.tools,  # libcosim, Ecos
+              pytest.mark.xdist_group("toolchains")]  # one worker: the module fixtures once (conftest)
 
 TOL = 1e-9            # the bound on max |sigma difference| between masters
 PRINTED = 5e-7        # half a unit of the Ecos CLI's sixth decimal

@@ -24,7 +24,8 @@ from helpers import user_plants
 from hosm import cli
 from hosm.tuning import suggest
 
-pytestmark = [pytest.mark.fmus, pytest.mark.tools]  # gcc, libcosim, Ecos
+pytestmark = [pytest.mark.fmus, pytest.mark.tools,  # gcc, libcosim, Ecos
+              pytest.mark.xdist_group("user_fmu")]  # one worker: the module fixtures once (conftest)
 
 BUILDERS = {"pythonfmu": user_plants.build_pythonfmu, "c": user_plants.build_c}
 B = user_plants.BOUNDS
