@@ -69,15 +69,18 @@ def pytest_sessionfinish(session):
 BY_NEED = ("fmus", "tools", "slow")
 
 
-@pytest.hookimpl(trylast=True)  # after pytest-xdist's, which names the groups
+@pytest.hookimpl(wrapper=True)
 def pytest_collection_modifyitems(config, items):
-    _keep_xdist_groups(items)
+    # before every other implementation: the marks, which ``-m`` then selects by
     for item in items:
         fixtures = getattr(item, "fixturenames", ())
         if "fmu_dir" in fixtures or "all_platforms_dir" in fixtures:
             item.add_marker(pytest.mark.fmus)
         if any(item.get_closest_marker(m) for m in BY_NEED):
             item.add_marker(pytest.mark.integration)
+    result = yield
+    _keep_xdist_groups(items)  # after pytest-xdist's, which names the groups
+    return result
 
 
 def _keep_xdist_groups(items):
