@@ -1,9 +1,23 @@
 """The chattering of a run's control: TV(u) per second over the window and the share of the
 window's steps at abs(u) = alpha (:func:`hosm_core.metrics.chattering`), the figures of
-``hosm run``, ``hosm reproduce`` and the sweep's rows."""
+``hosm run``, ``hosm reproduce`` and the sweep's rows; with control integrators the same two
+figures of the law's output u^(k) (the controller's ``law_output``) beside them."""
 from hosm_core import metrics
 
 from . import models
+
+CONTROLLER = "HosmController"
+
+
+def _controller(scenario):
+    """``(instance, alpha, k)`` of the scenario's first HosmController, alpha and
+    ``k = control_integrators`` as set, else the model's defaults; None when it has none."""
+    ctrl = [i for i, m in scenario.models.items() if m == CONTROLLER]
+    if not ctrl:
+        return None
+    defaults = models.component(CONTROLLER).PARAMETERS
+    given = {**defaults, **scenario.parameters.get(ctrl[0], {})}
+    return ctrl[0], float(given["alpha"]), int(given["control_integrators"])
 
 
 def control_of(scenario):
@@ -16,23 +30,67 @@ def control_of(scenario):
     scenario : hosm.scenario.Scenario
         The scenario.
     """
-    ctrl = [i for i, m in scenario.models.items() if m == "HosmController"]
-    if not ctrl:
+    found = _controller(scenario)
+    return None if found is None else (f"{found[0]}.u", found[1])
+
+
+def law_output_of(scenario):
+    """The law's output u^(k) of the scenario's controller where it has control integrators:
+    ``("inst.law_output", alpha, k)`` of its first HosmController with ``k =
+    control_integrators > 0``; None without a controller or with k = 0 (then the law's output
+    is the applied u itself).
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+        The scenario.
+    """
+    found = _controller(scenario)
+    if found is None or found[2] == 0:
         return None
-    alpha = scenario.parameters.get(ctrl[0], {}).get(
-        "alpha", models.component("HosmController").PARAMETERS["alpha"])
-    return f"{ctrl[0]}.u", float(alpha)
+    inst, alpha, k = found
+    return f"{inst}.law_output", alpha, k
+
+
+def monitored_controls(scenario):
+    """The columns whose window samples the run's monitor keeps: the applied u and, with
+    control integrators, the law's output u^(k).
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+        The scenario.
+    """
+    control, law = control_of(scenario), law_output_of(scenario)
+    return [c[0] for c in (control, law) if c is not None]
+
+
+def _window_figures(result, scenario, name, alpha):
+    """:func:`hosm_core.metrics.chattering` of column ``name`` over the scenario's window;
+    None where the window holds fewer than two samples."""
+    if isinstance(result, metrics.Monitor):
+        t, u = result.window_samples(name)
+    else:
+        t, u = result["time"], result[name]
+        inside = (t >= scenario.window[0]) & (t <= scenario.window[1])
+        t, u = t[inside], u[inside]
+    if t.size < 2 or not t[-1] > t[0]:   # no span: no rate (the sups still stand)
+        return None
+    return metrics.chattering(t, u, alpha)
 
 
 def chattering(result, scenario):
     """The chattering figures of the scenario's control u over its window
     (:func:`hosm_core.metrics.chattering`: ``tv_per_s``, the total variation of u per second,
     and ``saturated_share``, the share of the window's steps at abs(u) = abs(alpha)); None
-    when the scenario has no HosmController or its window holds fewer than two samples. ``result`` as in :func:`hosm.scenario.accuracy` (a
-    monitor from :func:`hosm.scenario.monitor`, or a record of every step holding u).
+    when the scenario has no HosmController or its window holds fewer than two samples.
+    ``result`` as in :func:`hosm.scenario.accuracy` (a monitor from
+    :func:`hosm.scenario.monitor`, or a record of every step holding u).
 
-    The controller's k control integrators are inside the FMU, whose output is the applied u;
-    the law's output u^(k) is not an output of the FMU, so its figures are not given here.
+    With ``k = control_integrators > 0`` the FMU integrates the law's output u^(k) k times
+    into the applied u; the dict then also holds ``law_output``: ``{"k": k, "tv_per_s": ...,
+    "saturated_share": ...}``, the same two figures of u^(k) (its output ``law_output``,
+    the share at abs(u^(k)) = abs(alpha)). Without integrators there is no such key.
 
     Parameters
     ----------
@@ -44,13 +102,9 @@ def chattering(result, scenario):
     control = control_of(scenario)
     if control is None:
         return None
-    name, alpha = control
-    if isinstance(result, metrics.Monitor):
-        t, u = result.window_samples(name)
-    else:
-        t, u = result["time"], result[name]
-        inside = (t >= scenario.window[0]) & (t <= scenario.window[1])
-        t, u = t[inside], u[inside]
-    if t.size < 2 or not t[-1] > t[0]:   # no span: no rate (the sups still stand)
-        return None
-    return metrics.chattering(t, u, alpha)
+    out = _window_figures(result, scenario, *control)
+    law = law_output_of(scenario)
+    if out is not None and law is not None:
+        name, alpha, k = law
+        out["law_output"] = dict(k=k, **_window_figures(result, scenario, name, alpha))
+    return out

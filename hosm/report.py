@@ -72,7 +72,8 @@ def case_record(scenario, ours, seconds, convergence, chattering=None):
         :func:`hosm.scenario.convergence` of the run: converged, and t_c (recorded only
         when converged; null otherwise).
     chattering : dict, optional
-        :func:`hosm.scenario.chattering` of the run (``tv_per_s``, ``saturated_share``);
+        :func:`hosm.scenario.chattering` of the run (``tv_per_s``, ``saturated_share``,
+        and with control integrators ``law_output``, the same of the law's output u^(k));
         null when the scenario has no controller.
     """
     paper = scenario.paper_values()
@@ -132,12 +133,40 @@ def chattering_columns(rec, j):
     return f"{c['tv_per_s']:>9.3g} {100 * c['saturated_share']:>7.1f}%"
 
 
+def _law_chattering(rec):
+    """The chattering of the law's output u^(k) in a record (control integrators), or None."""
+    return (rec.get("chattering") or {}).get("law_output")
+
+
+#: the header of the law-output columns (:func:`law_columns`)
+LAW_HEADER = f" {'TV(u^(k))/s':>11} {'|u^(k)|=a':>9}"
+
+
+def law_columns(records):
+    """The columns of the law's output u^(k), TV per second and the share of the window's
+    steps at abs(u^(k)) = abs(alpha), for tables in which some loop has control integrators:
+    ``(header, cells(rec, j))``, the cells on the sigma line (j = 0) of a record with k > 0
+    and blank otherwise; ``("", a function giving "")`` where no loop has them, so that those
+    tables print as without them."""
+    if not any(_law_chattering(rec) for rec in records):
+        return "", lambda rec, j: ""
+
+    def cells(rec, j):
+        c = _law_chattering(rec)
+        if j or not c:
+            return f" {'':>11} {'':>9}"
+        return f" {c['tv_per_s']:>11.3g} {100 * c['saturated_share']:>8.1f}%"
+    return LAW_HEADER, cells
+
+
 def format_table(records):
     """One line per case and derivative: case, tau, j, ours, paper, ratio; on the sigma line
-    the chattering of u over the window (:func:`chattering_columns`)."""
+    the chattering of u over the window (:func:`chattering_columns`) and, where a loop has
+    control integrators, that of the law's output u^(k) (:func:`law_columns`)."""
     w = max([8] + [len(rec["case"]) for rec in records])
+    law_head, law_cells = law_columns(records)
     lines = [f"{'case':<{w}} {'tau':>8} {'j':>2} {'sup|sigma^(j)|':>15} {'paper':>10} "
-             f"{'ratio':>7} {'TV(u)/s':>9} {'|u|=alph':>8}  window"]
+             f"{'ratio':>7} {'TV(u)/s':>9} {'|u|=alph':>8}{law_head}  window"]
     for rec in records:
         for j, o in enumerate(rec["ours"]):
             p = rec["paper"][j] if rec["paper"] else None
@@ -146,7 +175,7 @@ def format_table(records):
             lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {o:>15.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>10} "
                          f"{(f'{r:.2f}' if r is not None else '-'):>7} "
-                         f"{chattering_columns(rec, j)}  "
+                         f"{chattering_columns(rec, j)}{law_cells(rec, j)}  "
                          f"[{rec['window'][0]:g}, {rec['window'][1]:g}]{flag}")
     return "\n".join(lines)
 
@@ -205,9 +234,11 @@ def output_record(scenario, ours, exact, seconds, convergence, chattering=None):
 
 def format_output_table(records):
     """The "beyond the paper" table: ours (output feedback) / paper / exact derivatives, and
-    the output loop's chattering of u on the sigma line."""
+    the output loop's chattering of u on the sigma line (and of u^(k) where a loop has
+    control integrators, :func:`law_columns`)."""
+    law_head, law_cells = law_columns(records)
     lines = [f"{'case':<19} {'tau':>6} {'j':>2} {'output fb':>10} {'paper':>9} {'/paper':>8} "
-             f"{'exact der.':>10} {'/exact':>7} {'TV(u)/s':>9} {'|u|=alph':>8}  goal"]
+             f"{'exact der.':>10} {'/exact':>7} {'TV(u)/s':>9} {'|u|=alph':>8}{law_head}  goal"]
     for rec in records:
         for (j, o), (met, goal, _) in zip(enumerate(rec["ours"]), goal_checks(rec)):
             p = rec["paper"][j] if rec["paper"] else None
@@ -218,7 +249,7 @@ def format_output_table(records):
             lines.append(f"{rec['case']:<19} {format_tau(rec['tau']):>6} {j:>2} {o:>10.3e} "
                          f"{(f'{p:.2e}' if p else '-'):>9} {(f'{rp:.3g}' if rp else '-'):>8} "
                          f"{e:>10.3e} {(f'{re_:.3g}' if re_ else '-'):>7} "
-                         f"{chattering_columns(rec, j)}  {goal}")
+                         f"{chattering_columns(rec, j)}{law_cells(rec, j)}  {goal}")
     return "\n".join(lines)
 
 

@@ -26,7 +26,8 @@ from hosm_core.metrics import Monitor
 from hosm_core.validation import one_of
 
 from . import models as _models
-from .chattering import chattering, control_of  # noqa: F401 (the run's figures)
+from .chattering import (chattering, control_of, law_output_of,  # noqa: F401 (the run's figures)
+                         monitored_controls)
 from . import userfmu
 from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # noqa: F401 (the commands' default)
 from .system import check_system, model_variables
@@ -158,7 +159,8 @@ class Scenario:
     @property
     def record(self):
         """The metrics, the ``record`` entries, and the outputs the figures need: u, x, y,
-        theta of our models, every Real output of a user's FMU."""
+        theta of our models, every Real output of a user's FMU; with control integrators the
+        controller's ``law_output`` (u^(k), :func:`hosm.chattering.law_output_of`)."""
         names = list(self.metrics) + [n for n in self.extra_record if n not in self.metrics]
         for inst, model in self.models.items():
             if self.is_ours(inst):
@@ -168,6 +170,9 @@ class Scenario:
                 wanted = [n for n, v in userfmu.variables(self.fmu_files[inst]).items()
                           if v.causality == "output" and v.type == "Real"]
             names += [f"{inst}.{v}" for v in wanted if f"{inst}.{v}" not in names]
+        law = law_output_of(self)
+        if law is not None and law[0] not in names:
+            names.append(law[0])
         return [tuple(n.split(".", 1)) for n in names]
 
     def paper_values(self, tau=None):
@@ -642,9 +647,7 @@ def monitor(scenario):
     scenario : Scenario
         The scenario.
     """
-    control = control_of(scenario)
-    return Monitor(scenario.metrics, scenario.window,
-                   controls=[control[0]] if control else ())
+    return Monitor(scenario.metrics, scenario.window, controls=monitored_controls(scenario))
 
 
 def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,

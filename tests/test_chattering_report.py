@@ -120,3 +120,95 @@ def test_a_window_of_one_sample_has_no_chattering_figure_but_keeps_its_sups():
     assert mon.window_samples("controller.u")[0].tolist() == [12.0]
     assert sc.chattering(mon, s) is None
     assert len(sc.accuracy(mon, s)) == 4
+
+
+# --- with control integrators: the law's output u^(k) beside u ---------------------------------
+# car4: one control integrator (k = 1, the law gives u'), tau = 1e-4, eq. (4), alpha = 40,
+# exact derivatives, x = y = phi = theta = 0, cut to the horizon [0, 2] s, window [1, 2] s.
+CAR4_SHORT = ["--set", "stop=2", "--set", "window=1:2"]
+
+
+@pytest.mark.fmus
+@pytest.mark.parametrize("backend", ["python", "native"])
+def test_run_reports_the_chattering_of_u_and_of_the_laws_output(tmp_path, fmu_dir, backend):
+    """summary.json's figures of u and of u' are the metric on result.csv's columns
+    controller.u and controller.law_output, exactly; the table prints both."""
+    out = tmp_path / "o"
+    rc, stdout, err = hosm("--build-dir", str(fmu_dir), "run", "car4", "-q", "--no-build",
+                           "--backend", backend, "--out", str(out), *CAR4_SHORT)
+    assert rc == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    res = read_csv(str(out / "result.csv"))
+    assert len(res) == 20001                             # every step in the CSV
+    c = summary["chattering"]
+    law = c.pop("law_output")
+    assert c == chattering(res["time"], res["controller.u"], 40.0, (1.0, 2.0))
+    assert law == dict(k=1, **chattering(res["time"], res["controller.law_output"], 40.0,
+                                          (1.0, 2.0)))
+    # the law switches u' = +-40 on every step of the window; the integrated u is smooth
+    assert law["saturated_share"] == 1.0 and c["saturated_share"] == 0.0
+    assert law["tv_per_s"] > 100 * c["tv_per_s"]
+    head, line = [x for x in stdout.splitlines() if x.startswith(("case", "car4 "))][:2]
+    assert "TV(u)/s" in head and "TV(u^(k))/s" in head and "|u^(k)|=a" in head
+    assert line.split()[6:10] == [f"{c['tv_per_s']:.3g}", "0.0%", f"{law['tv_per_s']:.3g}",
+                                  "100.0%"]
+
+
+def test_a_loop_without_integrators_has_no_law_output_column():
+    """chain4 (k = 0): no law_output in the record, the figure or the table's header."""
+    from hosm.report import case_record, format_table
+    s = sc.load("chain4").with_overrides(sets=["stop=1", "window=0.5:1"])
+    assert ("controller", "law_output") not in s.record and sc.law_output_of(s) is None
+    mon = sc.monitor(s)
+    sc.run_in_process(s, monitor=mon)
+    c = sc.chattering(mon, s)
+    assert set(c) == {"tv_per_s", "saturated_share"}
+    head = format_table([case_record(s, sc.accuracy(mon, s), 0.0, (False, None), c)])
+    assert "u^(k)" not in head and head.splitlines()[0].endswith("|u|=alph  window")
+
+
+def test_reproduce_gives_car4_both_figures_and_leaves_the_other_rows_blank():
+    """In process, car4 (k = 1) and chain4 (k = 0) cut to 2 s: car4's record holds u's and
+    u''s figures, the streamed ones equal to the full record's; in the paper's table the
+    u^(k) cells are filled on car4's sigma line alone, chain4's lines keep their figures."""
+    from hosm.report import format_table
+    rows = [r for r in reproduce.plan(only=["car4", "chain4"]) if r.tau in (1e-4,)]
+    assert [(r.case, r.kind) for r in rows] == [("chain4", "paper"), ("car4", "paper")]
+    sets = ["stop=2", "window=1:2"]
+    results, _ = reproduce.run(rows, sets=sets, serial=True, quiet=True, in_process=True)
+    records, _ = reproduce.records(rows, results, sets)
+    chain4, car4 = records
+    s = sc.load("car4").with_overrides(sets=sets)
+    full = sc.run_in_process(s, record_every=1)
+    assert car4["chattering"] == sc.chattering(full, s)
+    assert car4["chattering"]["law_output"]["k"] == 1
+    assert "law_output" not in chain4["chattering"]
+    lines = format_table(records).splitlines()
+    assert "TV(u^(k))/s" in lines[0]
+    law = car4["chattering"]["law_output"]
+    car4_lines = [x for x in lines if x.startswith("car4 ")]
+    assert f"{law['tv_per_s']:.3g}" in car4_lines[0].split()
+    assert all(len(x.split()) == len(car4_lines[1].split()) for x in car4_lines[1:])
+    for x, j in zip([x for x in lines if x.startswith("chain4 ")], range(4)):
+        assert x.split()[3] == f"{chain4['ours'][j]:.3e}"
+        assert (x.split()[6:8] == [f"{chain4['chattering']['tv_per_s']:.3g}",
+                                   f"{100 * chain4['chattering']['saturated_share']:.1f}%"]
+                if j == 0 else len(x.split()) == len(car4_lines[1].split()))
+
+
+@pytest.mark.fmus
+def test_a_sweep_point_with_integrators_carries_both_into_its_table(fmu_dir):
+    """A sweep point of car4 (stop = 2, window [1, 2]) through the FMUs: its row's figures of
+    u and u' are hosm_core's, and the table prints both."""
+    from hosm import sweep
+    plan = sweep.plan("car4", grid=["stop=2", "window=1:2"])
+    row = sweep.run_point(sweep.job(sweep.spec(plan, fmu_dir), plan.points[0]))
+    assert row["status"] == "ok", row["message"]
+    s = sc.load("car4").with_overrides(sets=["stop=2", "window=1:2"])
+    res = sc.run_in_process(s, record_every=1)
+    assert row["chattering"] == sc.chattering(res, s)      # hosm_core equals the FMUs
+    law = row["chattering"]["law_output"]
+    assert law["k"] == 1 and law["saturated_share"] == 1.0
+    head, line = sweep.format_rows(plan, {plan.points[0].id: row}).splitlines()[:2]
+    assert "TV(u^(k))/s" in head and "|u^(k)|=a" in head
+    assert f"{law['tv_per_s']:.3g}" in line.split() and "100.0%" in line.split()

@@ -3,9 +3,10 @@ in the pythonfmu FMU (FMI 2.0) and the native FMI 2.0 and FMI 3.0 FMUs.
 
 - 40 seeded random closed loops (``helpers.harness.random_config``: r = 1..8, both laws,
   eq. (4), control integrators, lambda, measured and estimated derivatives, both plants) with
-  ``law_discretization = 1`` and g_n in {0.5, 1, 2, 22.37}: u and sigma of the native FMUs
-  (both FMI versions) equal the hosm_core loop's bit for bit, or both fail with the same line;
-  the first 5 through the pythonfmu FMU too;
+  ``law_discretization = 1`` and g_n in {0.5, 1, 2, 22.37}: u, the law's output u^(k)
+  (``law_output``) and sigma of the native FMUs (both FMI versions) equal the hosm_core
+  loop's bit for bit, or both fail with the same line; the first 5 through the pythonfmu FMU
+  too;
 - ``input_gain`` tuned between two steps (open loop, r = 3): every FMU equals the component's
   retune at the same step;
 - ``law_discretization = 1`` with ``input_gain = 0``: every backend refuses it with one line
@@ -17,8 +18,8 @@ import random
 import numpy as np
 import pytest
 
-from helpers.harness import (LOG, Failure, NativeComponent, PyComponent, TunedCore, gist,
-                             random_config, same_bits, tuned_open_loop)
+from helpers.harness import (LOG, LOOP_SIGNALS, Failure, NativeComponent, PyComponent,
+                             TunedCore, gist, random_config, same_bits, tuned_open_loop)
 from helpers.harness import controller_loop as _loop
 
 pytestmark = pytest.mark.fmus
@@ -50,11 +51,10 @@ def test_random_implicit_loops_bit_equal(fmu_dir):
                     failed_alike += 1
                 else:
                     problems.append(f"seed {seed} {flavour}: {py_err!r} vs {err!r}")
-            elif (same_bits(py["controller.u"], res["controller.u"])
-                  and same_bits(py["plant.sigma"], res["plant.sigma"])):
+            elif all(same_bits(py[n], res[n]) for n in LOOP_SIGNALS):
                 equal += 1
             else:
-                problems.append(f"seed {seed} {flavour}: u or sigma differ")
+                problems.append(f"seed {seed} {flavour}: u, u^(k) or sigma differ")
         if py is not None:
             u = py["controller.u"]
             moved += bool(np.any(u[1:] != 0.0))

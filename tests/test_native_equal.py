@@ -7,8 +7,9 @@
 - 200 seeded random closed loops (``tests/helpers/harness.py: random_config``: r = 1..8, both
   laws, eq. (4), the three differentiators and discretizations, control integrators, measured
   and estimated derivatives, both plants, the plants' noise), each native FMU against its
-  hosm_core component in ``hosm_core.closed_loop.simulate``: u and sigma bit for bit (FMI
-  3.0: the first 60 of them);
+  hosm_core component in ``hosm_core.closed_loop.simulate``: u, the law's output u^(k)
+  (``law_output``, u itself without control integrators) and sigma bit for bit (FMI 3.0: the
+  first 60 of them);
 - 60 seeded random loops on LinearPlant (``random_linear_config``: n = 1..8, relative degree
   1..8, disturbance and reference sines): likewise;
 - the filtering differentiator alone (RobustDifferentiator, ``filtering_order``) on every
@@ -22,12 +23,14 @@
 """
 import math
 
+import numpy as np
 import pytest
 
 
 from helpers.native_cases import BAD_PARAMETERS, BAD_STEPS
-from helpers.harness import (Failure, NativeComponent, PyComponent, gist, max_rel_diff,  # noqa: E402
-                     random_config, random_linear_config, same_bits)
+from helpers.harness import (LOOP_SIGNALS, Failure, NativeComponent, PyComponent,  # noqa: E402
+                             gist, max_rel_diff, random_config, random_linear_config,
+                             same_bits)
 from helpers.harness import controller_loop as _loop  # noqa: E402
 
 from hosm import models, scenario as sc  # noqa: E402
@@ -73,20 +76,18 @@ def _compare_loops(native_dir, configs):
             else:
                 problems.append(f"seed {seed}: python {py_err!r} vs native {nat_err!r}")
             continue
-        if (same_bits(py["controller.u"], nat["controller.u"])
-                and same_bits(py["plant.sigma"], nat["plant.sigma"])):
+        if all(same_bits(py[n], nat[n]) for n in LOOP_SIGNALS):
             equal += 1
         else:
-            problems.append(f"seed {seed}: max rel diff u "
-                            f"{max_rel_diff(py['controller.u'], nat['controller.u']):.3g}, "
-                            f"sigma {max_rel_diff(py['plant.sigma'], nat['plant.sigma']):.3g}")
+            problems.append(f"seed {seed}: max rel diff " + ", ".join(
+                f"{n} {max_rel_diff(py[n], nat[n]):.3g}" for n in LOOP_SIGNALS))
     return equal, failed_alike, problems
 
 
 @pytest.mark.xdist_group("random_loops")  # one worker: the FMI 3.0 test reuses the references
 def test_random_closed_loops_bit_equal(native_dir):
-    """200 random configurations: native u and sigma equal the hosm_core loop's bit for bit
-    (or both fail with the same line)."""
+    """200 random configurations: native u, u^(k) and sigma equal the hosm_core loop's bit
+    for bit (or both fail with the same line)."""
     configs = [(seed, random_config(seed)) for seed in range(N_RANDOM)]
     covered = {(c["r"], c["law"], c["discrete_delta"], plant)
                for _, (c, plant, *_) in configs}
@@ -125,8 +126,8 @@ N_RANDOM_FMI3 = 60
 
 def test_random_linear_plant_loops_bit_equal(native_dir):
     """60 random LinearPlant loops (n = 1..8, relative degree 1..8, disturbance and reference
-    sines, measured and estimated derivatives): the native u and sigma are hosm_core's bit for
-    bit, or both fail with the same line."""
+    sines, measured and estimated derivatives): the native u, u^(k) and sigma are hosm_core's
+    bit for bit, or both fail with the same line."""
     configs = [(seed, random_linear_config(seed)) for seed in range(N_LINEAR)]
     equal, failed_alike, problems = _compare_loops(native_dir, configs)
     print(f"\nLinearPlant native vs hosm_core: {equal} of {N_LINEAR} loops bit-equal, "
@@ -296,3 +297,57 @@ def test_filtering_differentiator_bit_equal(nd, nf, disc, native_dir):
             c.close()
     assert all(math.isfinite(v) for row in runs[0] for v in row)
     assert same_bits(runs[0], runs[1]), max_rel_diff(runs[0], runs[1])
+
+
+#: (r, law, discrete_delta, control_integrators, lambda_time, law_discretization, input_gain)
+#: of the law-output test: every k of r = 4 with the nested law, eq. (4), the quasi-continuous
+#: law, a time scale and the implicit law; k = 0 (law_output is u) on the plain nested law,
+#: the one path that does not store the held output
+LAW_OUTPUT_CASES = [(4, 0, False, 1, 1.0, 0, 0.0), (4, 0, False, 2, 1.0, 0, 0.0),
+                    (4, 0, True, 3, 1.0, 0, 0.0), (4, 1, False, 2, 2.0, 0, 0.0),
+                    (3, 0, True, 1, 1.0, 1, 2.0), (5, 1, False, 4, 0.5, 1, 1.0),
+                    (3, 0, False, 0, 1.0, 0, 0.0), (3, 1, False, 0, 1.0, 0, 0.0)]
+
+
+@pytest.mark.parametrize("r,law,discrete,k,lam,disc,gain", LAW_OUTPUT_CASES,
+                         ids=[f"r{c[0]}-law{c[1]}-d{int(c[2])}-k{c[3]}-lam{c[4]:g}-impl{c[5]}"
+                              for c in LAW_OUTPUT_CASES])
+def test_law_output_is_the_cores_u_k_bit_for_bit(r, law, discrete, k, lam, disc, gain,
+                                                 fmu_dir):
+    """The HosmController output law_output is the law's output v = u^(k) of hosm_core's
+    SlidingController, bit for bit, in the native FMI 2.0 and 3.0 FMUs and the pythonfmu FMU,
+    open loop on measured derivatives of sigma = sin 3t + 0.2 cos 7t (tau = 1e-3, 600 steps,
+    enabled from t = 0.05 s); u is the controller's too, and with k = 0 law_output is u."""
+    from hosm_core import laws
+    from hosm_core.controller import SlidingController
+    tau, steps, t_enable = 1e-3, 600, 0.05
+    alpha = 5.0
+    params = {"r": r, "law": law, "discrete_delta": discrete, "control_integrators": k,
+              "lambda_time": lam, "law_discretization": disc, "input_gain": gain,
+              "alpha": alpha, "derivative_source": 1, "t_enable": t_enable}
+    core = SlidingController(r, alpha, law=law, beta=laws.default_beta(r, law),
+                             time_scale=lam, discrete=discrete, control_integrators=k,
+                             law_discretization=disc, input_gain=gain)
+
+    def derivative(j, t):   # sigma^(j) of sin 3t + 0.2 cos 7t
+        return (3.0 ** j * math.sin(3.0 * t + j * math.pi / 2)
+                + 0.2 * 7.0 ** j * math.cos(7.0 * t + j * math.pi / 2))
+
+    samples = [[derivative(j, i * tau) for j in range(8)] for i in range(steps)]
+    want = []
+    for i, d in enumerate(samples):
+        u, _ = core.step(d[:core.needed_derivatives], tau, i * tau + 1e-9 * tau >= t_enable)
+        want.append((u, core.held_output if k else u))
+    want = np.array(want)
+    assert np.any(want[:, 1] != 0.0) and (k == 0 or np.any(want[:, 0] != want[:, 1]))
+    for path in (fmu_dir / "native", fmu_dir / "native" / "fmi3", fmu_dir):
+        c = NativeComponent(path / "HosmController.fmu", params)
+        try:
+            got = []
+            for i, d in enumerate(samples):
+                inputs = {"sigma": d[0], **{f"sigma_d{j}": d[j] for j in range(1, 8)}}
+                out = c.do_step(i * tau, tau, inputs)
+                got.append((out["u"], out["law_output"]))
+        finally:
+            c.close()
+        assert same_bits(np.array(got), want), (path, max_rel_diff(np.array(got), want))

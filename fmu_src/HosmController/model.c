@@ -192,6 +192,7 @@ static void reset_outputs(double *v)
 {
     int j;
     v[VR_u] = 0.0;
+    v[VR_law_output] = 0.0;
     v[VR_phi] = 0.0;
     for (j = 0; j <= MAX_DER; j++) v[VR_sigma_hat_0 + j] = 0.0;
 }
@@ -396,6 +397,7 @@ static void model_step(ModelData *m, double *v, double t, double tau, hosm_err *
         if (e->failed) return;
     }
     v[VR_u] = u;
+    v[VR_law_output] = w; /* HosmController.law_value: u^(k), u itself when k = 0 */
     v[VR_phi] = phi;
     for (j = 0; j < nd; j++) v[VR_sigma_hat_0 + j] = d[j];
 }

@@ -159,8 +159,20 @@ class HosmController(Component, table=table_beside(__file__)):
         gain = c.input_gain
         if not gain or self._known_degree is None:
             return 0.0
-        v = c.held_output if c.control_integrators else u
-        return (gain if c.alpha > 0.0 else -gain) * v
+        return (gain if c.alpha > 0.0 else -gain) * self.law_value(u)
+
+    def law_value(self, u):
+        """The law's output ``v = u^(k)`` held over the coming step (the ``law_output`` of
+        the table): the controller's held output with ``k`` control integrators, the applied
+        ``u`` itself without them (where the plain nested law does not store it).
+
+        Parameters
+        ----------
+        u : float
+            The control applied over the coming step (the controller's output).
+        """
+        c = self.controller
+        return c.held_output if c.control_integrators else u
 
     def step(self, t, tau, inputs):
         """Read the sample at ``t`` and publish the control held over [t, t + tau).
@@ -194,6 +206,7 @@ class HosmController(Component, table=table_beside(__file__)):
             differentiator.hold(self.known_input(u))
         out = self._out
         out["u"] = u
+        out["law_output"] = self.law_value(u)
         out["phi"] = phi
         # d[j] -> sigma_hat_j; the unused estimates stay 0. Unpacked into the dict for the
         # usual lengths (a zip costs more than the stores).

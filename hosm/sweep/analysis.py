@@ -5,6 +5,7 @@ import json
 import numpy as np
 
 
+from ..report import law_columns
 from .plan import RESULTS, override_text
 
 
@@ -78,7 +79,8 @@ def monte_carlo(plan_, rows):
 def format_rows(plan_, rows, limit=40):
     """The table of runs: one line per point (at most ``limit``), with the sups, the
     chattering of u over the window (TV(u) per second, the share of steps at abs(u) = alpha:
-    :func:`hosm.scenario.chattering`) and the convergence.
+    :func:`hosm.scenario.chattering`), where a point has control integrators the same of the
+    law's output u^(k) (:func:`hosm.report.law_columns`), and the convergence.
 
     Parameters
     ----------
@@ -94,10 +96,11 @@ def format_rows(plan_, rows, limit=40):
     width = {n: max([len(n), 10] + [len(override_text(dict(p.overrides)[n])) for p in shown
                                     if n in dict(p.overrides)]) for n in names}
     found = {p.id: rows[p.id] for p in shown if p.id in rows}   # read once each
+    law_head, law_cells = law_columns(found.values())
     n_sig = max((len(r["sup"]) for r in found.values() if r.get("sup")), default=0)
     head = (f"{'#':>4}  " + " ".join(f"{n:>{width[n]}}" for n in names)
             + f"  {'status':<6} " + " ".join(f"{f'sigma^({j})':>10}" for j in range(n_sig))
-            + f" {'TV(u)/s':>9} {'|u|=alph':>8} {'t_conv':>7} conv")
+            + f" {'TV(u)/s':>9} {'|u|=alph':>8}{law_head} {'t_conv':>7} conv")
     lines = [head]
     for i, p in enumerate(shown):
         row = found.get(p.id)
@@ -110,7 +113,7 @@ def format_rows(plan_, rows, limit=40):
         t_c = row["convergence_time"]
         c = row.get("chattering")
         chat = (f" {c['tv_per_s']:>9.3g} {100 * c['saturated_share']:>7.1f}%" if c
-                else f" {'-':>9} {'-':>8}")
+                else f" {'-':>9} {'-':>8}") + law_cells(row, 0)
         line = (f"{i:>4}  {cells}  {row['status']:<6} "
                 + " ".join(f"{s:>10.3e}" if s is not None else f"{'-':>10}" for s in sup)
                 + chat + f" {(f'{t_c:.3f}' if t_c is not None else '-'):>7} "

@@ -342,17 +342,23 @@ def random_linear_config(seed):
     return ctrl, "LinearPlant", pp, connections, tau, steps
 
 
+#: what a :func:`controller_loop` records and the bit-equality tests compare: the applied u,
+#: the law's output u^(k) (``law_output``; u itself without control integrators) and sigma
+LOOP_SIGNALS = ("controller.u", "controller.law_output", "plant.sigma")
+
+
 def controller_loop(make, config):
     """One closed loop of :func:`random_config`'s shape, the components made by
     ``make(model, params)`` (:class:`PyComponent` or a :class:`NativeComponent` factory):
-    ``(record of controller.u and plant.sigma, None)`` or ``(None, the failure's line)``."""
+    ``(record of controller.u, controller.law_output (the law's u^(k)) and plant.sigma,
+    None)`` or ``(None, the failure's line)``."""
     ctrl, plant, pp, connections, tau, steps = config
     comps = {}
     try:
         comps["controller"] = make("HosmController", ctrl)
         comps["plant"] = make(plant, pp)
         res = simulate(comps, connections, tau, steps * tau,
-                       record=[("controller", "u"), ("plant", "sigma")])
+                       record=[tuple(n.split(".")) for n in LOOP_SIGNALS])
         return res, None
     except Failure as f:
         return None, str(f)
