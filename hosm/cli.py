@@ -292,7 +292,8 @@ def cmd_init_scenario(args):
     path, rec = write(args.fmu, sigma=args.sigma, u=args.u, r=args.r, C=args.C, Km=args.Km,
                       KM=args.KM, derivatives=_names(args.derivatives),
                       metrics=_names(args.metrics), alpha=args.alpha, tau=args.tau,
-                      stop=args.stop, window=args.window, out=args.out, force=args.force)
+                      stop=args.stop, window=args.window, out=args.out, force=args.force,
+                      input_gain=args.input_gain)
     if not args.quiet:   # the rule's block; --quiet: the file written only
         print(format_suggestion(rec))
     print(f"wrote {path}: next, hosm run {path}")
@@ -468,6 +469,10 @@ def _add_init_scenario(sub, common):
     i.add_argument("--Km", type=float, required=True, help="lower bound of g > 0")
     i.add_argument("--KM", type=float, required=True, help="upper bound of g")
     i.add_argument("--alpha", type=float, help="alpha if already chosen (default: the rule's)")
+    i.add_argument("--input-gain", type=float, default=0.0, metavar="G",
+                   help="g_n, a nominal g: the controller feeds g_n u into its differentiator "
+                        "(input_gain, implicit discretization) and L bounds only |h| + "
+                        "max|g - g_n| alpha, as hosm tune --input-gain (default 0: none)")
     i.add_argument("--tau", type=float, default=1e-3, help="communication step [s] "
                                                            "(default %(default)g)")
     i.add_argument("--stop", type=float, default=10.0, help="horizon [s] (default %(default)g)")

@@ -9,9 +9,13 @@ with ``derivative_source = 1``; otherwise the controller's own arbitrary-order d
 tuning rule, :func:`hosm.tuning.suggest`, on the bounds the user passes (sigma^(r) =
 h + g u, ``|h| <= C``, ``0 < K_m <= g <= K_M``), which the file keeps in its ``[tuning]``
 table: with ``differentiator_gain = "rule"`` the loader computes L from alpha, so that
-``--set controller.alpha=...`` and a sweep over alpha take the rule's L at each alpha. Every
-name is checked against the FMU's modelDescription by the scenario loader before the file is
-written.
+``--set controller.alpha=...`` and a sweep over alpha take the rule's L at each alpha. With
+``--input-gain G`` (a nominal ``g_n`` of g, docs/design/known-input.md) the controller feeds
+``g_n u`` into its differentiator (its ``input_gain`` parameter), the ``[tuning]`` table keeps
+``input_gain = G`` and L bounds only the unknown part, ``|h| + max |g - g_n| alpha`` (the rule
+of ``hosm tune --input-gain``); the differentiator is then the implicit one (discretization
+2), the scheme whose margin the rule quotes. Every name is checked against the FMU's
+modelDescription by the scenario loader before the file is written.
 """
 import json
 import math
@@ -43,7 +47,9 @@ def controller_parameters(rec, derivatives):
     """HosmController's parameters for the rule's suggestion: measured derivatives
     (``derivative_source = 1``) or the arbitrary-order differentiator of order r - 1 with
     ``differentiator_gain = "rule"`` (``differentiator = 1``: L follows alpha by the tuning
-    rule on the scenario's ``[tuning]`` bounds), the nested law.
+    rule on the scenario's ``[tuning]`` bounds), the nested law; with the rule's
+    ``input_gain`` g_n > 0 the controller's ``input_gain = g_n`` and the implicit
+    discretization (2), else Euler (0).
 
     Parameters
     ----------
@@ -56,13 +62,16 @@ def controller_parameters(rec, derivatives):
     if derivatives:
         p["derivative_source"] = 1
     else:   # L follows alpha by the rule on the [tuning] bounds (hosm.scenario.RULE)
+        gn = rec.get("input_gain", 0.0)
         p.update(derivative_source=0, differentiator=1, differentiator_order=rec["order"],
-                 differentiator_gain=RULE, discretization=0)
+                 differentiator_gain=RULE, discretization=2 if gn else 0)
+        if gn:
+            p["input_gain"] = float(gn)
     return p
 
 
 def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), alpha=None,
-                  tau=1e-3, stop=10.0, window=None, name=None):
+                  tau=1e-3, stop=10.0, window=None, name=None, input_gain=0.0):
     """The TOML text of the starting scenario (see the module docstring) and the rule's
     suggestion (a dict of :func:`hosm.tuning.suggest`).
 
@@ -92,13 +101,20 @@ def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), 
         The window of the sups (default: the second half of the horizon).
     name : str, optional
         The scenario's name (default: the file's stem).
+    input_gain : float
+        ``g_n >= 0`` (0: none): the nominal g the controller feeds with its applied control
+        into its differentiator (not with ``derivatives``: they replace the differentiator).
     """
     from . import userfmu
     from .tuning import suggest
     fmu = Path(fmu).resolve()
     md = userfmu.describe(fmu, f"init-scenario {fmu}: ")
-    rec = suggest(r, C, Km, KM, alpha=alpha)
     derivatives = list(derivatives or ())
+    rec = suggest(r, C, Km, KM, alpha=alpha, input_gain=input_gain)
+    if derivatives and rec["input_gain"]:
+        raise ScenarioError(f"--input-gain {rec['input_gain']:g} with --derivatives: expected "
+                            "one of them (the input gain feeds the controller's "
+                            "differentiator, which measured derivatives replace)")
     if derivatives and len(derivatives) != rec["r"] - 1:
         raise ScenarioError(f"--derivatives {','.join(derivatives)}: expected r - 1 = "
                             f"{rec['r'] - 1} plant outputs (sigma', ..., sigma^(r-1)), got "
@@ -109,15 +125,23 @@ def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), 
     conns = [[f"plant.{sigma}", "controller.sigma"], ["controller.u", f"plant.{u}"]]
     conns += [[f"plant.{d}", f"controller.sigma_d{j}"] for j, d in enumerate(derivatives, 1)]
     plant = userfmu.parameters(fmu)
+    gn = rec["input_gain"]
+    rule = ([f"# L_rule = C + max(K_M - g_n, g_n - K_m) alpha = {rec['L_rule']:.4g}: it bounds "
+             "only the unknown part", "# h + (g - g_n) u of sigma^(r)."] if gn else
+            [f"# L_rule = C + K_M alpha = {rec['L_rule']:.4g}."])
+    lip = (f"(C + max(K_M - g_n, g_n - K_m) alpha), fed g_n u with g_n = {gn:g} "
+           "(input_gain), implicit" if gn else "(C + K_M alpha)")
     how = (f"the plant's derivatives {', '.join(derivatives)} measured (derivative_source = 1)"
            if derivatives else f"sigma alone fed back, the controller's differentiator of order "
-                               f"{rec['order']} with L = {rec['margin']:g} (C + K_M alpha)")
+                               f"{rec['order']} with L = {rec['margin']:g} {lip}")
+    command = (f"hosm tune --r {rec['r']} --C {C:g} --Km {Km:g} --KM {KM:g}"
+               + (f" --input-gain {gn:g}" if gn else ""))
     description = (f"HosmController on {md.modelName}: sigma = plant.{sigma}, u -> plant.{u}, "
                    + how)
     lines = [
         f"# Written by `hosm init-scenario` for {md.modelName} ({fmu.name}).",
-        f"# The tuning rule (hosm tune --r {rec['r']} --C {C:g} --Km {Km:g} --KM {KM:g}): "
-        f"alpha = {rec['alpha']:.4g}, L_rule = C + K_M alpha = {rec['L_rule']:.4g}.",
+        f"# The tuning rule ({command}): alpha = {rec['alpha']:.4g},",
+        *rule,
         "# Run it: hosm run THIS.toml; sweep it: hosm sweep THIS.toml --grid tau=1e-3,5e-4 ...",
         f"name = {_toml(name or Path(out).stem)}",
         f"description = {_toml(description)}",
@@ -142,25 +166,31 @@ def scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), 
         f"parameters = {_toml(plant)}     # the FMU's start values",
         "",
         "# The plant's bounds, sigma^(r) = h + g u with |h| <= C, Km <= g <= KM (hosm tune):",
-        '# with differentiator_gain = "rule", L = margin (C + KM |alpha|) at every alpha.',
+        *(['# with differentiator_gain = "rule" and input_gain = g_n, L = margin',
+            "# (C + max(KM - g_n, g_n - Km) |alpha|) at every alpha; --set "
+            "controller.input_gain changes",
+            "# what the controller feeds, not this g_n nor L."]
+          if gn else ['# with differentiator_gain = "rule", L = margin (C + KM |alpha|) at '
+                      'every alpha.']),
         "[tuning]",
         f"C = {_toml(float(C))}",
         f"Km = {_toml(float(Km))}",
         f"KM = {_toml(float(KM))}",
         f"margin = {_toml(float(rec['margin']))}",
+        *([f"input_gain = {_toml(float(gn))}"] if gn else []),
         "",
     ]
     return "\n".join(lines), rec
 
 
 def write(fmu, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), alpha=None, tau=1e-3,
-          stop=10.0, window=None, out=None, name=None, force=False):
+          stop=10.0, window=None, out=None, name=None, force=False, input_gain=0.0):
     """Write the starting scenario after loading it once (every name checked against the
     FMU); return (path, the rule's suggestion).
 
     Parameters
     ----------
-    fmu, sigma, u, r, C, Km, KM, derivatives, metrics, alpha, tau, stop, window, name
+    fmu, sigma, u, r, C, Km, KM, derivatives, metrics, alpha, tau, stop, window, name, input_gain
         As for :func:`scenario_text`.
     out : str or Path, optional
         The scenario file (default: the FMU's path with ``.toml``).
@@ -177,7 +207,7 @@ def write(fmu, sigma, u, r, C, Km, KM, derivatives=(), metrics=(), alpha=None, t
     if out.exists() and not force:
         raise ScenarioError(f"{out} exists: expected a new file (or --force to replace it)")
     text, rec = scenario_text(fmu, out, sigma, u, r, C, Km, KM, derivatives, metrics, alpha,
-                              tau, stop, window, name)
+                              tau, stop, window, name, input_gain)
     sc.loads(text, str(out), base_dir=out.resolve().parent)   # every name, before writing
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)

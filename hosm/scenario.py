@@ -40,7 +40,7 @@ FILE_KEYS = ("name", "description", "tau", "stop", "window", "ordering", "order"
 REQUIRED = ("tau", "stop", "window", "metrics", "components")
 COMPONENT_KEYS = ("model", "fmu", "parameters")
 PAPER_KEYS = ("tau", "values")
-TUNING_KEYS = ("C", "Km", "KM", "margin", "C_alpha")
+TUNING_KEYS = ("C", "Km", "KM", "margin", "C_alpha", "input_gain")
 TUNING_REQUIRED = ("C", "Km", "KM")
 #: ``differentiator_gain = "rule"``: L follows alpha by the tuning rule (:func:`rule_gain`)
 RULE = "rule"
@@ -225,7 +225,13 @@ class Scenario:
     def rule_gain(self, inst, parameters=None):
         """The differentiator gain L of controller ``inst`` by the tuning rule at its alpha
         and r (:func:`hosm.tuning.suggest`, the rule of ``hosm tune``, on the bounds
-        of the ``[tuning]`` table): ``L = margin (C + C_alpha |alpha| + K_M |alpha|)``.
+        of the ``[tuning]`` table): ``L = margin (C + C_alpha |alpha| + K_M |alpha|)``, or
+        with the table's ``input_gain = g_n`` (the nominal gain the controller feeds with its
+        applied control into its differentiator, docs/design/known-input.md)
+        ``L = margin (C + C_alpha |alpha| + max(K_M - g_n, g_n - K_m) |alpha|)``, the bound of
+        the unknown part only. The rule takes ``g_n`` from the table, not from the
+        controller's ``input_gain`` parameter: ``--set controller.input_gain=...`` changes
+        what is fed and keeps ``L`` as tuned for the table's nominal ``g_n``.
 
         Parameters
         ----------
@@ -240,7 +246,8 @@ class Scenario:
         t = self.tuning
         try:
             return suggest(p["r"], t["C"], t["Km"], t["KM"], alpha=p["alpha"],
-                           **{k: t[k] for k in ("margin", "C_alpha") if k in t})["L"]
+                           **{k: t[k] for k in ("margin", "C_alpha", "input_gain")
+                              if k in t})["L"]
         except ParameterError as e:
             raise ScenarioError(f"scenario {self.name}: {inst}.differentiator_gain = "
                                 f"{RULE!r}: {e}") from None
