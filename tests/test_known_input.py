@@ -537,8 +537,9 @@ def test_shipped_loop_is_the_study_loop_without_input():
 @pytest.mark.parametrize("name,tau", [("chain4-output", 1e-2), ("car3-output", 1e-3)])
 def test_chosen_variant_within_goal_of_the_exact_loop(name, tau):
     """Every sup |sigma^(j)| of the chosen variant within 1.5x of the exact-derivative loop at
-    the larger paper tau (window and horizon of the scenario). Measured: chain4 n = 4 implicit
-    L = 20: 0.61 1.02 0.98 0.93; car3 n = 2 implicit L = 71.1: 0.67 1.06 1.22."""
+    the larger paper tau (window and horizon of the scenario). Measured: chain4 n = 4
+    filtering n_f = 1 implicit L = 1000: 0.39 0.78 0.97 0.96; car3 n = 2 implicit L = 71.1:
+    0.67 1.06 1.22."""
     exact = study.exact_sups(name, tau)
     rs = study.ratios(study.known_input_sups(name, tau, study.CHOSEN[name]), exact)
     assert study.meets(rs, study.GOAL), rs
@@ -557,12 +558,29 @@ def test_known_input_beats_the_shipped_loop_on_the_top_estimate():
 @pytest.mark.slow  # car3 runs of 30000 steps
 def test_car_gain_off_by_25_percent_within_3x():
     """car3-output at tau = 1e-3, g_n / g = 0.8 and 1.25 with L kept: every ratio <= 3
-    (measured 0.71 0.77 1.38 and 1.42 1.36 1.07). chain4's order-4 variant does not hold it
-    (6.3x on sigma at 0.8: its L = 2 |z^(5)| does not bound the (g - g_n) u' impulses)."""
+    (measured 0.71 0.77 1.38 and 1.42 1.36 1.07)."""
     name, tau = "car3-output", 1e-3
     exact = study.exact_sups(name, tau)
     for q, rs in study.robustness_table(name, tau, exact, (0.8, 1.25)):
         assert study.meets(rs, study.ROBUST_GOAL), (q, rs)
+
+
+@pytest.mark.parametrize("tau", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow)])
+def test_chain4_gain_off_by_25_percent_within_3x(tau):
+    """chain4-output, the chosen variant (n = 4, filtering n_f = 1, implicit, L = 1000 kept),
+    g_n / g = 0.8 and 1.25: every ratio <= 3 (measured at 1e-2: 0.76 0.67 0.83 0.83 and
+    0.31 0.47 0.75 0.79; at 1e-4: 1.29 1.48 1.19 1.33 and 2.87 1.94 1.48 1.12). The variant
+    chosen before (n = 4, implicit, L = 2 C1 = 20) is lost at 0.8: its L bounds |z^(5)| and not
+    the (g - g_n) u' impulses (6.27x on sigma at 1e-2)."""
+    name = "chain4-output"
+    exact = study.exact_sups(name, tau)
+    for q, rs in study.robustness_table(name, tau, exact, (0.8, 1.25)):
+        assert study.meets(rs, study.ROBUST_GOAL), (q, rs)
+    if tau == 1e-2:
+        before = study.ROBUST_CANDIDATES[name][0]
+        assert before.gain(name) == 20.0
+        rs = study.ratios(study.known_input_sups(name, tau, before, gn=0.8), exact)
+        assert rs[0] > 2 * study.ROBUST_GOAL, rs
 
 
 def test_tune_rule_with_input_gain():

@@ -8,6 +8,8 @@ differentiator (docs/design/known-input.md, "Control integrators"). Checked here
   differentiator, L = 95.31, tau = 1e-2) with ``input_gain = 1``, 1200 steps: u and sigma of
   the native FMI 2.0 and FMI 3.0 FMUs equal the hosm_core loop's bit for bit, and they differ
   from the loop with ``input_gain = 0`` (the input is fed);
+- hosm/scenarios/chain4-output-known.toml's controller (order 4 = r, filtering n_f = 1,
+  implicit, L = 1000), 1200 steps at tau = 1e-2;
 - the same with one control integrator (IntegratorChain n = 3, r = 4, k = 1, the law's
   output is u'), the filtering differentiator and each explicit scheme, 600 steps at
   tau = 1e-3;
@@ -17,6 +19,7 @@ import pytest
 
 from helpers.harness import NativeComponent, PyComponent, same_bits
 from helpers.harness import controller_loop as _loop
+from hosm import scenario as sc
 
 pytestmark = pytest.mark.fmus
 
@@ -33,6 +36,9 @@ def _config(ctrl, pp, tau, steps, gain):
 
 CASES = {
     "chain4-output": (CHAIN4_OUTPUT, CHAIN4_PLANT, 1e-2, 1200),
+    # the shipped chain4-output-known: order 4 = r, filtering n_f = 1, implicit, L = 1000
+    "chain4-output-known": ({k: v for k, v in sc.load("chain4-output-known").parameters[
+        "controller"].items() if k != "input_gain"}, CHAIN4_PLANT, 1e-2, 1200),
     "k=1 filtering implicit": (
         {"r": 4, "alpha": 20.0, "control_integrators": 1, "differentiator": 2,
          "filtering_order": 1, "differentiator_order": 3, "differentiator_gain": 50.0,

@@ -134,15 +134,21 @@ def test_known_scenarios_are_their_base_with_the_known_input():
     (chain4: 1 = g; the car: 21.6, the centre of [K_m, K_M] = [19.9, 23.3]) and the study's
     chosen differentiator (hosm.studies.known_input.CHOSEN); their exact-derivative twin is
     the base's (the differentiator is unused there)."""
+    from hosm.studies.known_input import CHOSEN
     from hosm.tuning import PLANTS
     car = PLANTS["car3"]
-    for name, gn, order, L in (("car3-output-known", 0.5 * (car["Km"] + car["KM"]), 2, 71.12),
-                               ("chain4-output-known", 1.0, 4, 20.0)):
+    for name, gn, kind, nf, order, L in (
+            ("car3-output-known", 0.5 * (car["Km"] + car["KM"]), 1, 0, 2, 71.12),
+            ("chain4-output-known", 1.0, 2, 1, 4, 1000.0)):
         s, base = sc.load(name), sc.load(name.removesuffix("-known"))
         ctrl = s.parameters["controller"]
         assert ctrl["input_gain"] == pytest.approx(gn, abs=1e-12)
-        assert (ctrl["differentiator_order"], ctrl["differentiator_gain"],
-                ctrl["discretization"]) == (order, L, 2)
+        assert (ctrl["differentiator"], ctrl.get("filtering_order", 0),
+                ctrl["differentiator_order"], ctrl["differentiator_gain"],
+                ctrl["discretization"]) == (kind, nf, order, L, 2)
+        chosen = CHOSEN[name.removesuffix("-known")]
+        assert (chosen.filtering_order, chosen.gain(name.removesuffix("-known"))) == \
+            pytest.approx((nf, L), rel=1e-4)
         assert s.connections == base.connections and s.metrics == base.metrics
         assert (s.tau, s.stop, s.window, s.paper) == (base.tau, base.stop, base.window,
                                                        base.paper)
@@ -151,9 +157,9 @@ def test_known_scenarios_are_their_base_with_the_known_input():
 
 @pytest.mark.slow
 def test_chain4_output_known_at_1e_2():
-    # implicit, eq. (4), order 4, L = 20, g_n = 1, [10, 12]: measured 1.16e-4, 1.35e-3,
-    # 2.02e-2, 0.963 (exact 1.89e-4, 1.33e-3, 2.06e-2, 1.04): 0.61, 1.02, 0.98, 0.93 x exact
-    # (chain4-output without the input: 9.8, 7.9, 3.9, 1.4 x)
+    # eq. (4), order 4, filtering n_f = 1, implicit, L = 1000, g_n = 1, [10, 12]: measured
+    # 7.46e-5, 1.03e-3, 2.00e-2, 0.998 (exact 1.89e-4, 1.33e-3, 2.06e-2, 1.04): 0.39, 0.78,
+    # 0.97, 0.96 x exact (chain4-output without the input: 9.8, 7.9, 3.9, 1.4 x)
     ours, exact, _ = row("chain4-output-known", 1e-2)
     for j in range(4):
         assert ours[j] <= 1.5 * exact[j], j
@@ -170,8 +176,8 @@ def test_car3_output_known_at_1e_3():
 
 @pytest.mark.slow
 def test_chain4_output_known_at_1e_4():
-    # measured 3.41e-12, 1.93e-9, 3.15e-6, 1.12e-2 (exact 2.74e-12, 1.99e-9, 3.39e-6,
-    # 1.12e-2): 1.24, 0.97, 0.93, 1.01 x exact (chain4-output: 30, 11.4, 3.7, 1.8 x)
+    # measured 2.60e-12, 1.87e-9, 3.05e-6, 1.11e-2 (exact 2.74e-12, 1.99e-9, 3.39e-6,
+    # 1.12e-2): 0.95, 0.94, 0.90, 0.99 x exact (chain4-output: 30, 11.4, 3.7, 1.8 x)
     ours, exact, _ = row("chain4-output-known", 1e-4)
     for j in range(4):
         assert ours[j] <= 1.5 * exact[j], j

@@ -19,9 +19,13 @@ same loop fed the plant's exact derivatives (:func:`hosm.report.exact_variant`);
    also without the input (``g_n = 0``) at the rule's ``L`` without it, ``2 (C + K_M alpha)``,
    and the shipped loop (the scenario as it is).
 2. **The chosen variant** per case (:data:`CHOSEN`): the ``L`` choices ``L / L_rule`` in
-   :data:`MARGINS` (:func:`margin_table`) and the robustness to ``g_n / g`` in
-   {0.5, 0.8, 1.25, 2} (:func:`robustness_table`; ``L`` kept as tuned for the nominal ``g_n``,
-   as a user who does not know the error would keep it).
+   :data:`MARGINS` or :data:`MARGINS_BY_CASE` (:func:`margin_table`) and the robustness to
+   ``g_n / g`` in {0.5, 0.8, 1.25, 2} (:func:`robustness_table`; ``L`` kept as tuned for the
+   nominal ``g_n``, as a user who does not know the error would keep it).
+3. **Other variants' robustness** (:data:`ROBUST_CANDIDATES`, :func:`robust_candidates`):
+   ``g_n / g`` in {1, 0.8, 1.25} for the variants the choice was weighed against (chain4:
+   the rule's ``L = 2 C1``, which ``g_n != g`` loses; other ``L`` of order 4; order 3 with the
+   rule for a 25 % error).
 
 :class:`KnownInputController` can also feed a loop with control integrators (``feed``), but
 no table here measures that (docs/design/known-input.md says what each feed estimates).
@@ -250,6 +254,10 @@ def _variants(name):
                 (EULER, TAYLOR, IMPLICIT)]
         out.append(Variant(f"n = {r}, filtering n_f = 1, implicit, L = 2 C1", 1, IMPLICIT,
                            filtering_order=1))
+        # L far above C1, for the (g - g_n) u' impulses of a g_n off g (ROBUST_CANDIDATES)
+        out.append(Variant(f"n = {r}, implicit, L = 100 C1", 1, IMPLICIT, factor=100.0))
+        out.append(Variant(f"n = {r}, filtering n_f = 1, implicit, L = 100 C1", 1, IMPLICIT,
+                           factor=100.0, filtering_order=1))
     else:  # no bound: the unknown part of sigma^(r+1) has impulses (g - g_n) du
         out += [Variant(f"n = {r}, {_NAMES[d]}, L = {lip:g}", 1, d, lipschitz=lip)
                 for d in (TAYLOR, IMPLICIT) for lip in (1e3, 1e5)]
@@ -454,13 +462,39 @@ def known_sampling_slopes(order, degree, discretization, taus, window=(10.0, 20.
 # --- the chosen variants, the margin of L and the robustness to g_n ---------------------
 
 CHOSEN = {
-    "chain4-output": Variant("n = 4, implicit, L = 2 C1", 1, IMPLICIT),
+    "chain4-output": Variant("n = 4, filtering n_f = 1, implicit, L = 100 C1", 1, IMPLICIT,
+                             factor=100.0, filtering_order=1),
     "car3-output": Variant("n = 2, implicit, L = 2 L_rule", 0, IMPLICIT),
 }
-"""The variant per case that meets the goal at both taus (:func:`variant_table`): chain4
-needs the order n = r (its z_4 estimates sigma'''' = u - z'''' itself, so L bounds only
-|z^(5)|); at n = r - 1 the implicit scheme meets it at tau = 1e-2 and misses it at 1e-4. The
-car meets it at n = r - 1."""
+"""The variant per case that meets the goal at both taus (:func:`variant_table`) and 3x with
+g_n off by 25 % (:func:`robustness_table`). chain4 needs the order n = r (its z_4 estimates
+sigma'''' = u - z'''' itself; at n = r - 1 the implicit scheme meets the goal at tau = 1e-2
+and misses it at 1e-4 at every L screened). With g_n = g, L need bound only |z^(5)| <= C1 =
+10, and L = 2 C1 meets the goal; with g_n off g the unknown part of sigma^(5) holds the
+impulses (g - g_n) u' that no L bounds, and L = 2 C1 is lost at g_n / g = 0.8 and tau = 1e-4
+(:data:`ROBUST_CANDIDATES`). L = 100 C1 = 1000 with the filtering differentiator (n_f = 1)
+is a variant of the screen that holds both goals at both taus; neighbours of its L miss 3x at
+g_n / g = 1.25 and tau = 1e-4 (docs/guides/output-feedback.md). The car meets both at
+n = r - 1 with the rule's L."""
+
+MARGINS_BY_CASE = {"chain4-output": (2.0, 5.0, 10.0, 30.0, 50.0, 100.0, 300.0)}
+"""``L / L_rule`` of the margin table where it is not :data:`MARGINS` (chain4's chosen
+``L = 100 C1``)."""
+
+ROBUST_CANDIDATES = {
+    "chain4-output": (
+        Variant("n = 4, implicit, L = 2 C1 (chosen before)", 1, IMPLICIT),
+        Variant("n = 4, implicit, L = 100 C1", 1, IMPLICIT, factor=100.0),
+        Variant("n = 4, filtering n_f = 1, implicit, L = 30 C1", 1, IMPLICIT, factor=30.0,
+                filtering_order=1),
+        Variant("n = 4, filtering n_f = 1, implicit, L = 50 C1", 1, IMPLICIT, factor=50.0,
+                filtering_order=1),
+        Variant("n = 3, implicit, L = 2 (C + 0.25 alpha), the rule for 25 %", 0, IMPLICIT,
+                lipschitz=2.0 * (PLANTS["chain4-output"]["C"] + 0.25 * 40.0)),
+    ),
+}
+"""Other variants whose robustness to ``g_n / g`` in {0.8, 1.25} the study prints beside the
+chosen one's (:func:`robust_candidates`, L kept): the trade-off of the choice."""
 
 INITIAL_CONDITIONS = {
     "chain4-output": "x(0) = (1, 1, 1, 1), the paper's reference z",
@@ -488,8 +522,10 @@ def shipped_ratios(name, tau, exact):
     return ratios(sups(_scenario(name, tau)), exact)
 
 
-def margin_table(name, tau, exact, margins=MARGINS):
-    """[(L / L_rule, L, ratios)] for the chosen variant at ``L = margin L_rule``."""
+def margin_table(name, tau, exact, margins=None):
+    """[(L / L_rule, L, ratios)] for the chosen variant at ``L = margin L_rule`` (default
+    margins: the case's :data:`MARGINS_BY_CASE`, else :data:`MARGINS`)."""
+    margins = margins or MARGINS_BY_CASE.get(name, MARGINS)
     v = CHOSEN[name]
     base = v.gain(name) / v.factor
     return [(m, m * base, ratios(known_input_sups(name, tau, _with(v, factor=m)), exact))
@@ -503,6 +539,19 @@ def robustness_table(name, tau, exact, gain_ratios=GAIN_RATIOS):
     fixed = _with(v, lipschitz=v.gain(name))
     return [(q, ratios(known_input_sups(name, tau, fixed, gn=q * gn), exact))
             for q in gain_ratios]
+
+
+def robust_candidates(name, tau, exact, gain_ratios=(1.0, 0.8, 1.25)):
+    """[(variant, L, [(g_n / g, ratios)])] for the case's :data:`ROBUST_CANDIDATES`, L kept
+    as tuned for the nominal g_n."""
+    gn = PLANTS[name]["gn"]
+    out = []
+    for v in ROBUST_CANDIDATES.get(name, ()):
+        fixed = _with(v, lipschitz=v.gain(name))
+        out.append((v, fixed.lipschitz,
+                    [(q, ratios(known_input_sups(name, tau, fixed, gn=q * gn), exact))
+                     for q in gain_ratios]))
+    return out
 
 
 def _fmt(rs, goal=GOAL):
@@ -519,7 +568,7 @@ def _car_gain_line(name, p):
             f"the operating region: [{p['Km']:.4g}, {p['KM']:.4g}], g_n = its centre"]
 
 
-def case_report(name, tau, margins=MARGINS, gain_ratios=GAIN_RATIOS):
+def case_report(name, tau, margins=None, gain_ratios=GAIN_RATIOS):
     """The tables of one case at one tau as text lines, and the figures' data."""
     s = _scenario(name, tau)
     exact = exact_sups(name, tau)
@@ -548,6 +597,13 @@ def case_report(name, tau, margins=MARGINS, gain_ratios=GAIN_RATIOS):
     lines.append(f"  g_n off, L kept at {chosen.gain(name):.4g} (goal <= {ROBUST_GOAL:g} for "
                  f"g_n / g in 0.8, 1.25):")
     lines += [f"    g_n / g = {q:<5g} {_fmt(rs, ROBUST_GOAL)}" for q, rs in robust]
+    others = robust_candidates(name, tau, exact)
+    if others:
+        lines.append(f"  other variants, g_n off with L kept (goal <= {GOAL:g} at g_n / g = "
+                     f"1, <= {ROBUST_GOAL:g} at 0.8 and 1.25):")
+    for v, lip, rows in others:
+        lines += [f"    {v.label:<60} L = {lip:<7.4g} g_n / g = {q:<5g} "
+                  f"{_fmt(rs, GOAL if q == 1.0 else ROBUST_GOAL)}" for q, rs in rows]
     return lines, margin, robust
 
 
