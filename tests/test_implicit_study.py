@@ -16,6 +16,7 @@ import pytest
 
 from hosm.studies import implicit_law as st
 from hosm_core import implicit, laws
+from hosm_core.metrics import loglog_slope
 
 
 def test_probe_law_solves_the_inclusion():
@@ -66,3 +67,59 @@ def test_probe_phi_is_not_monotone_but_the_shipped_psi_is():
     gains = [c / tau for c in implicit.default_reach(3)]
     psi = np.array([implicit.nested_value(base, slope, v, bounds, gains) for v in grid])
     assert np.diff(psi).min() > 0.0
+
+
+# --- the paper's cases (chain4: 12 s, window [10, 12]; car3: 30 s, window [25, 30]) ------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case, tau", [("chain4", 1e-2), ("car3", 1e-3)])
+def test_implicit_output_loop_meets_the_10x_goal(case, tau):
+    """The implicit output loop as shipped (<case>-implicit-output: the known-input
+    differentiator of <case>-output-known) against the explicit <case>-output: sup |sigma|
+    at least 10x below (measured 1.19e3x and 96x) and no step at |u| = alpha."""
+    s, ex = st.run_loop(case, tau, "output", "explicit")
+    _, im = st.run_loop(case, tau, "output", "implicit")
+    alpha = 40.0 if case == "chain4" else 20.0
+    fe, fi = st.figures_of(s, ex, alpha), st.figures_of(s, im, alpha)
+    assert fe["sups"][0] / fi["sups"][0] >= 10.0
+    assert fi["u"]["saturated_share"] == 0.0
+
+
+@pytest.mark.slow
+def test_the_old_car_differentiator_fed_the_known_input_is_the_cause():
+    """car3-implicit-output with car3-output's differentiator (L = 935.12, Euler, tuned
+    without the input, which the controller feeds whenever input_gain != 0): worse than the
+    explicit car3-output at tau = 1e-3 (measured 54x worse) and saturated on most steps."""
+    old = dict(differentiator_gain=935.12, discretization=0, input_gain=22.37)
+    s, ex = st.run_loop("car3", 1e-3, "output", "explicit")
+    _, im = st.run_loop("car3", 1e-3, "output", "implicit", settings=old)
+    fe, fi = st.figures_of(s, ex, 20.0), st.figures_of(s, im, 20.0)
+    assert fi["sups"][0] > 10.0 * fe["sups"][0]
+    assert fi["u"]["saturated_share"] > 0.5
+
+
+@pytest.mark.slow
+def test_the_car_euler_step_caps_the_implicit_law():
+    """car3, exact derivatives, tau = 2e-3 and 1e-3: on the paper's Euler car the implicit
+    sup |sigma| falls as tau^1.5 (1.25e-4, 4.42e-5); on the RK4 car as tau^3 (3.3e-8,
+    4.1e-9), at least 1e3x below Euler's; the explicit law's is the plant's integrator's
+    within 10 % (1.39e-3 and 1.36e-3 at 1e-3)."""
+    taus = (2e-3, 1e-3)
+    sl = st.car_slopes(taus)
+    assert loglog_slope(taus, sl[("Euler", "implicit")]) == pytest.approx(1.5, abs=0.1)
+    assert loglog_slope(taus, sl[("RK4", "implicit")]) == pytest.approx(3.0, abs=0.2)
+    assert sl[("RK4", "implicit")][1] < sl[("Euler", "implicit")][1] / 1e3
+    assert sl[("RK4", "explicit")] == pytest.approx(sl[("Euler", "explicit")], rel=0.1)
+
+
+@pytest.mark.slow
+def test_implicit_law_converges_wherever_the_explicit_one_does():
+    """chain4 (1e-2) and car3 (1e-3), exact derivatives, g / g_n in {0.5, 0.7, 1.5, 2}: the
+    implicit law converges (hosm run's rule) wherever the explicit one does, and its
+    sup |sigma| is below the explicit one's at every ratio."""
+    rows = st.robustness((0.5, 0.7, 1.5, 2.0))
+    assert len(rows) == 8
+    for case, _tau, ratio, got in rows:
+        (a, ca), (b, cb) = got["explicit"], got["implicit"]
+        assert cb or not ca, (case, ratio)
+        assert b < a, (case, ratio)

@@ -197,25 +197,40 @@ def input_gain_of(case):
 
 
 def run_loop(case, tau, derivatives="exact", law="explicit", ratio=1.0, stop=None,
-             settings=None, record_plant=False, implicit_options=None):
+             settings=None, record_plant=False, implicit_options=None, plant=None):
     """One closed loop in process: ``(scenario, record)``.
 
     ``law`` "explicit" is the scenario's own controller (hosm_core's, unchanged); "implicit"
-    replaces it by :class:`ImplicitController` with the same parameters. ``settings``
-    overrides controller parameters of the scenario for either law (e.g. ``discrete_delta``,
-    ``discretization``); ``implicit_options`` are keyword arguments of
+    with exact derivatives replaces it by :class:`ImplicitController` with the same
+    parameters. The implicit law with output feedback is the scenario
+    ``<case>-implicit-output`` as shipped, its own HosmController in process: its
+    differentiator is fed the known input g_n u (``input_gain != 0``), and so is tuned for it
+    (chain4-output-known's and car3-output-known's differentiators), not the explicit output
+    loop's. ``settings`` overrides controller parameters of the scenario for either law (e.g.
+    ``discrete_delta``, ``discretization``), ``plant`` the plant's (e.g. ``solver``,
+    ``substeps``); ``implicit_options`` are keyword arguments of
     :class:`ImplicitController` (``reach``, ``relaxation``, ``input_gain``). ``ratio`` scales
     the control reaching the plant (:class:`PlantGain`). The record holds time, the
     scenario's metrics, ``controller.u`` and ``controller.w`` (and the plant's state with
     ``record_plant``).
     """
-    s = base_scenario(case, tau, derivatives, stop)
-    if settings:
-        s = s.with_overrides(sets=[f"controller.{k}={v}" for k, v in settings.items()])
+    own = law == "implicit" and derivatives == "output"
+    if own:
+        if implicit_options:
+            raise ParameterError(f"implicit_options = {implicit_options!r}: the implicit "
+                                 "output loop is its scenario's HosmController (reach and "
+                                 "relaxation are SlidingController's only)")
+        s = sc.load(f"{case}-implicit-output").with_overrides(tau=tau, stop=stop)
+    else:
+        s = base_scenario(case, tau, derivatives, stop)
+    sets = [f"controller.{k}={v}" for k, v in (settings or {}).items()]
+    sets += [f"plant.{k}={v}" for k, v in (plant or {}).items()]
+    if sets:
+        s = s.with_overrides(sets=sets)
     comps = s.components()
     params = dict(s.parameters["controller"])
     conns = list(s.connections)
-    if law == "implicit":
+    if law == "implicit" and not own:
         opts = dict(input_gain=input_gain_of(case), **(implicit_options or {}))
         comps["controller"] = ImplicitController(**opts, **params)
     comps["controller"] = PlantGain(comps["controller"], ratio)
@@ -436,19 +451,27 @@ def monotonicity_table(rows):
 
 # --- the scenarios: chain4 and car3 ------------------------------------------------------------
 
+#: the done-when loops per case: (label, derivatives, plant overrides); car3's RK4 plant
+#: (solver = 1) is the test of the Euler floor (docs/design/implicit-law.md), both laws on it
+DONE_WHEN_LOOPS = {"chain4": (("exact", "exact", None), ("output", "output", None)),
+                   "car3": (("exact", "exact", None), ("output", "output", None),
+                            ("exact, RK4 plant", "exact", {"solver": 1}))}
+
+
 def done_when(quick=False):
-    """chain4 and car3, exact derivatives and output feedback, explicit -> implicit."""
+    """chain4 and car3, exact derivatives and output feedback (and car3 on an RK4 plant),
+    explicit -> implicit."""
     out = []
     for case in ("chain4", "car3"):
         alpha = float(sc.load(case if case == "chain4" else "car3-output")
                       .parameters["controller"]["alpha"])
         for tau in (QUICK_TAUS if quick else TAUS)[case]:
-            for derivatives in ("exact", "output"):
-                s, ex = run_loop(case, tau, derivatives, "explicit")
-                _, im = run_loop(case, tau, derivatives, "implicit")
+            for label, derivatives, plant in DONE_WHEN_LOOPS[case]:
+                s, ex = run_loop(case, tau, derivatives, "explicit", plant=plant)
+                _, im = run_loop(case, tau, derivatives, "implicit", plant=plant)
                 fe, fi = figures_of(s, ex, alpha), figures_of(s, im, alpha)
                 sups = " / ".join(_arrow(a, b) for a, b in zip(fe["sups"], fi["sups"]))
-                out.append((case, derivatives, f"{tau:g}", f"[{s.window[0]:g}, {s.window[1]:g}]",
+                out.append((case, label, f"{tau:g}", f"[{s.window[0]:g}, {s.window[1]:g}]",
                             sups, f"{fe['sups'][0] / fi['sups'][0]:.3g}",
                             _arrow(fe["u"]["tv_per_s"], fi["u"]["tv_per_s"], "{:.3g}"),
                             f"{_pct(fe['u']['saturated_share'])} -> "
@@ -472,18 +495,61 @@ def slope_table(taus=SLOPE_TAUS):
     return table(("tau", "sigma", "sigma'", "sigma''", "sigma'''"), rows)
 
 
-def robustness_table(ratios=RATIOS):
-    """chain4 (tau = 1e-2) and car3 (tau = 1e-3), exact derivatives, g = ratio g_n."""
+#: the car's slopes: taus and the plants (label, plant overrides)
+CAR_SLOPE_TAUS = (2e-3, 1e-3, 5e-4, 2.5e-4)
+CAR_PLANTS = (("Euler", {"solver": 0}), ("RK4", {"solver": 1}))
+
+
+def car_slopes(taus=CAR_SLOPE_TAUS):
+    """sup |sigma| of car3 (exact derivatives) per tau, per plant integrator (Euler as the
+    paper, classical RK4) and law: ``{(plant, law): [sup per tau]}``."""
+    out = {}
+    for plant, over in CAR_PLANTS:
+        for law in ("explicit", "implicit"):
+            out[(plant, law)] = [figures_of(*run_loop("car3", tau, "exact", law, plant=over),
+                                            1.0)["sups"][0] for tau in taus]
+    return out
+
+
+def car_slope_table(taus=CAR_SLOPE_TAUS):
+    """:func:`car_slopes` as a table, with the fitted log-log slopes."""
+    sl = car_slopes(taus)
+    keys = [(p, law) for p, _ in CAR_PLANTS for law in ("explicit", "implicit")]
+    rows = [(f"{tau:g}", *(f"{sl[k][i]:.3g}" for k in keys)) for i, tau in enumerate(taus)]
+    rows.append(("slope", *(f"{loglog_slope(taus, sl[k]):.2f}" for k in keys)))
+    return table(("tau", *(f"{law}, {p} plant" for p, law in keys)), rows)
+
+
+def robustness(ratios=RATIOS):
+    """chain4 (tau = 1e-2) and car3 (tau = 1e-3), exact derivatives, g = ratio g_n, both
+    laws: rows ``(case, tau, ratio, {law: (sup |sigma|, converged)})``, converged by the
+    rule of ``hosm run`` (:func:`hosm.scenario.convergence`: every sup finite and |sigma|
+    below the band of the scenario chain4 or car3 from the window's start on)."""
     out = []
     for case in ("chain4", "car3"):
-        tau = TAUS[case][0]
+        tau, band = TAUS[case][0], sc.load(case).converged_below
         for ratio in ratios:
-            s, ex = run_loop(case, tau, "exact", "explicit", ratio=ratio)
-            _, im = run_loop(case, tau, "exact", "implicit", ratio=ratio)
-            a = sup_abs(ex["time"], ex[s.metrics[0]], s.window)
-            b = sup_abs(im["time"], im[s.metrics[0]], s.window)
-            out.append((case, f"{tau:g}", f"{ratio:g}", _arrow(a, b)))
-    return table(("case", "tau", "g / g_n", "sup |sigma| (explicit -> implicit)"), out)
+            got = {}
+            for law in ("explicit", "implicit"):
+                s, res = run_loop(case, tau, "exact", law, ratio=ratio)
+                got[law] = (sup_abs(res["time"], res[s.metrics[0]], s.window),
+                            sc.convergence(res, s, band)[0])
+            out.append((case, tau, ratio, got))
+    return out
+
+
+def robustness_table(ratios=RATIOS):
+    """:func:`robustness` as a table: sup |sigma| and converged, explicit -> implicit, and
+    whether the implicit law converges wherever the explicit one does."""
+    out = []
+    for case, tau, ratio, got in robustness(ratios):
+        (a, ca), (b, cb) = got["explicit"], got["implicit"]
+        yes = {True: "yes", False: "no"}
+        out.append((case, f"{tau:g}", f"{ratio:g}", _arrow(a, b),
+                    f"{yes[ca]} -> {yes[cb]}", yes[cb or not ca]))
+    return table(("case", "tau", "g / g_n", "sup |sigma| (explicit -> implicit)",
+                  "converged (explicit -> implicit)", "implicit converges where explicit does"),
+                 out)
 
 
 def figure_u(path):
@@ -537,8 +603,14 @@ def main(argv=None):
     if not a.quick:
         say("Slopes: implicit chain4, exact derivatives (horizon 12 s, window [10, 12])",
             slope_table())
+    if not a.quick:
+        say("Slopes: car3, exact derivatives, sup |sigma| by the plant's integrator "
+            "(horizon 30 s, window [25, 30])", car_slope_table(),
+            "The car's Euler step caps the implicit law (tau^1.5); RK4 lifts the cap.")
     say("Robustness: the plant's gain g = ratio g_n", robustness_table(),
-        "chain4 tau = 1e-2, car3 tau = 1e-3, exact derivatives.")
+        "chain4 tau = 1e-2 (window [10, 12]), car3 tau = 1e-3 (window [25, 30], Euler), exact "
+        "derivatives; converged: sup |sigma| finite and |sigma| inside the scenario's band "
+        "(chain4 1e-2, car3 5e-2) from the window's start.")
     print(f"\nwrote {figure_u(Path(a.out) / 'implicit_law_u.png')}")
     return 0
 
