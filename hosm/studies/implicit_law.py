@@ -20,14 +20,18 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    x = x' = x'' = x''' = 1, alpha = 40, tau = 1e-2 and 1e-4, horizon 12 s, window [10, 12])
    and car3 (the paper's car from x = y = phi = theta = 0, alpha = 20, u = 0 before 0.5 s,
    Euler, tau = 1e-3 and 2e-5, horizon 30 s, window [25, 30]), each with the plant's exact
-   derivatives and with output feedback (the loops of chain4-output and car3-output:
-   their arbitrary-order differentiators, unchanged), explicit -> implicit.
+   derivatives and with output feedback, explicit -> implicit; car3 also on an RK4 car
+   (``solver = 1``), both laws. The explicit output loops are chain4-output and car3-output;
+   the implicit ones the scenarios chain4-implicit-output and car3-implicit-output (their
+   known-input differentiators).
 5. **The slopes** (:func:`slope_table`): sup |sigma^(j)| of implicit chain4 (exact
-   derivatives) at tau = 1e-2 .. 1e-3 and the fitted log-log slopes.
+   derivatives) at tau = 1e-2 .. 1e-3 and the fitted log-log slopes; and
+   (:func:`car_slope_table`) car3's sup |sigma| at tau = 2e-3 .. 2.5e-4 per law and per plant
+   integrator (Euler, RK4): the Euler car caps the implicit law.
 6. **Robustness** (:func:`robustness_table`): the plant's gain g = ratio * g_n, ratio in
    {0.5, 0.7, 1, 1.5, 2} (the control reaching the plant scaled by the ratio,
    :class:`PlantGain`, for both laws), chain4 and car3 with exact derivatives at the first
-   tau, explicit and implicit.
+   tau, explicit and implicit: sup |sigma| and whether each converged (``hosm run``'s rule).
 
 7. **The probe's monotonicity** (:func:`probe_monotonicity`): on random states, whether
    eq. (3)'s phi at the predicted state increases with u (the shipped psi does by
@@ -40,8 +44,9 @@ Figure: ``<out>/implicit_law_u.png``, u over 0.05 s at the end of the window, ex
 implicit, chain4 and car3 (exact derivatives).
 
 Settings not in the paper, chosen here: the implicit law's g_n (chain4: 1, the plant's
-exact gain; car3: :data:`CAR3_INPUT_GAIN`, the largest d sigma'''/du over the converged
-window, so that g / g_n <= 1 there), the default reach (the linear regime's poles at 1/2)
+exact gain; car3 with exact derivatives: :data:`CAR3_INPUT_GAIN`, the largest d sigma'''/du
+over the converged window, so that g / g_n <= 1 there; car3-implicit-output's 21.6 with
+output feedback), the default reach (the linear regime's poles at 1/2)
 and relaxation 1.
 
 References
@@ -597,8 +602,9 @@ def main(argv=None):
         "Random states (probe_monotonicity); the shipped law is monotone by construction.")
     say("chain4 and car3 (the paper's cases, their scenarios' IC, horizon and window)",
         done_when(a.quick),
-        f"Implicit g_n: chain4 1, car3 {CAR3_INPUT_GAIN:g}; output feedback: the scenarios' "
-        "differentiators unchanged." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
+        f"Implicit g_n: chain4 1, car3 {CAR3_INPUT_GAIN:g} (output: 21.6); output feedback: "
+        "explicit chain4-output, car3-output; implicit chain4-implicit-output, "
+        "car3-implicit-output (known-input differentiators)." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
                                        if a.quick else ""))
     if not a.quick:
         say("Slopes: implicit chain4, exact derivatives (horizon 12 s, window [10, 12])",
