@@ -26,7 +26,8 @@ from hosm_core.metrics import Monitor
 from hosm_core.validation import one_of
 
 from . import models as _models
-from .chattering import chattering, control_of  # noqa: F401 (the run's figures)
+from .chattering import (chattering, control_of, law_output_of,  # noqa: F401 (the run's figures)
+                         monitored_controls)
 from . import userfmu
 from .builder import DEFAULT_DEST as DEFAULT_BUILD_DIR  # noqa: F401 (the commands' default)
 from .system import check_system, model_variables
@@ -40,7 +41,7 @@ FILE_KEYS = ("name", "description", "tau", "stop", "window", "ordering", "order"
 REQUIRED = ("tau", "stop", "window", "metrics", "components")
 COMPONENT_KEYS = ("model", "fmu", "parameters")
 PAPER_KEYS = ("tau", "values")
-TUNING_KEYS = ("C", "Km", "KM", "margin", "C_alpha")
+TUNING_KEYS = ("C", "Km", "KM", "margin", "C_alpha", "input_gain")
 TUNING_REQUIRED = ("C", "Km", "KM")
 #: ``differentiator_gain = "rule"``: L follows alpha by the tuning rule (:func:`rule_gain`)
 RULE = "rule"
@@ -158,7 +159,8 @@ class Scenario:
     @property
     def record(self):
         """The metrics, the ``record`` entries, and the outputs the figures need: u, x, y,
-        theta of our models, every Real output of a user's FMU."""
+        theta of our models, every Real output of a user's FMU; with control integrators the
+        controller's ``law_output`` (u^(k), :func:`hosm.chattering.law_output_of`)."""
         names = list(self.metrics) + [n for n in self.extra_record if n not in self.metrics]
         for inst, model in self.models.items():
             if self.is_ours(inst):
@@ -168,6 +170,9 @@ class Scenario:
                 wanted = [n for n, v in userfmu.variables(self.fmu_files[inst]).items()
                           if v.causality == "output" and v.type == "Real"]
             names += [f"{inst}.{v}" for v in wanted if f"{inst}.{v}" not in names]
+        law = law_output_of(self)
+        if law is not None and law[0] not in names:
+            names.append(law[0])
         return [tuple(n.split(".", 1)) for n in names]
 
     def paper_values(self, tau=None):
@@ -225,7 +230,13 @@ class Scenario:
     def rule_gain(self, inst, parameters=None):
         """The differentiator gain L of controller ``inst`` by the tuning rule at its alpha
         and r (:func:`hosm.tuning.suggest`, the rule of ``hosm tune``, on the bounds
-        of the ``[tuning]`` table): ``L = margin (C + C_alpha |alpha| + K_M |alpha|)``.
+        of the ``[tuning]`` table): ``L = margin (C + C_alpha |alpha| + K_M |alpha|)``, or
+        with the table's ``input_gain = g_n`` (the nominal gain the controller feeds with its
+        applied control into its differentiator, docs/design/known-input.md)
+        ``L = margin (C + C_alpha |alpha| + max(K_M - g_n, g_n - K_m) |alpha|)``, the bound of
+        the unknown part only. The rule takes ``g_n`` from the table, not from the
+        controller's ``input_gain`` parameter: ``--set controller.input_gain=...`` changes
+        what is fed and keeps ``L`` as tuned for the table's nominal ``g_n``.
 
         Parameters
         ----------
@@ -240,7 +251,8 @@ class Scenario:
         t = self.tuning
         try:
             return suggest(p["r"], t["C"], t["Km"], t["KM"], alpha=p["alpha"],
-                           **{k: t[k] for k in ("margin", "C_alpha") if k in t})["L"]
+                           **{k: t[k] for k in ("margin", "C_alpha", "input_gain")
+                              if k in t})["L"]
         except ParameterError as e:
             raise ScenarioError(f"scenario {self.name}: {inst}.differentiator_gain = "
                                 f"{RULE!r}: {e}") from None
@@ -658,9 +670,7 @@ def monitor(scenario):
     scenario : Scenario
         The scenario.
     """
-    control = control_of(scenario)
-    return Monitor(scenario.metrics, scenario.window,
-                   controls=[control[0]] if control else ())
+    return Monitor(scenario.metrics, scenario.window, controls=monitored_controls(scenario))
 
 
 def run_fmus(scenario, build_dir=None, record_every=1, progress=None, logging_on=True,

@@ -20,14 +20,18 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    x = x' = x'' = x''' = 1, alpha = 40, tau = 1e-2 and 1e-4, horizon 12 s, window [10, 12])
    and car3 (the paper's car from x = y = phi = theta = 0, alpha = 20, u = 0 before 0.5 s,
    Euler, tau = 1e-3 and 2e-5, horizon 30 s, window [25, 30]), each with the plant's exact
-   derivatives and with output feedback (the loops of chain4-output and car3-output:
-   their arbitrary-order differentiators, unchanged), explicit -> implicit.
+   derivatives and with output feedback, explicit -> implicit; car3 also on an RK4 car
+   (``solver = 1``), both laws. The explicit output loops are chain4-output and car3-output;
+   the implicit ones the scenarios chain4-implicit-output and car3-implicit-output (their
+   known-input differentiators).
 5. **The slopes** (:func:`slope_table`): sup |sigma^(j)| of implicit chain4 (exact
-   derivatives) at tau = 1e-2 .. 1e-3 and the fitted log-log slopes.
+   derivatives) at tau = 1e-2 .. 1e-3 and the fitted log-log slopes; and
+   (:func:`car_slope_table`) car3's sup |sigma| at tau = 2e-3 .. 2.5e-4 per law and per plant
+   integrator (Euler, RK4): the Euler car caps the implicit law.
 6. **Robustness** (:func:`robustness_table`): the plant's gain g = ratio * g_n, ratio in
    {0.5, 0.7, 1, 1.5, 2} (the control reaching the plant scaled by the ratio,
    :class:`PlantGain`, for both laws), chain4 and car3 with exact derivatives at the first
-   tau, explicit and implicit.
+   tau, explicit and implicit: sup |sigma| and whether each converged (``hosm run``'s rule).
 
 7. **The probe's monotonicity** (:func:`probe_monotonicity`): on random states, whether
    eq. (3)'s phi at the predicted state increases with u (the shipped psi does by
@@ -40,8 +44,9 @@ Figure: ``<out>/implicit_law_u.png``, u over 0.05 s at the end of the window, ex
 implicit, chain4 and car3 (exact derivatives).
 
 Settings not in the paper, chosen here: the implicit law's g_n (chain4: 1, the plant's
-exact gain; car3: :data:`CAR3_INPUT_GAIN`, the largest d sigma'''/du over the converged
-window, so that g / g_n <= 1 there), the default reach (the linear regime's poles at 1/2)
+exact gain; car3 with exact derivatives: :data:`CAR3_INPUT_GAIN`, the largest d sigma'''/du
+over the converged window, so that g / g_n <= 1 there; car3-implicit-output's 21.6 with
+output feedback), the default reach (the linear regime's poles at 1/2)
 and relaxation 1.
 
 References
@@ -197,25 +202,40 @@ def input_gain_of(case):
 
 
 def run_loop(case, tau, derivatives="exact", law="explicit", ratio=1.0, stop=None,
-             settings=None, record_plant=False, implicit_options=None):
+             settings=None, record_plant=False, implicit_options=None, plant=None):
     """One closed loop in process: ``(scenario, record)``.
 
     ``law`` "explicit" is the scenario's own controller (hosm_core's, unchanged); "implicit"
-    replaces it by :class:`ImplicitController` with the same parameters. ``settings``
-    overrides controller parameters of the scenario for either law (e.g. ``discrete_delta``,
-    ``discretization``); ``implicit_options`` are keyword arguments of
+    with exact derivatives replaces it by :class:`ImplicitController` with the same
+    parameters. The implicit law with output feedback is the scenario
+    ``<case>-implicit-output`` as shipped, its own HosmController in process: its
+    differentiator is fed the known input g_n u (``input_gain != 0``), and so is tuned for it
+    (chain4-output-known's and car3-output-known's differentiators), not the explicit output
+    loop's. ``settings`` overrides controller parameters of the scenario for either law (e.g.
+    ``discrete_delta``, ``discretization``), ``plant`` the plant's (e.g. ``solver``,
+    ``substeps``); ``implicit_options`` are keyword arguments of
     :class:`ImplicitController` (``reach``, ``relaxation``, ``input_gain``). ``ratio`` scales
     the control reaching the plant (:class:`PlantGain`). The record holds time, the
     scenario's metrics, ``controller.u`` and ``controller.w`` (and the plant's state with
     ``record_plant``).
     """
-    s = base_scenario(case, tau, derivatives, stop)
-    if settings:
-        s = s.with_overrides(sets=[f"controller.{k}={v}" for k, v in settings.items()])
+    own = law == "implicit" and derivatives == "output"
+    if own:
+        if implicit_options:
+            raise ParameterError(f"implicit_options = {implicit_options!r}: the implicit "
+                                 "output loop is its scenario's HosmController (reach and "
+                                 "relaxation are SlidingController's only)")
+        s = sc.load(f"{case}-implicit-output").with_overrides(tau=tau, stop=stop)
+    else:
+        s = base_scenario(case, tau, derivatives, stop)
+    sets = [f"controller.{k}={v}" for k, v in (settings or {}).items()]
+    sets += [f"plant.{k}={v}" for k, v in (plant or {}).items()]
+    if sets:
+        s = s.with_overrides(sets=sets)
     comps = s.components()
     params = dict(s.parameters["controller"])
     conns = list(s.connections)
-    if law == "implicit":
+    if law == "implicit" and not own:
         opts = dict(input_gain=input_gain_of(case), **(implicit_options or {}))
         comps["controller"] = ImplicitController(**opts, **params)
     comps["controller"] = PlantGain(comps["controller"], ratio)
@@ -436,19 +456,27 @@ def monotonicity_table(rows):
 
 # --- the scenarios: chain4 and car3 ------------------------------------------------------------
 
+#: the done-when loops per case: (label, derivatives, plant overrides); car3's RK4 plant
+#: (solver = 1) is the test of the Euler floor (docs/design/implicit-law.md), both laws on it
+DONE_WHEN_LOOPS = {"chain4": (("exact", "exact", None), ("output", "output", None)),
+                   "car3": (("exact", "exact", None), ("output", "output", None),
+                            ("exact, RK4 plant", "exact", {"solver": 1}))}
+
+
 def done_when(quick=False):
-    """chain4 and car3, exact derivatives and output feedback, explicit -> implicit."""
+    """chain4 and car3, exact derivatives and output feedback (and car3 on an RK4 plant),
+    explicit -> implicit."""
     out = []
     for case in ("chain4", "car3"):
         alpha = float(sc.load(case if case == "chain4" else "car3-output")
                       .parameters["controller"]["alpha"])
         for tau in (QUICK_TAUS if quick else TAUS)[case]:
-            for derivatives in ("exact", "output"):
-                s, ex = run_loop(case, tau, derivatives, "explicit")
-                _, im = run_loop(case, tau, derivatives, "implicit")
+            for label, derivatives, plant in DONE_WHEN_LOOPS[case]:
+                s, ex = run_loop(case, tau, derivatives, "explicit", plant=plant)
+                _, im = run_loop(case, tau, derivatives, "implicit", plant=plant)
                 fe, fi = figures_of(s, ex, alpha), figures_of(s, im, alpha)
                 sups = " / ".join(_arrow(a, b) for a, b in zip(fe["sups"], fi["sups"]))
-                out.append((case, derivatives, f"{tau:g}", f"[{s.window[0]:g}, {s.window[1]:g}]",
+                out.append((case, label, f"{tau:g}", f"[{s.window[0]:g}, {s.window[1]:g}]",
                             sups, f"{fe['sups'][0] / fi['sups'][0]:.3g}",
                             _arrow(fe["u"]["tv_per_s"], fi["u"]["tv_per_s"], "{:.3g}"),
                             f"{_pct(fe['u']['saturated_share'])} -> "
@@ -472,18 +500,61 @@ def slope_table(taus=SLOPE_TAUS):
     return table(("tau", "sigma", "sigma'", "sigma''", "sigma'''"), rows)
 
 
-def robustness_table(ratios=RATIOS):
-    """chain4 (tau = 1e-2) and car3 (tau = 1e-3), exact derivatives, g = ratio g_n."""
+#: the car's slopes: taus and the plants (label, plant overrides)
+CAR_SLOPE_TAUS = (2e-3, 1e-3, 5e-4, 2.5e-4)
+CAR_PLANTS = (("Euler", {"solver": 0}), ("RK4", {"solver": 1}))
+
+
+def car_slopes(taus=CAR_SLOPE_TAUS):
+    """sup |sigma| of car3 (exact derivatives) per tau, per plant integrator (Euler as the
+    paper, classical RK4) and law: ``{(plant, law): [sup per tau]}``."""
+    out = {}
+    for plant, over in CAR_PLANTS:
+        for law in ("explicit", "implicit"):
+            out[(plant, law)] = [figures_of(*run_loop("car3", tau, "exact", law, plant=over),
+                                            1.0)["sups"][0] for tau in taus]
+    return out
+
+
+def car_slope_table(taus=CAR_SLOPE_TAUS):
+    """:func:`car_slopes` as a table, with the fitted log-log slopes."""
+    sl = car_slopes(taus)
+    keys = [(p, law) for p, _ in CAR_PLANTS for law in ("explicit", "implicit")]
+    rows = [(f"{tau:g}", *(f"{sl[k][i]:.3g}" for k in keys)) for i, tau in enumerate(taus)]
+    rows.append(("slope", *(f"{loglog_slope(taus, sl[k]):.2f}" for k in keys)))
+    return table(("tau", *(f"{law}, {p} plant" for p, law in keys)), rows)
+
+
+def robustness(ratios=RATIOS):
+    """chain4 (tau = 1e-2) and car3 (tau = 1e-3), exact derivatives, g = ratio g_n, both
+    laws: rows ``(case, tau, ratio, {law: (sup |sigma|, converged)})``, converged by the
+    rule of ``hosm run`` (:func:`hosm.scenario.convergence`: every sup finite and |sigma|
+    below the band of the scenario chain4 or car3 from the window's start on)."""
     out = []
     for case in ("chain4", "car3"):
-        tau = TAUS[case][0]
+        tau, band = TAUS[case][0], sc.load(case).converged_below
         for ratio in ratios:
-            s, ex = run_loop(case, tau, "exact", "explicit", ratio=ratio)
-            _, im = run_loop(case, tau, "exact", "implicit", ratio=ratio)
-            a = sup_abs(ex["time"], ex[s.metrics[0]], s.window)
-            b = sup_abs(im["time"], im[s.metrics[0]], s.window)
-            out.append((case, f"{tau:g}", f"{ratio:g}", _arrow(a, b)))
-    return table(("case", "tau", "g / g_n", "sup |sigma| (explicit -> implicit)"), out)
+            got = {}
+            for law in ("explicit", "implicit"):
+                s, res = run_loop(case, tau, "exact", law, ratio=ratio)
+                got[law] = (sup_abs(res["time"], res[s.metrics[0]], s.window),
+                            sc.convergence(res, s, band)[0])
+            out.append((case, tau, ratio, got))
+    return out
+
+
+def robustness_table(ratios=RATIOS):
+    """:func:`robustness` as a table: sup |sigma| and converged, explicit -> implicit, and
+    whether the implicit law converges wherever the explicit one does."""
+    out = []
+    for case, tau, ratio, got in robustness(ratios):
+        (a, ca), (b, cb) = got["explicit"], got["implicit"]
+        yes = {True: "yes", False: "no"}
+        out.append((case, f"{tau:g}", f"{ratio:g}", _arrow(a, b),
+                    f"{yes[ca]} -> {yes[cb]}", yes[cb or not ca]))
+    return table(("case", "tau", "g / g_n", "sup |sigma| (explicit -> implicit)",
+                  "converged (explicit -> implicit)", "implicit converges where explicit does"),
+                 out)
 
 
 def figure_u(path):
@@ -531,14 +602,21 @@ def main(argv=None):
         "Random states (probe_monotonicity); the shipped law is monotone by construction.")
     say("chain4 and car3 (the paper's cases, their scenarios' IC, horizon and window)",
         done_when(a.quick),
-        f"Implicit g_n: chain4 1, car3 {CAR3_INPUT_GAIN:g}; output feedback: the scenarios' "
-        "differentiators unchanged." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
+        f"Implicit g_n: chain4 1, car3 {CAR3_INPUT_GAIN:g} (output: 21.6); output feedback: "
+        "explicit chain4-output, car3-output; implicit chain4-implicit-output, "
+        "car3-implicit-output (known-input differentiators)." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
                                        if a.quick else ""))
     if not a.quick:
         say("Slopes: implicit chain4, exact derivatives (horizon 12 s, window [10, 12])",
             slope_table())
+    if not a.quick:
+        say("Slopes: car3, exact derivatives, sup |sigma| by the plant's integrator "
+            "(horizon 30 s, window [25, 30])", car_slope_table(),
+            "The car's Euler step caps the implicit law (tau^1.5); RK4 lifts the cap.")
     say("Robustness: the plant's gain g = ratio g_n", robustness_table(),
-        "chain4 tau = 1e-2, car3 tau = 1e-3, exact derivatives.")
+        "chain4 tau = 1e-2 (window [10, 12]), car3 tau = 1e-3 (window [25, 30], Euler), exact "
+        "derivatives; converged: sup |sigma| finite and |sigma| inside the scenario's band "
+        "(chain4 1e-2, car3 5e-2) from the window's start.")
     print(f"\nwrote {figure_u(Path(a.out) / 'implicit_law_u.png')}")
     return 0
 
