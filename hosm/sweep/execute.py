@@ -12,9 +12,10 @@ cost of Dask (milliseconds) is shared by a chunk's points.
 A worker that dies (a crash in an FMU, a killed process) is restarted by its nanny; the
 scheduler runs its chunks again elsewhere, up to ``distributed.scheduler.allowed-failures``
 times (the LocalCluster here: once). When it gives up on a chunk (``KilledWorker``), each of
-the chunk's points is run once more, alone, and from then on one chunk per worker thread is
-in flight (so that a crash takes no other chunk with it); a point whose second run ends the
-same way is a failed row that says so. The points of a chunk that did not crash are not
+the chunk's points is run once more, alone: with nothing else in flight, so that a crash
+takes no other point with it (the other chunks in flight finish first). From then on one
+chunk per worker thread is in flight. A point whose second run ends the same way is a failed
+row that says so. The points of a chunk that did not crash are not
 lost, and every row written stays.
 """
 import collections
@@ -345,20 +346,34 @@ def _execute(client, spec_, todo, results, report, timeout, retries, quiet, on_r
     bar = Progress(len(report.plan.points), f"sweep {report.plan.scenario.name}", "run",
                    quiet=quiet, lines=10, initial=len(report.skipped))
 
+    alone = set()             # keys of the chunks running a point again alone
+
     def submit():
-        while len(in_flight) < chunks.depth * threads:
+        while True:
+            if chunks.single or alone:
+                # a point run again alone has the cluster to itself: a single-threaded
+                # worker may hold a second task beside the one it runs (the scheduler's
+                # worker-saturation), and a crash would take that one with it
+                if in_flight or not chunks.single:
+                    return
+            elif len(in_flight) >= chunks.depth * threads:
+                return
+            single = bool(chunks.single)
             batch = chunks.next()
             if not batch:
                 return
             f = client.submit(task, spec_, [(p.id, p.overrides, p.sample) for p in batch],
                               timeout, pure=False, retries=retries)
             in_flight[f.key] = (f, batch)
+            if single:
+                alone.add(f.key)
             done.add(f)
 
     try:
         submit()
         for f in done:
             _, batch = in_flight.pop(f.key)
+            alone.discard(f.key)
             if f.status == "finished":
                 rows = f.result()
             elif f.status == "cancelled":
