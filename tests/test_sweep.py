@@ -143,6 +143,7 @@ def test_a_killed_worker_loses_and_duplicates_nothing(client, build_dir, referen
     p = sweep.plan("chain4", grid=[f"tau={TAUS}"])
     report = sweep.run_sweep(p, tmp_path, client=client, build_dir=build_dir, quiet=True,
                              on_result=kill_a_busy_worker)
+    assert killed, "no result came while a worker had a point in flight: nothing was killed"
     assert killed["in_flight"] >= 1
     written = lines(tmp_path / sweep.RESULTS)
     assert sorted(r["id"] for r in written) == sorted(q.id for q in p.points)  # no loss, no dup

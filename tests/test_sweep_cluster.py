@@ -103,6 +103,7 @@ def test_a_worker_process_killed_mid_sweep_on_a_started_cluster(scheduler, build
     out = tmp_path / "killed"
     report = sweep.run_sweep(p, out, scheduler=scheduler, build_dir=build_dir, quiet=True,
                              backend="native", on_result=kill_a_busy_worker)
+    assert killed, "no result came while a worker had a point in flight: nothing was killed"
     assert killed["in_flight"] >= 1
     written = _lines(out / sweep.RESULTS)
     assert sorted(r["id"] for r in written) == sorted(q.id for q in p.points)  # no loss, no dup

@@ -18,8 +18,10 @@ CRASH_D0 = 13.0
 
 class WorkerKiller:
     """``on_result`` callback of ``hosm.sweep.run_sweep`` that SIGKILLs the process of a worker
-    with a point in flight, once, at the first result; ``killed`` then holds its ``pid``, how
-    many tasks it had ``in_flight`` and the ids ``written`` before the kill."""
+    with a point in flight, once, at the first result that comes while a worker has one (on a
+    quiet machine the first chunks can all be done before the first result is handled);
+    ``killed`` then holds its ``pid`` and how many tasks it had ``in_flight``, ``written`` the
+    ids written up to the kill."""
 
     def __init__(self):
         self.killed = {}
@@ -30,7 +32,8 @@ class WorkerKiller:
             return
         self.written.append(row["id"])
         busy = [(addr, len(keys)) for addr, keys in client.processing().items() if keys]
-        assert busy, "no point in flight when the first result came"
+        if not busy:
+            return
         addr, in_flight = busy[0]
         pid = client.run(os.getpid, workers=[addr])[addr]
         os.kill(pid, signal.SIGKILL)
