@@ -212,3 +212,29 @@ def test_a_sweep_point_with_integrators_carries_both_into_its_table(fmu_dir):
     head, line = sweep.format_rows(plan, {plan.points[0].id: row}).splitlines()[:2]
     assert "TV(u^(k))/s" in head and "|u^(k)|=a" in head
     assert f"{law['tv_per_s']:.3g}" in line.split() and "100.0%" in line.split()
+
+
+@pytest.mark.fmus
+@pytest.mark.parametrize("fmi", ["2", "3"])
+def test_implicit_output_scenarios_through_the_native_fmus_equal_hosm_core(tmp_path, fmu_dir,
+                                                                             fmi):
+    """chain4-implicit-output (filtering differentiator of order 6, n_f = 1) and
+    car3-implicit-output (order 4, L = 5), both fed g_n u, through the native FMUs of FMI
+    ``fmi``: every sup |sigma^(j)| and the chattering of u equal the in-process loop's
+    doubles (hosm.studies.implicit_law.run_loop); car3's TV(u) per second is 0.147."""
+    from hosm.studies import implicit_law as st
+
+    for name, case in (("chain4-implicit-output", "chain4"), ("car3-implicit-output", "car3")):
+        out = tmp_path / f"{name}-{fmi}"
+        rc, _, err = hosm("--build-dir", str(fmu_dir), "run", name, "-q", "--no-build",
+                          "--backend", "native", "--fmi", fmi, "--out", str(out))
+        assert rc == 0, err
+        summary = json.loads((out / "summary.json").read_text())
+        s = sc.load(name)
+        s, res = st.run_loop(case, s.tau, "output", "implicit")
+        f = st.figures_of(s, res, float(s.parameters["controller"]["alpha"]))
+        assert summary["ours"] == f["sups"], name
+        assert summary["chattering"]["tv_per_s"] == f["u"]["tv_per_s"], name
+        assert summary["chattering"]["saturated_share"] == 0.0
+        if case == "car3":
+            assert f["u"]["tv_per_s"] == pytest.approx(0.147, rel=0.01)

@@ -74,15 +74,50 @@ def test_probe_phi_is_not_monotone_but_the_shipped_psi_is():
 @pytest.mark.slow
 @pytest.mark.parametrize("case, tau", [("chain4", 1e-2), ("car3", 1e-3)])
 def test_implicit_output_loop_meets_the_10x_goal(case, tau):
-    """The implicit output loop as shipped (<case>-implicit-output: the known-input
-    differentiator of <case>-output-known) against the explicit <case>-output: sup |sigma|
-    at least 10x below (measured 1.19e3x and 96x) and no step at |u| = alpha."""
+    """The implicit output loop as shipped (<case>-implicit-output) against the explicit
+    <case>-output: sup |sigma| and TV(u) per second at least 10x below (measured 1.18e3x and
+    356x on chain4, 2.93e4x and 9.5e4x on car3) and no step at |u| = alpha. car3's TV goal
+    failed with car3-output-known's differentiator of order 2 (1.56x, the period-2 cycle)."""
     s, ex = st.run_loop(case, tau, "output", "explicit")
     _, im = st.run_loop(case, tau, "output", "implicit")
     alpha = 40.0 if case == "chain4" else 20.0
     fe, fi = st.figures_of(s, ex, alpha), st.figures_of(s, im, alpha)
     assert fe["sups"][0] / fi["sups"][0] >= 10.0
+    assert fe["u"]["tv_per_s"] / fi["u"]["tv_per_s"] >= 10.0
     assert fi["u"]["saturated_share"] == 0.0
+
+
+def test_the_period_two_cycle_is_the_euler_plant_under_the_estimates():
+    """The r = 3 implicit loop on sigma^(3) = g u (g = g_n = 21.6, alpha = 20, tau = 1e-3;
+    the study's cycle_table), the implicit differentiator of order 2 fed g_n u. On the chain
+    stepped by one Euler step per tau, u's period-2 part grows by 1.82 per step in the linear
+    regime (L = 1e6) and settles at 5.13 with L = 71.12 and at 0.82 with L = 5: the
+    differentiator's dead zone, not the law, sets the amplitude. It decays (0.54 per step) on
+    the exact ZOH chain, is 0 with exact derivatives on the Euler chain, vanishes with 4 Euler
+    steps per tau, and order 4 (L = 5) leaves 1.2e-4."""
+    euler = st.cycle_figures(2, 71.12)
+    assert euler["growth"] == pytest.approx(1.82, abs=0.02)
+    assert euler["amplitude"] == pytest.approx(5.13, rel=0.02)
+    assert st.cycle_figures(2, 5.0)["amplitude"] == pytest.approx(0.821, rel=0.02)
+    zoh = st.cycle_figures(2, 71.12, plant="zoh")
+    assert zoh["growth"] < 0.6 and zoh["amplitude"] < 1e-100
+    assert st.cycle_figures(2, 71.12, measured=True)["amplitude"] == 0.0
+    fine = st.cycle_figures(2, 71.12, substeps=4)
+    assert fine["growth"] < 1.0 and fine["amplitude"] < 1e-100
+    assert st.cycle_figures(4, 5.0)["amplitude"] < 1e-3
+
+
+@pytest.mark.slow
+def test_car3_order_two_differentiator_cycles_on_the_euler_car_only():
+    """car3-implicit-output at tau = 1e-3 with car3-output-known's differentiator (order 2,
+    L = 71.12): TV(u) per second only 1.56x below the explicit car3-output (the period-2
+    cycle), on the paper's Euler car; on the RK4 car the same loop's TV is 0.016 per s."""
+    rows = st.output_variants(variants=[v for v in st.OUTPUT_VARIANTS
+                                        if v[2] is st.OLD_CAR3_DIFF])
+    got = {label: (tv_ratio, tv) for _c, _t, label, _w, _s, _r, tv, tv_ratio, _sat in rows}
+    assert got["order 2, L = 71.12 (shipped before)"][0] == pytest.approx(1.56, abs=0.05)
+    assert got["order 2, L = 71.12, RK4 car"][1] < 0.05
+    assert got["order 2, L = 71.12, car in 4 Euler substeps"][1] < 0.05
 
 
 @pytest.mark.slow
@@ -90,7 +125,8 @@ def test_the_old_car_differentiator_fed_the_known_input_is_the_cause():
     """car3-implicit-output with car3-output's differentiator (L = 935.12, Euler, tuned
     without the input, which the controller feeds whenever input_gain != 0): worse than the
     explicit car3-output at tau = 1e-3 (measured 54x worse) and saturated on most steps."""
-    old = dict(differentiator_gain=935.12, discretization=0, input_gain=22.37)
+    old = dict(differentiator_order=2, differentiator_gain=935.12, discretization=0,
+               input_gain=22.37)
     s, ex = st.run_loop("car3", 1e-3, "output", "explicit")
     _, im = st.run_loop("car3", 1e-3, "output", "implicit", settings=old)
     fe, fi = st.figures_of(s, ex, 20.0), st.figures_of(s, im, 20.0)
