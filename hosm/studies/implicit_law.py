@@ -23,7 +23,7 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    derivatives and with output feedback, explicit -> implicit; car3 also on an RK4 car
    (``solver = 1``), both laws. The explicit output loops are chain4-output and car3-output;
    the implicit ones the scenarios chain4-implicit-output and car3-implicit-output (their
-   known-input differentiators).
+   differentiators fed g_n u: order 6 with n_f = 1, and order 4).
    Then **the output loops' chattering** (docs/design/implicit-law.md): the period-2 cycle
    of the implicit law and the implicit differentiator fed g_n u on the chain
    sigma''' = g u, stepped by explicit Euler or exactly (:func:`cycle_table`), and the
@@ -218,8 +218,8 @@ def run_loop(case, tau, derivatives="exact", law="explicit", ratio=1.0, stop=Non
     parameters. The implicit law with output feedback is the scenario
     ``<case>-implicit-output`` as shipped, its own HosmController in process: its
     differentiator is fed the known input g_n u (``input_gain != 0``), and so is tuned for it
-    (chain4-output-known's and car3-output-known's differentiators), not the explicit output
-    loop's. ``settings`` overrides controller parameters of the scenario for either law (e.g.
+    (chain4: the filtering differentiator of order 6, n_f = 1; car3: order 4, L = 5), not
+    the explicit output loop's. ``settings`` overrides controller parameters of the scenario for either law (e.g.
     ``discrete_delta``, ``discretization``), ``plant`` the plant's (e.g. ``solver``,
     ``substeps``); ``implicit_options`` are keyword arguments of
     :class:`ImplicitController` (``reach``, ``relaxation``, ``input_gain``). ``ratio`` scales
@@ -588,6 +588,8 @@ OUTPUT_VARIANTS = (
     ("chain4", "order 5, L = 20", dict(OLD_CHAIN4_DIFF, differentiator_order=5), None),
     ("chain4", "order 4, n_f = 1, L = 20", dict(OLD_CHAIN4_DIFF, differentiator=2,
                                                 filtering_order=1), None),
+    ("chain4", "order 4, n_f = 1, L = 1000 (chain4-output-known's)",
+     dict(differentiator_order=4, differentiator_gain=1000.0), None),
     ("chain4", "order 6, n_f = 1, L = 20 (shipped)", None, None),
     ("chain4", "order 6, n_f = 2, L = 20", dict(filtering_order=2), None),
     ("car3", "order 2, L = 71.12 (shipped before)", OLD_CAR3_DIFF, None),
@@ -755,7 +757,7 @@ def main(argv=None):
         done_when(a.quick),
         f"Implicit g_n: chain4 1, car3 {CAR3_INPUT_GAIN:g} (output: 21.6); output feedback: "
         "explicit chain4-output, car3-output; implicit chain4-implicit-output, "
-        "car3-implicit-output (known-input differentiators)." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
+        "car3-implicit-output (differentiators fed g_n u)." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
                                        if a.quick else ""))
     say("The output loops' chattering: the period-2 cycle (r = 3, sigma''' = g u, "
         f"g = g_n = {CYCLE_GAIN:g}, alpha = {CYCLE_ALPHA:g}, tau = {CYCLE_TAU:g})",
