@@ -33,6 +33,16 @@ EXAMPLES = """examples:
 """
 
 
+def _whole_words(formatter):
+    """``formatter`` wrapping the options' help at spaces only: argparse's wraps at hyphens
+    too, and printed a scenario name of the help's list as ``chain4-output-`` / ``known``."""
+    class WholeWords(formatter):
+        def _split_lines(self, text, width):
+            import textwrap
+            return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+    return WholeWords
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's parser, taking ``-1e-3`` for a value: argparse reads a word that starts
     with ``-`` as an option unless it looks like a negative number, and its test for one
@@ -43,6 +53,8 @@ class _Parser(argparse.ArgumentParser):
     NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
     def __init__(self, *args, **kwargs):
+        kwargs["formatter_class"] = _whole_words(kwargs.get("formatter_class",
+                                                            argparse.HelpFormatter))
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = self.NUMBER
 
@@ -251,8 +263,10 @@ def cmd_reproduce(args):
         print()
         print("Beyond the paper: the implicit law (law_discretization = 1, input_gain = g_n) "
               "beside the same loop with the explicit law; sup |sigma^(j)| over the window, "
-              "explicit / implicit (above 1: the implicit law is more accurate), and the "
-              "chattering of u over the window")
+              "explicit / implicit (above 1: the implicit law is more accurate) with its goal "
+              "(sigma: 100x for chain4-implicit, 10x for the others; each derivative: no "
+              "worse), the chattering of u over the window, and how the plant is stepped "
+              "(the car: explicit Euler as the paper, or classical RK4; the chain: exactly)")
         print(format_implicit_table(implicit))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -430,7 +444,9 @@ def _add_run_and_reproduce(sub, common):
     rp.add_argument("--json", metavar="FILE", help="write the JSON report (schema in README)")
     rp.add_argument("--only", action="append", metavar="CASE",
                     help="only these cases (chain4, car4, car3, car3-output, chain4-output, "
-                         "car3-output-known, chain4-output-known); repeatable")
+                         "car3-output-known, chain4-output-known, chain4-implicit, "
+                         "car3-implicit, car3-implicit-rk4, chain4-implicit-output, "
+                         "car3-implicit-output); repeatable")
     rp.add_argument("--paper-only", action="store_true",
                     help="only the paper's rows (not the output-feedback rows)")
     rp.add_argument("--figures", metavar="DIR",

@@ -33,6 +33,17 @@ JSON schema (``hosm reproduce --json FILE``), version 1::
                     "derivatives_within_1_5x_of_exact": false},
           "sigma_goal": "paper"         # the goal of the sigma row: "paper" (<= paper / 10)
                                         # or "exact" (<= 1.5 exact, chain4-output)
+        },
+        {
+          "case": "car3-implicit-rk4", ...   # the implicit-law rows (IMPLICIT_ROWS): the
+                                        # fields of the first record, and
+          "explicit_case": "car3-implicit-rk4 (explicit)",   # the twin: case (kind)
+          "explicit": [...],            # sup |sigma^(j)| of the twin, the explicit law
+          "explicit_over_implicit": [...],   # explicit / implicit (above 1: implicit better)
+          "explicit_chattering": {...}, # the twin's chattering of u
+          "plant": "classical RK4",     # how the plant is stepped (plant_integration)
+          "sigma_goal_factor": 10.0     # explicit / implicit on sigma at least this; each
+                                        # derivative at least 1
         }
       ]
     }
@@ -258,48 +269,143 @@ def format_output_table(records):
 #: The implicit-law rows of ``hosm reproduce``: (implicit scenario, tau, the explicit twin's
 #: row as (case, kind) of :class:`hosm.reproduce.Row`). The twins are the same loops with
 #: ``law_discretization = 0``: chain4, car3-output fed the exact derivatives
-#: (:func:`exact_variant`), and the two output-feedback loops.
+#: (:func:`exact_variant`), the two output-feedback loops, and for car3-implicit-rk4 (the
+#: car integrated by RK4) the scenario itself with the explicit law (:func:`explicit_variant`).
 IMPLICIT_ROWS = [("chain4-implicit", 1e-2, ("chain4", "paper")),
                  ("chain4-implicit", 1e-4, ("chain4", "paper")),
                  ("car3-implicit", 1e-3, ("car3-output", "exact")),
                  ("car3-implicit", 2e-5, ("car3-output", "exact")),
+                 ("car3-implicit-rk4", 1e-3, ("car3-implicit-rk4", "explicit")),
+                 ("car3-implicit-rk4", 2e-5, ("car3-implicit-rk4", "explicit")),
                  ("chain4-implicit-output", 1e-2, ("chain4-output", "output")),
                  ("chain4-implicit-output", 1e-4, ("chain4-output", "output")),
                  ("car3-implicit-output", 1e-3, ("car3-output", "output")),
                  ("car3-implicit-output", 2e-5, ("car3-output", "output"))]
+#: The goal of an implicit row's sigma line (issue 29): sup |sigma| at least this factor below
+#: the explicit twin's (100 for chain4's exact-derivative loop, 10 for the others); each
+#: sigma^(j), j >= 1, no worse than the twin's (factor 1).
+IMPLICIT_SIGMA_GOALS = {"chain4-implicit": 100.0}
+IMPLICIT_SIGMA_GOAL = 10.0
+#: where the implicit rows that miss a goal are explained (the Euler car's floor)
+IMPLICIT_DOC = "docs/design/implicit-law.md"
+
+
+def explicit_variant(scenario):
+    """The same loop with the explicit law: ``law_discretization = 0`` in every controller
+    that has it set, nothing else changed. ``input_gain`` stays: the explicit law does not
+    read it, and a differentiator fed the known input (``input_gain != 0``) stays the same
+    differentiator.
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+        A scenario with the implicit law (``law_discretization = 1`` in some component).
+    """
+    from dataclasses import replace
+
+    from hosm_core.errors import ScenarioError
+    params = {k: dict(v) for k, v in scenario.parameters.items()}
+    implicit = [inst for inst, p in params.items() if p.get("law_discretization", 0)]
+    if not implicit:
+        raise ScenarioError(f"scenario {scenario.name}: no component has law_discretization "
+                            "= 1: expected a scenario of the implicit law for its explicit twin")
+    for inst in implicit:
+        params[inst]["law_discretization"] = 0
+    return replace(scenario, parameters=params).validate()
+
+
+def plant_integration(scenario):
+    """How the scenario's plants are stepped, from their ``solver`` parameter (the choice's
+    name in the model's interface table, e.g. ``explicit Euler``, ``classical RK4``, with
+    ``x N`` for ``substeps = N > 1``); ``"exact"`` where no component has one (the integrator
+    chain is stepped exactly under the zero-order hold).
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+    """
+    out = []
+    for inst, variables in scenario.variables().items():
+        var = variables.get("solver")
+        if var is None:
+            continue
+        params = scenario.parameters.get(inst, {})
+        value = int(params.get("solver", var.start))
+        names = dict(c.split(": ", 1) for c in var.description.split("; ") if ": " in c)
+        name = names.get(str(value), f"solver {value}").split(" (")[0]
+        sub = int(params.get("substeps", 1))
+        out.append(name + (f" x{sub}" if sub > 1 else ""))
+    return ", ".join(out) or "exact"
 
 
 def implicit_record(scenario, ours, explicit, seconds, convergence, chattering,
                     explicit_chattering, explicit_case):
     """:func:`case_record` of an implicit-law row plus ``explicit_case``, ``explicit`` (the
     explicit twin's sups), ``explicit_over_implicit`` (explicit / implicit, per sigma^(j);
-    above 1: the implicit law is more accurate) and ``explicit_chattering``."""
+    above 1: the implicit law is more accurate), ``explicit_chattering``, ``plant`` (how the
+    plant is stepped, :func:`plant_integration`) and ``sigma_goal_factor`` (the factor the
+    sigma line must reach, :data:`IMPLICIT_SIGMA_GOALS`)."""
     rec = case_record(scenario, ours, seconds, convergence, chattering)
     rec["explicit_case"] = explicit_case
     rec["explicit"] = list(explicit)
     rec["explicit_over_implicit"] = [e / o if o else None for e, o in zip(explicit, ours)]
     rec["explicit_chattering"] = dict(explicit_chattering) if explicit_chattering else None
+    rec["plant"] = plant_integration(scenario)
+    rec["sigma_goal_factor"] = IMPLICIT_SIGMA_GOALS.get(scenario.name, IMPLICIT_SIGMA_GOAL)
     return rec
+
+
+def implicit_goal_checks(rec):
+    """Each figure's goal of one implicit row: j = 0 explicit / implicit >= the row's
+    ``sigma_goal_factor``, j >= 1 >= 1 (no worse than the twin); ``(met, goal)`` per j.
+
+    Parameters
+    ----------
+    rec : dict
+        An :func:`implicit_record` record.
+    """
+    out = []
+    for j, q in enumerate(rec["explicit_over_implicit"]):
+        goal = rec.get("sigma_goal_factor", IMPLICIT_SIGMA_GOAL) if j == 0 else 1.0
+        met = q is not None and math.isfinite(q) and q >= goal
+        out.append((met, f">= {goal:g}x"))
+    return out
 
 
 def format_implicit_table(records):
     """The implicit law's table: per case, tau and j the explicit twin's sup, the implicit
-    one's and explicit / implicit; on the sigma line the chattering of u of both (TV(u)
-    per second, the share of the window's steps at abs(u) = alpha)."""
+    one's and explicit / implicit with its goal (:func:`implicit_goal_checks`); on the sigma
+    line the chattering of u of both (TV(u) per second, the share of the window's steps at
+    abs(u) = alpha) and how the plant is stepped; then one line per missed goal, pointing to
+    where the reason is measured (:data:`IMPLICIT_DOC`)."""
     w = max([8] + [len(rec["case"]) for rec in records])
+    pw = max([5] + [len(rec.get("plant", "")) for rec in records])
     lines = [f"{'case':<{w}} {'tau':>8} {'j':>2} {'explicit':>10} {'implicit':>10} "
-             f"{'expl/impl':>9}   TV(u)/s expl -> impl   |u|=alpha expl -> impl  window"]
+             f"{'expl/impl':>9} {'goal':<16}   TV(u)/s expl -> impl   |u|=alpha expl -> impl  "
+             f"{'plant':<{pw}}  window"]
+    missed = []
     for rec in records:
-        for j, (e, o) in enumerate(zip(rec["explicit"], rec["ours"])):
+        for j, ((e, o), (met, goal)) in enumerate(zip(zip(rec["explicit"], rec["ours"]),
+                                                      implicit_goal_checks(rec))):
             q = rec["explicit_over_implicit"][j]
             ce, ci = rec.get("explicit_chattering"), rec.get("chattering")
             chat = (f"{ce['tv_per_s']:>9.3g} -> {ci['tv_per_s']:<9.3g} "
                     f"{100 * ce['saturated_share']:>9.1f}% -> "
                     + f"{100 * ci['saturated_share']:.1f}%".ljust(6) if j == 0 and ce and ci
                     else f"{'':<44}")
+            plant = rec.get("plant", "") if j == 0 else ""
+            verdict_ = f"{'met' if met else 'MISSED'} ({goal})"
             lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {e:>10.3e} "
-                         f"{o:>10.3e} {(f'{q:.3g}' if q is not None else '-'):>9}   {chat}  "
+                         f"{o:>10.3e} {(f'{q:.3g}' if q is not None else '-'):>9} "
+                         f"{verdict_:<16}   {chat}  {plant:<{pw}}  "
                          f"[{rec['window'][0]:g}, {rec['window'][1]:g}]")
+            if not met:
+                missed.append(f"  - {rec['case']} tau={rec['tau']:g} ({rec.get('plant', '?')} "
+                              f"plant): sup |{_sigma_name(j)}| explicit / implicit = "
+                              + (f"{q:.3g}" if q is not None else "-") + f" (goal {goal})")
+    if missed:
+        lines.append(f"Implicit-law goals missed (the reasons measured in {IMPLICIT_DOC}):")
+        lines += missed
     return "\n".join(lines)
 
 

@@ -34,8 +34,10 @@ class Row:
         The communication step [s].
     kind : str
         ``"paper"``, ``"output"`` (sigma alone fed back), ``"exact"`` (its
-        exact-derivative twin) or ``"implicit"`` (a scenario of the implicit law, beside its
-        explicit twin: :data:`hosm.report.IMPLICIT_ROWS`).
+        exact-derivative twin, :func:`hosm.report.exact_variant`), ``"implicit"`` (a
+        scenario of the implicit law, beside its explicit twin:
+        :data:`hosm.report.IMPLICIT_ROWS`) or ``"explicit"`` (a scenario of the implicit law
+        run with the explicit law, :func:`hosm.report.explicit_variant`).
     figures : bool
         Write the CSV and the figures of this run (into ``DIR/<case>/tau=<tau>/``).
     """
@@ -48,7 +50,7 @@ class Row:
     @property
     def label(self):
         what = {"paper": "", "output": " sigma alone", "exact": " exact derivatives",
-                "implicit": " implicit law"}
+                "implicit": " implicit law", "explicit": " explicit law"}
         return f"{self.name} tau={self.tau:g}{what[self.kind]}"
 
     @property
@@ -115,6 +117,23 @@ def figures_folder(figures_dir, scenario):
     return Path(figures_dir) / scenario.name / f"tau={scenario.tau:g}"
 
 
+def variant(scenario, kind):
+    """The loop a row of ``kind`` runs: the scenario itself, or for ``"exact"`` and
+    ``"explicit"`` its twin (:func:`hosm.report.exact_variant`,
+    :func:`hosm.report.explicit_variant`).
+
+    Parameters
+    ----------
+    scenario : hosm.scenario.Scenario
+        The row's scenario, at its tau.
+    kind : str
+        The row's kind (:class:`Row`).
+    """
+    from .report import exact_variant, explicit_variant
+    make = {"exact": exact_variant, "explicit": explicit_variant}.get(kind)
+    return make(scenario) if make else scenario
+
+
 def run_row(job, progress=None):
     """Run one row through the FMUs (or in process); return ``sups``, ``converged`` and
     ``convergence_time`` (:func:`hosm.scenario.convergence`),
@@ -132,10 +151,8 @@ def run_row(job, progress=None):
     """
     from hosm_core.closed_loop import every_for, step_count
     from . import scenario as sc
-    from .report import exact_variant
-    s = sc.load(job["case"]).with_overrides(tau=job["tau"], sets=job["sets"])
-    if job["kind"] == "exact":
-        s = exact_variant(s)
+    s = variant(sc.load(job["case"]).with_overrides(tau=job["tau"], sets=job["sets"]),
+                job["kind"])
     figures_dir = job.get("figures_dir")
     n = step_count(s.tau, s.stop)
     every = every_for(n, job.get("csv_rows") or 50_000) if figures_dir else n

@@ -89,7 +89,12 @@ def test_the_rows_come_from_the_scenarios():
     # the implicit-law rows, each after the rows that hold its explicit twin already
     implicit = [(r.case, r.tau) for r in rows if r.kind == "implicit"]
     assert implicit == [(c, t) for c, t, _ in IMPLICIT_ROWS]
-    assert len(rows) == len(paper) + 2 * len(OUTPUT_ROWS) + len(IMPLICIT_ROWS)
+    # the twins of kind "explicit" (the implicit scenario with the explicit law) are rows of
+    # their own; the other twins are rows of the paper and of the output cases already
+    explicit = [(r.case, r.tau) for r in rows if r.kind == "explicit"]
+    assert explicit == [(tw, t) for _, t, (tw, k) in IMPLICIT_ROWS if k == "explicit"]
+    assert ("car3-implicit-rk4", 2e-5) in explicit
+    assert len(rows) == len(paper) + 2 * len(OUTPUT_ROWS) + len(IMPLICIT_ROWS) + len(explicit)
     assert [(r.case, r.tau) for r in rows if r.figures] == paper + OUTPUT_ROWS + implicit
     assert not any(r.figures for r in rows if r.kind == "exact")
     assert reproduce.plan(paper_only=True) == [r for r in rows if r.kind == "paper"]

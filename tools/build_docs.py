@@ -151,13 +151,15 @@ def _implicit_table(cases):
         for j, o in enumerate(c["ours"]):
             cells = _chattering_cells(c) if j == 0 else ("", "")
             rows.append([c["case"], c["tau"], c["window"], j, c["explicit"][j], o,
-                         c["explicit_over_implicit"][j], *cells])
+                         c["explicit_over_implicit"][j], *cells,
+                         c.get("plant", "") if j == 0 else ""])
     return {"title": "Beyond the paper: the implicit law",
             "text": "The loops with law_discretization = 1 beside the same loops with the "
                     "explicit law; TV(u)/s and the share of the window's steps at "
-                    "abs(u) = alpha, explicit -> implicit.",
+                    "abs(u) = alpha, explicit -> implicit; how the plant is stepped (the "
+                    "car: explicit Euler as the paper, or classical RK4).",
             "columns": ["case", "tau", "window [s]", "j", "explicit", "implicit",
-                        "explicit / implicit", "TV(u)/s", "at alpha"], "rows": rows}
+                        "explicit / implicit", "TV(u)/s", "at alpha", "plant"], "rows": rows}
 
 
 def _tables(doc):
