@@ -227,7 +227,9 @@ REPRODUCE_WHAT = ("Every row of Levant (2001)'s table, the output-feedback rows 
                   "through the built FMUs by hosm.master (Gauss-Seidel, controller first), "
                   "with the scenario files' settings (hosm/scenarios/*.toml): the paper's "
                   "initial conditions, horizons 12 s (chain4), 20 s (car4), 30 s (car3), the "
-                  "sup over the window given per row.")
+                  "chain stepped exactly under the zero-order hold, the car by explicit Euler "
+                  "as the paper (car3-implicit-rk4: by classical RK4), the sup over the window "
+                  "given per row.")
 
 
 def cmd_reproduce(args):
