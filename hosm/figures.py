@@ -9,8 +9,10 @@ y - sigma at the car's own positions.
 - ``trajectory.png`` (car): the trajectory (x, y) and the path;
 - ``sigma.png``: |sigma^(j)|(t) on a log scale, one panel per j, the measurement window
   shaded, the paper's figure and our sup over the window marked;
-- ``control.png``: the steering angle theta(t) (car), the control u(t) over the run and a
-  second panel of u zoomed on the end of the window, where it chatters.
+- ``control.png``: the steering angle theta(t) (car), the control u(t) over the run, with
+  control integrators the law's output u^(k)(t) (the controller's ``law_output``), and a
+  last panel of u, or of u^(k) when there are integrators, zoomed on the end of the window,
+  where it chatters.
 """
 import functools
 import json
@@ -134,30 +136,45 @@ def _zoom(t, window):
     return start, end
 
 
-def _control(result, theta, u, out_dir, title, window, units, every):
+def control_panels(result, theta, u, law):
+    """The panels of control.png, top down, as ``(column, zoomed)``: theta (car), u over the
+    run, the law's output u^(k) (column ``law``) over the run when it differs from u (control
+    integrators; with k = 0 it is u itself), and a zoom of the signal that chatters: u^(k) when
+    shown, else u."""
+    if law and u and np.array_equal(result[law], result[u]):
+        law = None
+    runs = [(c, False) for c in (theta, u, law) if c]
+    zoomed = law or u
+    return runs + ([(zoomed, True)] if zoomed else [])
+
+
+def _control(result, theta, u, out_dir, title, window, units, every, law=None, k=None):
     t = result["time"]
-    rows = [c for c in (theta, u) if c] + ([u] if u else [])
-    fig = Figure(figsize=(8, 2.3 * len(rows) + 0.6))
-    axes = fig.subplots(len(rows), 1, squeeze=False)
-    for k, (ax, col) in enumerate(zip(axes[:, 0], rows)):
-        zoom = col == u and k == len(rows) - 1
-        if zoom:
+    law_name = f"law output u^({k})" if k else "law output u^(k)"
+    panels = control_panels(result, theta, u, law)
+    law = law if any(c == law for c, _ in panels) else None
+    names = {theta: "steering angle theta", u: "control u", law: law_name}
+    fig = Figure(figsize=(8, 2.3 * len(panels) + 0.6))
+    axes = fig.subplots(len(panels), 1, squeeze=False)
+    for ax, (col, zoomed) in zip(axes[:, 0], panels):
+        color = "C0" if col == theta else "C2" if col == law else "C1"
+        if zoomed:
             lo, hi = _zoom(t, window)
             sel = (t >= lo) & (t <= hi)
-            ax.step(t[sel], result[col][sel], where="post", lw=0.8, color="C1")
-            ax.set_title(f"u zoomed on [{lo:g}, {hi:g}] s, held over each step"
-                         + (f" (every {every} steps recorded)" if every > 1 else ""),
+            ax.step(t[sel], result[col][sel], where="post", lw=0.8, color=color)
+            ax.set_title(f"{names[col].split()[-1]} zoomed on [{lo:g}, {hi:g}] s, held over "
+                         "each step" + (f" (every {every} steps recorded)" if every > 1 else ""),
                          fontsize=8)
         else:
-            ax.plot(t, result[col], lw=0.5, color="C1" if col == u else "C0")
+            ax.plot(t, result[col], lw=0.5, color=color)
             if window:
                 ax.axvspan(*window, color="0.9", zorder=0)
-        name = "steering angle theta" if col == theta else "control u"
-        ax.set_ylabel(_label(name, units.get(col)), fontsize=8)
+        ax.set_ylabel(_label(names[col], None if col == law else units.get(col)), fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]", fontsize=8)
-    axes[0, 0].set_title(f"{title}: " + (" and ".join(
-        ["steering angle theta(t)" if c == theta else "control u(t)" for c in rows[:-1]])))
+    shown = [f"{names[c]}(t)" for c, zoomed in panels if not zoomed]
+    axes[0, 0].set_title(f"{title}: " + (" and ".join(shown) if len(shown) < 3 else
+                                         ", ".join(shown[:-1]) + " and " + shown[-1]))
     fig.tight_layout()
     return _save(fig, out_dir / "control.png")
 
@@ -203,7 +220,9 @@ def make_figures(result, out_dir, title="", nonzero_only=True, record=None, unit
         every = 1
         if len(t) > 1 and record.get("tau"):
             every = max(1, round((t[1] - t[0]) / record["tau"]))
-        paths.append(_control(result, theta, u, out_dir, title, window, units, every))
+        law = _find(names, "law_output")
+        k = ((record.get("chattering") or {}).get("law_output") or {}).get("k")
+        paths.append(_control(result, theta, u, out_dir, title, window, units, every, law, k))
     return paths
 
 

@@ -47,7 +47,8 @@ MEASURED_MARGIN = ("L / L_rule 0.5 to 0.85: lost; 1: at the edge (more than 10x 
 #: What the known-input study measures of the L choices (python -m hosm.studies.known_input
 #: --quick, the "L choices" table of car3-output; re-measured by tests/test_known_input.py).
 MEASURED_KNOWN_MARGIN = ("L / L_rule 0.5 to 2: every sup |sigma^(j)| within 1.5x of the "
-                         "exact-derivative loop; 4: up to 1.5x; 8: up to 1.9x (car3-output, "
+                         "exact-derivative loop; 4: up to 1.6x (1.51 on sigma); 8: up to 1.9x "
+                         "(car3-output, "
                          "g_n = 21.6, order 2, implicit, tau = 0.001, window [25, 30], in "
                          "process)")
 

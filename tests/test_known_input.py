@@ -604,10 +604,12 @@ def test_tune_rule_with_input_gain():
 @pytest.mark.slow  # car3 runs of 30000 steps
 def test_measured_known_margin_is_what_the_study_measures():
     """The quote of hosm tune --input-gain (MEASURED_KNOWN_MARGIN): car3-output at tau = 1e-3,
-    L / L_rule 0.5, 1, 2 within 1.5x of exact; 8 beyond it but within 1.9x."""
+    L / L_rule 0.5, 1, 2 within 1.5x of exact; 4 beyond it but within 1.6x; 8 beyond it but
+    within 1.9x."""
     name, tau = "car3-output", 1e-3
     exact = study.exact_sups(name, tau)
-    rows = study.margin_table(name, tau, exact, (0.5, 1.0, 2.0, 8.0))
+    rows = study.margin_table(name, tau, exact, (0.5, 1.0, 2.0, 4.0, 8.0))
     for m, _, rs in rows[:3]:
         assert study.meets(rs, study.GOAL), (m, rs)
-    assert not study.meets(rows[3][2], study.GOAL) and study.meets(rows[3][2], 1.9), rows[3]
+    for (m, _, rs), within in zip(rows[3:], (1.6, 1.9)):
+        assert not study.meets(rs, study.GOAL) and study.meets(rs, within), (m, rs)

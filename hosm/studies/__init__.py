@@ -31,7 +31,8 @@ def save_figure(fig, path):
     pathlib.Path
     """
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:  # a figure made with its own layout keeps it
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     pyplot().close(fig)
     return Path(path)

@@ -611,8 +611,12 @@ def figure(data, path):
     """Ratio to exact per sigma^(j) of the chosen variants: against L / L_rule and against
     g_n / g (``data``: {(name, tau): (margin, robust)})."""
     plt = pyplot()
-    fig, axes = plt.subplots(len(data), 2, figsize=(10, 3.2 * len(data)), squeeze=False)
-    for row, ((name, tau), (margin, robust)) in zip(axes, data.items()):
+    fig = plt.figure(figsize=(10, 3.4 * len(data)), layout="constrained")
+    rows = fig.subfigures(len(data), 1, squeeze=False)[:, 0]
+    for sub, ((name, tau), (margin, robust)) in zip(rows, data.items()):
+        # one title per row: the variant's label is too long for half the width
+        sub.suptitle(f"{name}, tau = {tau:g}: {CHOSEN[name].label}", fontsize=10)
+        row = sub.subplots(1, 2)
         for ax, pts, xlabel in ((row[0], [(m, rs) for m, _, rs in margin], "L / L_rule"),
                                 (row[1], robust, "g_n / g")):
             r = PLANTS[name]["r"]
@@ -625,7 +629,7 @@ def figure(data, path):
             ax.set_xticks([x for x, _ in pts], [f"{x:g}" for x, _ in pts])
             ax.set_xlabel(xlabel)
             ax.set_ylabel("ratio to exact")
-            ax.set_title(f"{name}, tau = {tau:g}, {CHOSEN[name].label}", fontsize=9)
+            ax.set_title(f"against {xlabel}", fontsize=9)
             ax.legend(fontsize=7)
     return save_figure(fig, path)
 
