@@ -12,6 +12,7 @@ import argparse
 import json
 import re
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -33,6 +34,19 @@ EXAMPLES = """examples:
 """
 
 
+class _Wrap(argparse.HelpFormatter):
+    """argparse's formatter with option help wrapped at spaces only: textwrap's default
+    also breaks after a hyphen, and a scenario's name (chain4-output-known) came out cut in
+    two in ``--help``."""
+
+    def _split_lines(self, text, width):
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
+class _RawWrap(argparse.RawDescriptionHelpFormatter, _Wrap):
+    """:class:`_Wrap` for the parsers whose description and epilog are laid out by hand."""
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's parser, taking ``-1e-3`` for a value: argparse reads a word that starts
     with ``-`` as an option unless it looks like a negative number, and its test for one
@@ -42,8 +56,11 @@ class _Parser(argparse.ArgumentParser):
 
     NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+    def __init__(self, *args, formatter_class=argparse.HelpFormatter, **kwargs):
+        formatter_class = {argparse.HelpFormatter: _Wrap,
+                           argparse.RawDescriptionHelpFormatter: _RawWrap}.get(
+                               formatter_class, formatter_class)
+        super().__init__(*args, formatter_class=formatter_class, **kwargs)
         self._negative_number_matcher = self.NUMBER
 
     def parse_args(self, args=None, namespace=None):

@@ -258,7 +258,7 @@ def format_output_table(records):
 #: The implicit-law rows of ``hosm reproduce``: (implicit scenario, tau, the explicit twin's
 #: row as (case, kind) of :class:`hosm.reproduce.Row`). The twins are the same loops with
 #: ``law_discretization = 0``: chain4, car3-output fed the exact derivatives
-#: (:func:`exact_variant`), and the two output-feedback loops.
+#: (:func:`exact_variant`), the two output-feedback loops, and car4 (one control integrator).
 IMPLICIT_ROWS = [("chain4-implicit", 1e-2, ("chain4", "paper")),
                  ("chain4-implicit", 1e-4, ("chain4", "paper")),
                  ("car3-implicit", 1e-3, ("car3-output", "exact")),
@@ -266,7 +266,8 @@ IMPLICIT_ROWS = [("chain4-implicit", 1e-2, ("chain4", "paper")),
                  ("chain4-implicit-output", 1e-2, ("chain4-output", "output")),
                  ("chain4-implicit-output", 1e-4, ("chain4-output", "output")),
                  ("car3-implicit-output", 1e-3, ("car3-output", "output")),
-                 ("car3-implicit-output", 2e-5, ("car3-output", "output"))]
+                 ("car3-implicit-output", 2e-5, ("car3-output", "output")),
+                 ("car4-implicit", 1e-4, ("car4", "paper"))]
 
 
 def implicit_record(scenario, ours, explicit, seconds, convergence, chattering,
@@ -285,18 +286,24 @@ def implicit_record(scenario, ours, explicit, seconds, convergence, chattering,
 def format_implicit_table(records):
     """The implicit law's table: per case, tau and j the explicit twin's sup, the implicit
     one's and explicit / implicit; on the sigma line the chattering of u of both (TV(u)
-    per second, the share of the window's steps at abs(u) = alpha)."""
+    per second, the share of the window's steps at abs(u) = alpha), and with control
+    integrators on the sigma' line the same of the law's output u^(k), marked ``u^(k)``."""
     w = max([8] + [len(rec["case"]) for rec in records])
     lines = [f"{'case':<{w}} {'tau':>8} {'j':>2} {'explicit':>10} {'implicit':>10} "
-             f"{'expl/impl':>9}   TV(u)/s expl -> impl   |u|=alpha expl -> impl  window"]
+             f"{'expl/impl':>9}   {'TV(u)/s expl -> impl   |u|=alpha expl -> impl':<49}  window"]
     for rec in records:
+        ce, ci = rec.get("explicit_chattering"), rec.get("chattering")
+        le, li = ((c or {}).get("law_output") for c in (ce, ci))
+        shown = {0: (ce, ci, "")}
+        if le and li:
+            shown[1] = (le, li, f" u^({li['k']})")
         for j, (e, o) in enumerate(zip(rec["explicit"], rec["ours"])):
             q = rec["explicit_over_implicit"][j]
-            ce, ci = rec.get("explicit_chattering"), rec.get("chattering")
-            chat = (f"{ce['tv_per_s']:>9.3g} -> {ci['tv_per_s']:<9.3g} "
-                    f"{100 * ce['saturated_share']:>9.1f}% -> "
-                    + f"{100 * ci['saturated_share']:.1f}%".ljust(6) if j == 0 and ce and ci
-                    else f"{'':<44}")
+            a, b, mark = shown.get(j, (None, None, ""))
+            chat = (f"{a['tv_per_s']:>9.3g} -> {b['tv_per_s']:<9.3g} "
+                    f"{100 * a['saturated_share']:>9.1f}% -> "
+                    + f"{100 * b['saturated_share']:.1f}%{mark}".ljust(12) if a and b
+                    else f"{'':<49}")
             lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {e:>10.3e} "
                          f"{o:>10.3e} {(f'{q:.3g}' if q is not None else '-'):>9}   {chat}  "
                          f"[{rec['window'][0]:g}, {rec['window'][1]:g}]")

@@ -21,7 +21,7 @@ def hosm_in_process(capsys, *argv):
 
 
 @pytest.mark.parametrize("args, pattern", [
-    (["run", "car9"], r"unknown scenario 'car9': expected one of car3, car3-implicit, car3-implicit-output, car3-output, car3-output-known, car4, chain4, chain4-implicit, chain4-implicit-output, chain4-output, chain4-output-known"),
+    (["run", "car9"], r"unknown scenario 'car9': expected one of car3, car3-implicit, car3-implicit-output, car3-output, car3-output-known, car4, car4-implicit, chain4, chain4-implicit, chain4-implicit-output, chain4-output, chain4-output-known"),
     (["run", "chain4", "--set", "controller.gain=2"],
      r"unknown parameter 'gain' of controller \(HosmController\): expected one of alpha"),
     (["run", "chain4", "--set", "brake.alpha=2"], r"unknown instance 'brake'"),

@@ -169,3 +169,25 @@ def test_the_readme_says_which_goals_are_missed_and_links_the_reason():
     headings = [re.sub(r"[^a-z0-9 -]", "", h.lower()).replace(" ", "-") for h in
                 re.findall(r"^#+ (.+)$", (repo / LIMITATIONS).read_text(), re.M)]
     assert link[2] in headings and "missed" in link[2]
+
+
+@pytest.mark.slow
+def test_car4_implicit_row_reports_the_law_output_chattering():
+    """car4-implicit beside car4 (one control integrator; tau = 1e-4, 20 s, window [15, 20],
+    exact derivatives, Euler car, in process): the implicit law's u' = u^(1) has TV per
+    second at least 10x below the explicit one's (measured 3.82e5 -> 4.53e3) and is at
+    |u'| = alpha on under 5 % of the window's steps (100 % -> 0.9 %); every sup |sigma^(j)|
+    is no worse than the explicit loop's (1.03, 1.03, 1.03, 1.38); the table shows u^(1)'s
+    figures on the sigma' line."""
+    from hosm.report import format_implicit_table
+    rows = [r for r in reproduce.plan(only=["car4-implicit"])]
+    assert [(r.case, r.kind) for r in rows] == [("car4-implicit", "implicit"), ("car4", "paper")]
+    results, _ = reproduce.run(rows, in_process=True, serial=True, quiet=True)
+    (rec,) = reproduce.implicit_records(rows, results)
+    le, li = rec["explicit_chattering"]["law_output"], rec["chattering"]["law_output"]
+    assert li["k"] == 1
+    assert le["tv_per_s"] / li["tv_per_s"] >= 10.0 and le["saturated_share"] == 1.0
+    assert li["saturated_share"] < 0.05
+    assert all(q >= 1.0 for q in rec["explicit_over_implicit"]), rec["explicit_over_implicit"]
+    line = format_implicit_table([rec]).splitlines()[2]
+    assert " 1 " in line and "u^(1)" in line and f"{li['tv_per_s']:.3g}" in line
