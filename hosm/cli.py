@@ -12,6 +12,7 @@ import argparse
 import json
 import re
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -33,14 +34,17 @@ EXAMPLES = """examples:
 """
 
 
-def _whole_words(formatter):
-    """``formatter`` wrapping the options' help at spaces only: argparse's wraps at hyphens
-    too, and printed a scenario name of the help's list as ``chain4-output-`` / ``known``."""
-    class WholeWords(formatter):
-        def _split_lines(self, text, width):
-            import textwrap
-            return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
-    return WholeWords
+class _Wrap(argparse.HelpFormatter):
+    """argparse's formatter with option help wrapped at spaces only: textwrap's default
+    also breaks after a hyphen, and a scenario's name (chain4-output-known) came out cut in
+    two in ``--help``."""
+
+    def _split_lines(self, text, width):
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
+class _RawWrap(argparse.RawDescriptionHelpFormatter, _Wrap):
+    """:class:`_Wrap` for the parsers whose description and epilog are laid out by hand."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,10 +56,11 @@ class _Parser(argparse.ArgumentParser):
 
     NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
-    def __init__(self, *args, **kwargs):
-        kwargs["formatter_class"] = _whole_words(kwargs.get("formatter_class",
-                                                            argparse.HelpFormatter))
-        super().__init__(*args, **kwargs)
+    def __init__(self, *args, formatter_class=argparse.HelpFormatter, **kwargs):
+        formatter_class = {argparse.HelpFormatter: _Wrap,
+                           argparse.RawDescriptionHelpFormatter: _RawWrap}.get(
+                               formatter_class, formatter_class)
+        super().__init__(*args, formatter_class=formatter_class, **kwargs)
         self._negative_number_matcher = self.NUMBER
 
     def parse_args(self, args=None, namespace=None):
@@ -266,8 +271,8 @@ def cmd_reproduce(args):
         print("Beyond the paper: the implicit law (law_discretization = 1, input_gain = g_n) "
               "beside the same loop with the explicit law; sup |sigma^(j)| over the window, "
               "explicit / implicit (above 1: the implicit law is more accurate) with its goal "
-              "(sigma: 100x for chain4-implicit, 10x for the others; each derivative: no "
-              "worse), the chattering of u over the window, and how the plant is stepped "
+              "(sigma: 100x for chain4-implicit, no worse for car4-implicit, 10x for the "
+              "others; each derivative: no worse), the chattering of u over the window, and how the plant is stepped "
               "(the car: explicit Euler as the paper, or classical RK4; the chain: exactly)")
         print(format_implicit_table(implicit))
     if args.json:

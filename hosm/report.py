@@ -269,8 +269,9 @@ def format_output_table(records):
 #: The implicit-law rows of ``hosm reproduce``: (implicit scenario, tau, the explicit twin's
 #: row as (case, kind) of :class:`hosm.reproduce.Row`). The twins are the same loops with
 #: ``law_discretization = 0``: chain4, car3-output fed the exact derivatives
-#: (:func:`exact_variant`), the two output-feedback loops, and for car3-implicit-rk4 (the
-#: car integrated by RK4) the scenario itself with the explicit law (:func:`explicit_variant`).
+#: (:func:`exact_variant`), the two output-feedback loops, car4 (one control integrator), and
+#: for car3-implicit-rk4 (the car integrated by RK4) the scenario itself with the explicit
+#: law (:func:`explicit_variant`).
 IMPLICIT_ROWS = [("chain4-implicit", 1e-2, ("chain4", "paper")),
                  ("chain4-implicit", 1e-4, ("chain4", "paper")),
                  ("car3-implicit", 1e-3, ("car3-output", "exact")),
@@ -280,11 +281,13 @@ IMPLICIT_ROWS = [("chain4-implicit", 1e-2, ("chain4", "paper")),
                  ("chain4-implicit-output", 1e-2, ("chain4-output", "output")),
                  ("chain4-implicit-output", 1e-4, ("chain4-output", "output")),
                  ("car3-implicit-output", 1e-3, ("car3-output", "output")),
-                 ("car3-implicit-output", 2e-5, ("car3-output", "output"))]
+                 ("car3-implicit-output", 2e-5, ("car3-output", "output")),
+                 ("car4-implicit", 1e-4, ("car4", "paper"))]
 #: The goal of an implicit row's sigma line (issue 29): sup |sigma| at least this factor below
 #: the explicit twin's (100 for chain4's exact-derivative loop, 10 for the others); each
-#: sigma^(j), j >= 1, no worse than the twin's (factor 1).
-IMPLICIT_SIGMA_GOALS = {"chain4-implicit": 100.0}
+#: sigma^(j), j >= 1, no worse than the twin's (factor 1). car4-implicit, for which the issue
+#: sets no accuracy goal (its aim is u''s chattering), is held to no worse on sigma too.
+IMPLICIT_SIGMA_GOALS = {"chain4-implicit": 100.0, "car4-implicit": 1.0}
 IMPLICIT_SIGMA_GOAL = 10.0
 #: where the implicit rows that miss a goal are explained (the Euler car's floor)
 IMPLICIT_DOC = "docs/design/implicit-law.md"
@@ -376,23 +379,29 @@ def format_implicit_table(records):
     """The implicit law's table: per case, tau and j the explicit twin's sup, the implicit
     one's and explicit / implicit with its goal (:func:`implicit_goal_checks`); on the sigma
     line the chattering of u of both (TV(u) per second, the share of the window's steps at
-    abs(u) = alpha) and how the plant is stepped; then one line per missed goal, pointing to
-    where the reason is measured (:data:`IMPLICIT_DOC`)."""
+    abs(u) = alpha) and how the plant is stepped, and with control integrators on the sigma'
+    line the same chattering figures of the law's output u^(k), marked ``u^(k)``; then one
+    line per missed goal, pointing to where the reason is measured (:data:`IMPLICIT_DOC`)."""
     w = max([8] + [len(rec["case"]) for rec in records])
     pw = max([5] + [len(rec.get("plant", "")) for rec in records])
     lines = [f"{'case':<{w}} {'tau':>8} {'j':>2} {'explicit':>10} {'implicit':>10} "
-             f"{'expl/impl':>9} {'goal':<16}   TV(u)/s expl -> impl   |u|=alpha expl -> impl  "
-             f"{'plant':<{pw}}  window"]
+             f"{'expl/impl':>9} {'goal':<16}   "
+             f"{'TV(u)/s expl -> impl   |u|=alpha expl -> impl':<49}  {'plant':<{pw}}  window"]
     missed = []
     for rec in records:
+        ce, ci = rec.get("explicit_chattering"), rec.get("chattering")
+        le, li = ((c or {}).get("law_output") for c in (ce, ci))
+        shown = {0: (ce, ci, "")}
+        if le and li:
+            shown[1] = (le, li, f" u^({li['k']})")
         for j, ((e, o), (met, goal)) in enumerate(zip(zip(rec["explicit"], rec["ours"]),
                                                       implicit_goal_checks(rec))):
             q = rec["explicit_over_implicit"][j]
-            ce, ci = rec.get("explicit_chattering"), rec.get("chattering")
-            chat = (f"{ce['tv_per_s']:>9.3g} -> {ci['tv_per_s']:<9.3g} "
-                    f"{100 * ce['saturated_share']:>9.1f}% -> "
-                    + f"{100 * ci['saturated_share']:.1f}%".ljust(6) if j == 0 and ce and ci
-                    else f"{'':<44}")
+            a, b, mark = shown.get(j, (None, None, ""))
+            chat = (f"{a['tv_per_s']:>9.3g} -> {b['tv_per_s']:<9.3g} "
+                    f"{100 * a['saturated_share']:>9.1f}% -> "
+                    + f"{100 * b['saturated_share']:.1f}%{mark}".ljust(12) if a and b
+                    else f"{'':<49}")
             plant = rec.get("plant", "") if j == 0 else ""
             verdict_ = f"{'met' if met else 'MISSED'} ({goal})"
             lines.append(f"{rec['case']:<{w}} {format_tau(rec['tau']):>8} {j:>2} {e:>10.3e} "
