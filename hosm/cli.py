@@ -284,7 +284,7 @@ def cmd_reproduce(args):
     written = [p for res in results for p in res["written"] if p.endswith(".png")]
     if written:
         print(f"figures: {', '.join(sorted(written))}")
-    lines, ok = verdict(records, beyond)
+    lines, ok = verdict(records, beyond, implicit)
     where = "one after the other" if args.serial else "in parallel"
     how = ("in process" if args.in_process else f"through the {args.backend} FMUs"
            if args.fmi == 2 else f"through the native FMI {args.fmi}.0 FMUs")

@@ -501,10 +501,11 @@ def misses(beyond):
 LIMITATIONS = "docs/limitations.md"
 
 
-def verdict(records, beyond):
+def verdict(records, beyond, implicit=()):
     """The closing lines of ``hosm reproduce`` and whether the paper's table holds. The last
     line separates the claim (the paper's table, within :data:`FACTOR`) from our further
-    goals beyond the paper (the output-feedback rows), which do not decide the exit status.
+    goals beyond the paper (the output-feedback rows, and the implicit-law rows), which do not
+    decide the exit status.
 
     Parameters
     ----------
@@ -512,6 +513,9 @@ def verdict(records, beyond):
         The paper rows (:func:`case_record`).
     beyond : list of dict
         The output-feedback rows (:func:`output_record`).
+    implicit : list of dict
+        The implicit-law rows (:func:`implicit_record`); their goals are those of
+        :func:`implicit_goal_checks`, the misses listed under their table.
 
     Returns
     -------
@@ -546,6 +550,14 @@ def verdict(records, beyond):
                     f"{goals - len(reasons)} of {goals} met"
                     + (f", {len(reasons)} missed, the reasons measured in {LIMITATIONS}"
                        if reasons else ""))
+    if implicit:
+        checks = [met for rec in implicit for met, _ in implicit_goal_checks(rec)]
+        met = sum(checks)
+        lines.append(f"Implicit-law goals: {met} of {len(checks)} met, {len(checks) - met} "
+                     "missed" + (" (listed under its table)" if met < len(checks) else ""))
+        last.append(f"the implicit law's goals: {met} of {len(checks)} met"
+                    + (f", {len(checks) - met} missed, the reasons measured in {IMPLICIT_DOC}"
+                       if met < len(checks) else ""))
     if last:
         lines.append("Verdict: " + "; ".join(last))
     return lines, ok

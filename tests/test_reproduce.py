@@ -77,6 +77,25 @@ def test_the_verdict_holds_each_row_to_the_goal_its_table_shows():
                                 "docs/limitations.md")
 
 
+def test_the_verdict_counts_the_implicit_goals_beside_the_others():
+    """The implicit-law rows' goals (implicit_goal_checks: sigma 10x here, each derivative no
+    worse) are counted in the verdict's last line as their own clause, and a miss points to
+    the implicit-law design page; the exit status is still the paper's table alone."""
+    from hosm import scenario as sc
+    from hosm.report import implicit_goal_checks, implicit_record
+    s = sc.load("car3-implicit").with_overrides(tau=2e-5)
+    rec = implicit_record(s, [1.250e-7, 2.5e-5, 3.283e-5], [1.258e-7, 2.581e-5, 1.939e-2], 1.0,
+                          (True, 8.0), None, None, "car3-output (exact)")
+    assert [met for met, _ in implicit_goal_checks(rec)] == [False, True, True]
+    records = [_rec("car3", 2e-5, [4.7e-6], [2.8e-6])]
+    lines, ok = verdict(records, [], [rec])
+    assert ok
+    assert lines[-2] == "Implicit-law goals: 2 of 3 met, 1 missed (listed under its table)"
+    assert lines[-1] == ("Verdict: the paper's claim HOLDS (1 of 1 figures within 3x); the "
+                         "implicit law's goals: 2 of 3 met, 1 missed, the reasons measured in "
+                         "docs/design/implicit-law.md")
+
+
 def test_the_rows_come_from_the_scenarios():
     rows = reproduce.plan()
     paper = [(r.case, r.tau) for r in rows if r.kind == "paper"]
