@@ -12,6 +12,7 @@ import argparse
 import json
 import re
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -33,6 +34,19 @@ EXAMPLES = """examples:
 """
 
 
+class _Wrap(argparse.HelpFormatter):
+    """argparse's formatter with option help wrapped at spaces only: textwrap's default
+    also breaks after a hyphen, and a scenario's name (chain4-output-known) came out cut in
+    two in ``--help``."""
+
+    def _split_lines(self, text, width):
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
+class _RawWrap(argparse.RawDescriptionHelpFormatter, _Wrap):
+    """:class:`_Wrap` for the parsers whose description and epilog are laid out by hand."""
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse's parser, taking ``-1e-3`` for a value: argparse reads a word that starts
     with ``-`` as an option unless it looks like a negative number, and its test for one
@@ -42,8 +56,11 @@ class _Parser(argparse.ArgumentParser):
 
     NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+    def __init__(self, *args, formatter_class=argparse.HelpFormatter, **kwargs):
+        formatter_class = {argparse.HelpFormatter: _Wrap,
+                           argparse.RawDescriptionHelpFormatter: _RawWrap}.get(
+                               formatter_class, formatter_class)
+        super().__init__(*args, formatter_class=formatter_class, **kwargs)
         self._negative_number_matcher = self.NUMBER
 
     def parse_args(self, args=None, namespace=None):
@@ -215,7 +232,9 @@ REPRODUCE_WHAT = ("Every row of Levant (2001)'s table, the output-feedback rows 
                   "through the built FMUs by hosm.master (Gauss-Seidel, controller first), "
                   "with the scenario files' settings (hosm/scenarios/*.toml): the paper's "
                   "initial conditions, horizons 12 s (chain4), 20 s (car4), 30 s (car3), the "
-                  "sup over the window given per row.")
+                  "chain stepped exactly under the zero-order hold, the car by explicit Euler "
+                  "as the paper (car3-implicit-rk4: by classical RK4), the sup over the window "
+                  "given per row.")
 
 
 def cmd_reproduce(args):
@@ -251,8 +270,10 @@ def cmd_reproduce(args):
         print()
         print("Beyond the paper: the implicit law (law_discretization = 1, input_gain = g_n) "
               "beside the same loop with the explicit law; sup |sigma^(j)| over the window, "
-              "explicit / implicit (above 1: the implicit law is more accurate), and the "
-              "chattering of u over the window")
+              "explicit / implicit (above 1: the implicit law is more accurate) with its goal "
+              "(sigma: 100x for chain4-implicit, no worse for car4-implicit, 10x for the "
+              "others; each derivative: no worse), the chattering of u over the window, and how the plant is stepped "
+              "(the car: explicit Euler as the paper, or classical RK4; the chain: exactly)")
         print(format_implicit_table(implicit))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -263,7 +284,7 @@ def cmd_reproduce(args):
     written = [p for res in results for p in res["written"] if p.endswith(".png")]
     if written:
         print(f"figures: {', '.join(sorted(written))}")
-    lines, ok = verdict(records, beyond)
+    lines, ok = verdict(records, beyond, implicit)
     where = "one after the other" if args.serial else "in parallel"
     how = ("in process" if args.in_process else f"through the {args.backend} FMUs"
            if args.fmi == 2 else f"through the native FMI {args.fmi}.0 FMUs")
@@ -430,7 +451,9 @@ def _add_run_and_reproduce(sub, common):
     rp.add_argument("--json", metavar="FILE", help="write the JSON report (schema in README)")
     rp.add_argument("--only", action="append", metavar="CASE",
                     help="only these cases (chain4, car4, car3, car3-output, chain4-output, "
-                         "car3-output-known, chain4-output-known); repeatable")
+                         "car3-output-known, chain4-output-known, chain4-implicit, "
+                         "car3-implicit, car3-implicit-rk4, chain4-implicit-output, "
+                         "car3-implicit-output); repeatable")
     rp.add_argument("--paper-only", action="store_true",
                     help="only the paper's rows (not the output-feedback rows)")
     rp.add_argument("--figures", metavar="DIR",

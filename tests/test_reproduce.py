@@ -77,6 +77,25 @@ def test_the_verdict_holds_each_row_to_the_goal_its_table_shows():
                                 "docs/limitations.md")
 
 
+def test_the_verdict_counts_the_implicit_goals_beside_the_others():
+    """The implicit-law rows' goals (implicit_goal_checks: sigma 10x here, each derivative no
+    worse) are counted in the verdict's last line as their own clause, and a miss points to
+    the implicit-law design page; the exit status is still the paper's table alone."""
+    from hosm import scenario as sc
+    from hosm.report import implicit_goal_checks, implicit_record
+    s = sc.load("car3-implicit").with_overrides(tau=2e-5)
+    rec = implicit_record(s, [1.250e-7, 2.5e-5, 3.283e-5], [1.258e-7, 2.581e-5, 1.939e-2], 1.0,
+                          (True, 8.0), None, None, "car3-output (exact)")
+    assert [met for met, _ in implicit_goal_checks(rec)] == [False, True, True]
+    records = [_rec("car3", 2e-5, [4.7e-6], [2.8e-6])]
+    lines, ok = verdict(records, [], [rec])
+    assert ok
+    assert lines[-2] == "Implicit-law goals: 2 of 3 met, 1 missed (listed under its table)"
+    assert lines[-1] == ("Verdict: the paper's claim HOLDS (1 of 1 figures within 3x); the "
+                         "implicit law's goals: 2 of 3 met, 1 missed, the reasons measured in "
+                         "docs/design/implicit-law.md")
+
+
 def test_the_rows_come_from_the_scenarios():
     rows = reproduce.plan()
     paper = [(r.case, r.tau) for r in rows if r.kind == "paper"]
@@ -89,7 +108,12 @@ def test_the_rows_come_from_the_scenarios():
     # the implicit-law rows, each after the rows that hold its explicit twin already
     implicit = [(r.case, r.tau) for r in rows if r.kind == "implicit"]
     assert implicit == [(c, t) for c, t, _ in IMPLICIT_ROWS]
-    assert len(rows) == len(paper) + 2 * len(OUTPUT_ROWS) + len(IMPLICIT_ROWS)
+    # the twins of kind "explicit" (the implicit scenario with the explicit law) are rows of
+    # their own; the other twins are rows of the paper and of the output cases already
+    explicit = [(r.case, r.tau) for r in rows if r.kind == "explicit"]
+    assert explicit == [(tw, t) for _, t, (tw, k) in IMPLICIT_ROWS if k == "explicit"]
+    assert ("car3-implicit-rk4", 2e-5) in explicit
+    assert len(rows) == len(paper) + 2 * len(OUTPUT_ROWS) + len(IMPLICIT_ROWS) + len(explicit)
     assert [(r.case, r.tau) for r in rows if r.figures] == paper + OUTPUT_ROWS + implicit
     assert not any(r.figures for r in rows if r.kind == "exact")
     assert reproduce.plan(paper_only=True) == [r for r in rows if r.kind == "paper"]
@@ -169,3 +193,25 @@ def test_the_readme_says_which_goals_are_missed_and_links_the_reason():
     headings = [re.sub(r"[^a-z0-9 -]", "", h.lower()).replace(" ", "-") for h in
                 re.findall(r"^#+ (.+)$", (repo / LIMITATIONS).read_text(), re.M)]
     assert link[2] in headings and "missed" in link[2]
+
+
+@pytest.mark.slow
+def test_car4_implicit_row_reports_the_law_output_chattering():
+    """car4-implicit beside car4 (one control integrator; tau = 1e-4, 20 s, window [15, 20],
+    exact derivatives, Euler car, in process): the implicit law's u' = u^(1) has TV per
+    second at least 10x below the explicit one's (measured 3.82e5 -> 4.53e3) and is at
+    |u'| = alpha on under 5 % of the window's steps (100 % -> 0.9 %); every sup |sigma^(j)|
+    is no worse than the explicit loop's (1.03, 1.03, 1.03, 1.38); the table shows u^(1)'s
+    figures on the sigma' line."""
+    from hosm.report import format_implicit_table
+    rows = [r for r in reproduce.plan(only=["car4-implicit"])]
+    assert [(r.case, r.kind) for r in rows] == [("car4-implicit", "implicit"), ("car4", "paper")]
+    results, _ = reproduce.run(rows, in_process=True, serial=True, quiet=True)
+    (rec,) = reproduce.implicit_records(rows, results)
+    le, li = rec["explicit_chattering"]["law_output"], rec["chattering"]["law_output"]
+    assert li["k"] == 1
+    assert le["tv_per_s"] / li["tv_per_s"] >= 10.0 and le["saturated_share"] == 1.0
+    assert li["saturated_share"] < 0.05
+    assert all(q >= 1.0 for q in rec["explicit_over_implicit"]), rec["explicit_over_implicit"]
+    line = format_implicit_table([rec]).splitlines()[2]
+    assert " 1 " in line and "u^(1)" in line and f"{li['tv_per_s']:.3g}" in line
