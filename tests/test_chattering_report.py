@@ -218,10 +218,10 @@ def test_a_sweep_point_with_integrators_carries_both_into_its_table(fmu_dir):
 @pytest.mark.parametrize("fmi", ["2", "3"])
 def test_implicit_output_scenarios_through_the_native_fmus_equal_hosm_core(tmp_path, fmu_dir,
                                                                              fmi):
-    """chain4-implicit-output (filtering differentiator of order 6, n_f = 1) and
-    car3-implicit-output (order 4, L = 5), both fed g_n u, through the native FMUs of FMI
+    """chain4-implicit-output (filtering differentiator of order 6, n_f = 1, L = 100) and
+    car3-implicit-output (order 5, L = 100), both fed g_n u, through the native FMUs of FMI
     ``fmi``: every sup |sigma^(j)| and the chattering of u equal the in-process loop's
-    doubles (hosm.studies.implicit_law.run_loop); car3's TV(u) per second is 0.147."""
+    doubles (hosm.studies.implicit_law.run_loop); car3's TV(u) per second is 0.208."""
     from hosm.studies import implicit_law as st
 
     for name, case in (("chain4-implicit-output", "chain4"), ("car3-implicit-output", "car3")):
@@ -237,4 +237,4 @@ def test_implicit_output_scenarios_through_the_native_fmus_equal_hosm_core(tmp_p
         assert summary["chattering"]["tv_per_s"] == f["u"]["tv_per_s"], name
         assert summary["chattering"]["saturated_share"] == 0.0
         if case == "car3":
-            assert f["u"]["tv_per_s"] == pytest.approx(0.147, rel=0.01)
+            assert f["u"]["tv_per_s"] == pytest.approx(0.208, rel=0.01)

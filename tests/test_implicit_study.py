@@ -75,8 +75,8 @@ def test_probe_phi_is_not_monotone_but_the_shipped_psi_is():
 @pytest.mark.parametrize("case, tau", [("chain4", 1e-2), ("car3", 1e-3)])
 def test_implicit_output_loop_meets_the_10x_goal(case, tau):
     """The implicit output loop as shipped (<case>-implicit-output) against the explicit
-    <case>-output: sup |sigma| and TV(u) per second at least 10x below (measured 1.18e3x and
-    356x on chain4, 2.93e4x and 9.5e4x on car3) and no step at |u| = alpha. car3's TV goal
+    <case>-output: sup |sigma| and TV(u) per second at least 10x below (measured 1.19e3x and
+    358x on chain4, 2.9e4x and 6.7e4x on car3) and no step at |u| = alpha. car3's TV goal
     failed with car3-output-known's differentiator of order 2 (1.56x, the period-2 cycle)."""
     s, ex = st.run_loop(case, tau, "output", "explicit")
     _, im = st.run_loop(case, tau, "output", "implicit")
@@ -159,3 +159,22 @@ def test_implicit_law_converges_wherever_the_explicit_one_does():
         (a, ca), (b, cb) = got["explicit"], got["implicit"]
         assert cb or not ca, (case, ratio)
         assert b < a, (case, ratio)
+
+
+@pytest.mark.slow
+def test_the_shipped_output_loops_converge_wherever_the_explicit_one_does():
+    """The output loops at g / g_n in {0.5, 0.7, 1.5, 2} (chain4 1e-2, car3 1e-3; the
+    differentiator still fed g_n u): the shipped implicit scenarios converge (hosm run's rule)
+    wherever the explicit chain4-output and car3-output do (all eight), which chain4 with
+    L = 20 (0.19 at 0.5) and car3 with order 4, L = 5 (9.6 at 0.5) did not; car3's
+    sup |sigma| stays below 2e-7 at every ratio (measured 1.1e-7 at 2)."""
+    rows = st.output_robustness()
+    assert len(rows) == 8
+    for case, ratio, got in rows:
+        by = {label: (sup, ok) for label, sup, _tv, ok in got}
+        assert by["explicit"][1], (case, ratio)
+        assert by["implicit, shipped"][1], (case, ratio)
+        if case == "car3":
+            assert by["implicit, shipped"][0] < 2e-7, ratio
+        if ratio == 0.5:
+            assert not by["implicit, car3 order 4 L = 5 / chain4 L = 20"][1], case

@@ -23,12 +23,13 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    derivatives and with output feedback, explicit -> implicit; car3 also on an RK4 car
    (``solver = 1``), both laws. The explicit output loops are chain4-output and car3-output;
    the implicit ones the scenarios chain4-implicit-output and car3-implicit-output (their
-   differentiators fed g_n u: order 6 with n_f = 1, and order 4).
+   differentiators fed g_n u: order 6 with n_f = 1, and order 5).
    Then **the output loops' chattering** (docs/design/implicit-law.md): the period-2 cycle
    of the implicit law and the implicit differentiator fed g_n u on the chain
    sigma''' = g u, stepped by explicit Euler or exactly (:func:`cycle_table`), and the
    output loops' differentiator variants against the explicit output loops, chain4 at
-   tau = 1e-2 and 1e-4 and car3 at 1e-3 (:func:`variant_table`).
+   tau = 1e-2 and 1e-4 and car3 at 1e-3 (:func:`variant_table`), and the output loops at
+   g / g_n in {0.5, 0.7, 1.5, 2} (:func:`output_robustness_table`).
 5. **The slopes** (:func:`slope_table`): sup |sigma^(j)| of implicit chain4 (exact
    derivatives) at tau = 1e-2 .. 1e-3 and the fitted log-log slopes; and
    (:func:`car_slope_table`) car3's sup |sigma| at tau = 2e-3 .. 2.5e-4 per law and per plant
@@ -218,7 +219,8 @@ def run_loop(case, tau, derivatives="exact", law="explicit", ratio=1.0, stop=Non
     parameters. The implicit law with output feedback is the scenario
     ``<case>-implicit-output`` as shipped, its own HosmController in process: its
     differentiator is fed the known input g_n u (``input_gain != 0``), and so is tuned for it
-    (chain4: the filtering differentiator of order 6, n_f = 1; car3: order 4, L = 5), not
+    (chain4: the filtering differentiator of order 6, n_f = 1, L = 100; car3: order 5,
+    L = 100), not
     the explicit output loop's. ``settings`` overrides controller parameters of the scenario for either law (e.g.
     ``discrete_delta``, ``discretization``), ``plant`` the plant's (e.g. ``solver``,
     ``substeps``); ``implicit_options`` are keyword arguments of
@@ -581,7 +583,8 @@ def cycle_table(rows=CYCLE_ROWS):
 
 #: the output loops' variants: (case, label, controller settings, plant settings); no
 #: settings is the scenario as shipped, the others override it
-OLD_CHAIN4_DIFF = dict(differentiator=1, differentiator_order=4, filtering_order=0)
+OLD_CHAIN4_DIFF = dict(differentiator=1, differentiator_order=4, filtering_order=0,
+                       differentiator_gain=20.0)
 OLD_CAR3_DIFF = dict(differentiator_order=2, differentiator_gain=71.12)
 OUTPUT_VARIANTS = (
     ("chain4", "order 4, L = 20 (shipped before)", OLD_CHAIN4_DIFF, None),
@@ -590,8 +593,10 @@ OUTPUT_VARIANTS = (
                                                 filtering_order=1), None),
     ("chain4", "order 4, n_f = 1, L = 1000 (chain4-output-known's)",
      dict(differentiator_order=4, differentiator_gain=1000.0), None),
-    ("chain4", "order 6, n_f = 1, L = 20 (shipped)", None, None),
-    ("chain4", "order 6, n_f = 2, L = 20", dict(filtering_order=2), None),
+    ("chain4", "order 6, n_f = 1, L = 20", dict(differentiator_gain=20.0), None),
+    ("chain4", "order 6, n_f = 2, L = 20", dict(differentiator_gain=20.0, filtering_order=2),
+     None),
+    ("chain4", "order 6, n_f = 1, L = 100 (shipped)", None, None),
     ("car3", "order 2, L = 71.12 (shipped before)", OLD_CAR3_DIFF, None),
     ("car3", "order 2, L = 20", dict(OLD_CAR3_DIFF, differentiator_gain=20.0), None),
     ("car3", "order 2, L = 71.12, g_n = 30", dict(OLD_CAR3_DIFF, input_gain=30.0), None),
@@ -599,8 +604,10 @@ OUTPUT_VARIANTS = (
     ("car3", "order 2, L = 71.12, RK4 car", OLD_CAR3_DIFF, {"solver": 1}),
     ("car3", "order 2, L = 71.12, car in 4 Euler substeps", OLD_CAR3_DIFF, {"substeps": 4}),
     ("car3", "order 3, L = 20", dict(differentiator_order=3, differentiator_gain=20.0), None),
-    ("car3", "order 4, L = 20", dict(differentiator_gain=20.0), None),
-    ("car3", "order 4, L = 5 (shipped)", None, None))
+    ("car3", "order 4, L = 20", dict(differentiator_order=4, differentiator_gain=20.0), None),
+    ("car3", "order 4, L = 5", dict(differentiator_order=4, differentiator_gain=5.0), None),
+    ("car3", "order 5, L = 30", dict(differentiator_gain=30.0), None),
+    ("car3", "order 5, L = 100 (shipped)", None, None))
 #: the taus of the variants' table (--quick: the first of each)
 VARIANT_TAUS = {"chain4": (1e-2, 1e-4), "car3": (1e-3,)}
 
@@ -637,6 +644,49 @@ def variant_table(quick=False):
     return table(("case", "tau", "implicit differentiator", "window", "sup |sigma|",
                   "explicit / implicit", "TV(u) / s", "explicit / implicit",
                   "steps at |u| = alpha"), rows)
+
+
+#: the output loops of the robustness check: (label, controller settings per case; None:
+#: the implicit scenario as shipped)
+OUTPUT_ROBUSTNESS_LOOPS = (("implicit, shipped before", {"chain4": OLD_CHAIN4_DIFF,
+                                                         "car3": OLD_CAR3_DIFF}),
+                           ("implicit, car3 order 4 L = 5 / chain4 L = 20",
+                            {"chain4": dict(differentiator_gain=20.0),
+                             "car3": dict(differentiator_order=4, differentiator_gain=5.0)}),
+                           ("implicit, shipped", {"chain4": None, "car3": None}))
+
+
+def output_robustness(ratios=RATIOS[:2] + RATIOS[3:]):
+    """The output loops at g = ratio g_n (:class:`PlantGain`; the differentiator is still fed
+    g_n u): chain4 at tau = 1e-2, car3 at 1e-3; rows ``(case, ratio, [(label, sup |sigma|,
+    TV(u) / s, converged)])``, the explicit output loop first, then
+    :data:`OUTPUT_ROBUSTNESS_LOOPS`; converged by ``hosm run``'s rule."""
+    out = []
+    for case in ("chain4", "car3"):
+        tau, band = TAUS[case][0], sc.load(case).converged_below
+        for ratio in ratios:
+            loops = [("explicit", "explicit", None)]
+            loops += [(label, "implicit", by_case[case])
+                      for label, by_case in OUTPUT_ROBUSTNESS_LOOPS]
+            got = []
+            for label, law, settings in loops:
+                s, res = run_loop(case, tau, "output", law, ratio=ratio, settings=settings)
+                f = figures_of(s, res, float(s.parameters["controller"]["alpha"]))
+                got.append((label, f["sups"][0], f["u"]["tv_per_s"],
+                            sc.convergence(res, s, band)[0]))
+            out.append((case, ratio, got))
+    return out
+
+
+def output_robustness_table():
+    """:func:`output_robustness` as a table: sup |sigma| (TV(u) / s) and converged."""
+    rows = []
+    for case, ratio, got in output_robustness():
+        rows.append((case, f"{ratio:g}", *(f"{sup:.2g} ({tv:.3g}) {'yes' if ok else 'no'}"
+                                           for _label, sup, tv, ok in got)))
+    labels = ["explicit"] + [label for label, _ in OUTPUT_ROBUSTNESS_LOOPS]
+    return table(("case", "g / g_n", *(f"{x}: sup |sigma| (TV(u) / s) converged"
+                                       for x in labels)), rows)
 
 
 def slope_table(taus=SLOPE_TAUS):
@@ -770,6 +820,10 @@ def main(argv=None):
         "chain4: horizon 12 s, x = x' = x'' = x''' = 1, g_n = 1; car3: horizon 30 s, the car "
         "from rest, Euler unless said, g_n = 21.6." + (" --quick: chain4 at 1e-2 and car3 "
                                                          "at 1e-3 only." if a.quick else ""))
+    say("The output loops at g = ratio g_n (the differentiator fed g_n u)",
+        output_robustness_table(),
+        "chain4 tau = 1e-2, car3 tau = 1e-3, windows and ICs as above; converged: hosm run's "
+        "rule (chain4 1e-2, car3 5e-2).")
     if not a.quick:
         say("Slopes: implicit chain4, exact derivatives (horizon 12 s, window [10, 12])",
             slope_table())
