@@ -178,3 +178,24 @@ def test_the_shipped_output_loops_converge_wherever_the_explicit_one_does():
             assert by["implicit, shipped"][0] < 2e-7, ratio
         if ratio == 0.5:
             assert not by["implicit, car3 order 4 L = 5 / chain4 L = 20"][1], case
+
+
+def test_the_plant_gain_above_g_n_rings_past_the_critical_ratio():
+    """The shipped nested law's linear regime on x^(r) = g u: at g = g_n its poles are 1/2
+    (r - 1 times) and 0; for r = 4 a real pole passes -1 at g / g_n = 1.267 (1.463 with
+    kappa = 0.5) and sits at -1.655 at 1.5, whatever tau. The study's chain (r = 4,
+    tau = 1e-2, 20 s, window [16, 20]) follows it: TV(u) 0.27 per s at g / g_n = 1.25 and
+    2.3e3 at 1.3, where u alternates sign at every step."""
+    poles = sorted(st.linear_regime_poles(4, 1.0).real)
+    assert poles == pytest.approx([0.0, 0.5, 0.5, 0.5], abs=1e-4)
+    assert st.critical_gain_ratio(4) == pytest.approx(1.267, abs=1e-3)
+    assert st.critical_gain_ratio(4, 0.5) == pytest.approx(1.463, abs=1e-3)
+    for tau in (1e-2, 1e-3):
+        assert min(st.linear_regime_poles(4, 1.5, tau=tau).real) == pytest.approx(-1.655,
+                                                                                   abs=1e-3)
+    below = st.chain_figures(4, 1e-2, "implicit", ratio=1.25)
+    above = st.chain_figures(4, 1e-2, "implicit", ratio=1.3)
+    assert below["tv"] < 1.0
+    assert above["tv"] > 1e3
+    u = above["u"][-100:]
+    assert (u[1:] * u[:-1] < 0).all()

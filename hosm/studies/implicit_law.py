@@ -11,7 +11,9 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    the nested law (r = 2, 3 at tau = 1e-2, r = 4 at 1e-3) and the quasi-continuous r = 4
    (1e-2, 1e-3).
 2. **The plant's gain off from g_n** (:func:`gain_table`): the same chain, nested r = 4,
-   tau = 1e-2, x^(4) = g u + 0.5 cos t with g / g_n in {0.5, 0.6, 0.7, 1.5, 2}.
+   tau = 1e-2, x^(4) = g u + 0.5 cos t with g / g_n in {0.5, 0.6, 0.7, 1.5, 2}. And the
+   linear regime's poles against g / g_n (:func:`linear_pole_table`): the critical ratio
+   above which u rings at period 2.
 3. **The inner layers** (:func:`inner_layer_table`, docs/design/implicit-law.md): the same
    chain; the explicit law, the probe (the outer layer implicit, eq. (3)'s or [L05]'s inner
    terms evaluated at the predicted state, :func:`probe_law`), the implicit inner layers
@@ -418,6 +420,55 @@ def gain_table(r=4, tau=1e-2, ratios=GAIN_RATIOS):
                   "steps at |u| = alpha"), out)
 
 
+# --- the plant's gain above g_n: the linear regime's period-2 pole ------------------------------
+
+def linear_regime_poles(r, ratio, relaxation=1.0, tau=1e-2):
+    """The closed-loop poles of the shipped implicit nested law in its linear regime (every
+    clamp inside its bounds) on the ZOH chain x^(r) = g u with g = ratio g_n.
+
+    There psi_{r-1} = sum_j a_j x_j with a the products of the reach factors over tau
+    (:func:`hosm_core.implicit.reach_factors`), and the law solves
+    psi_{r-1}(A x + g_n B u) = (1 - kappa) psi_{r-1}(x) for u: u = -K x. The poles are the
+    eigenvalues of A - ratio g_n B K (g_n = 1 here; they do not depend on g_n, nor on tau).
+    At ratio 1 and kappa = 1 they are 1/2 (r - 1 times) and 0.
+    """
+    c = implicit.default_reach(r)
+    a = np.zeros(r)
+    a[0] = 1.0
+    for i in range(1, r):
+        a = a * c[i - 1] / tau
+        a[i] += 1.0
+    A = np.array([[tau ** (m - j) / math.factorial(m - j) if m >= j else 0.0
+                   for m in range(r)] for j in range(r)])
+    B = np.array([tau ** (r - j) / math.factorial(r - j) for j in range(r)])
+    K = (a @ A - (1.0 - relaxation) * a) / (a @ B)
+    return np.linalg.eigvals(A - ratio * np.outer(B, K))
+
+
+def critical_gain_ratio(r, relaxation=1.0):
+    """The g / g_n above which :func:`linear_regime_poles` leaves the unit disk (bisection
+    over [1, 10], 60 halvings)."""
+    lo, hi = 1.0, 10.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.abs(linear_regime_poles(r, mid, relaxation)).max() < 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def linear_pole_table(orders=(2, 3, 4, 5)):
+    """Per r: the critical g / g_n (kappa = 1 and 0.5) and the most negative pole at 1.5."""
+    rows = []
+    for r in orders:
+        pole = min(linear_regime_poles(r, 1.5).real)
+        rows.append((r, f"{critical_gain_ratio(r):.3f}", f"{critical_gain_ratio(r, 0.5):.3f}",
+                     f"{pole:.3f}"))
+    return table(("r", "critical g / g_n, kappa = 1", "kappa = 0.5",
+                  "period-2 pole at g / g_n = 1.5"), rows)
+
+
 def inner_layer_table(cases):
     """The inner-layer candidates per (law, r, tau) of ``cases``."""
     out = []
@@ -794,6 +845,9 @@ def main(argv=None):
         "relaxation 1).")
     say("The plant's gain off from g_n = 1 (nested, r = 4, tau = 1e-2, alpha = 40)",
         gain_table(), "Same chain, IC, horizon and window.")
+    say("The plant's gain above g_n: the linear regime's poles (nested, shipped reach)",
+        linear_pole_table(), "Above the critical g / g_n a real pole passes -1 and u rings at "
+        "period 2, bounded by the clamps; the poles do not depend on tau.")
     cases = [(laws.NESTED, 2, 1e-2), (laws.NESTED, 3, 1e-2), (laws.NESTED, 4, 1e-2),
              (laws.QUASI_CONTINUOUS, 4, 1e-2)]
     if not a.quick:
