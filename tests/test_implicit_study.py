@@ -14,6 +14,7 @@ import math
 
 import pytest
 
+from hosm.studies import implicit_chattering as chat
 from hosm.studies import implicit_law as st
 from hosm_core import implicit, laws
 from hosm_core.metrics import loglog_slope
@@ -95,16 +96,16 @@ def test_the_period_two_cycle_is_the_euler_plant_under_the_estimates():
     differentiator's dead zone, not the law, sets the amplitude. It decays (0.54 per step) on
     the exact ZOH chain, is 0 with exact derivatives on the Euler chain, vanishes with 4 Euler
     steps per tau, and order 4 (L = 5) leaves 1.2e-4."""
-    euler = st.cycle_figures(2, 71.12)
+    euler = chat.cycle_figures(2, 71.12)
     assert euler["growth"] == pytest.approx(1.82, abs=0.02)
     assert euler["amplitude"] == pytest.approx(5.13, rel=0.02)
-    assert st.cycle_figures(2, 5.0)["amplitude"] == pytest.approx(0.821, rel=0.02)
-    zoh = st.cycle_figures(2, 71.12, plant="zoh")
+    assert chat.cycle_figures(2, 5.0)["amplitude"] == pytest.approx(0.821, rel=0.02)
+    zoh = chat.cycle_figures(2, 71.12, plant="zoh")
     assert zoh["growth"] < 0.6 and zoh["amplitude"] < 1e-100
-    assert st.cycle_figures(2, 71.12, measured=True)["amplitude"] == 0.0
-    fine = st.cycle_figures(2, 71.12, substeps=4)
+    assert chat.cycle_figures(2, 71.12, measured=True)["amplitude"] == 0.0
+    fine = chat.cycle_figures(2, 71.12, substeps=4)
     assert fine["growth"] < 1.0 and fine["amplitude"] < 1e-100
-    assert st.cycle_figures(4, 5.0)["amplitude"] < 1e-3
+    assert chat.cycle_figures(4, 5.0)["amplitude"] < 1e-3
 
 
 @pytest.mark.slow
@@ -112,8 +113,8 @@ def test_car3_order_two_differentiator_cycles_on_the_euler_car_only():
     """car3-implicit-output at tau = 1e-3 with car3-output-known's differentiator (order 2,
     L = 71.12): TV(u) per second only 1.56x below the explicit car3-output (the period-2
     cycle), on the paper's Euler car; on the RK4 car the same loop's TV is 0.016 per s."""
-    rows = st.output_variants(variants=[v for v in st.OUTPUT_VARIANTS
-                                        if v[2] is st.OLD_CAR3_DIFF])
+    rows = chat.output_variants(variants=[v for v in chat.OUTPUT_VARIANTS
+                                        if v[2] is chat.OLD_CAR3_DIFF])
     got = {label: (tv_ratio, tv) for _c, _t, label, _w, _s, _r, tv, tv_ratio, _sat in rows}
     assert got["order 2, L = 71.12 (shipped before)"][0] == pytest.approx(1.56, abs=0.05)
     assert got["order 2, L = 71.12, RK4 car"][1] < 0.05
@@ -168,7 +169,7 @@ def test_the_shipped_output_loops_converge_wherever_the_explicit_one_does():
     wherever the explicit chain4-output and car3-output do (all eight), which chain4 with
     L = 20 (0.19 at 0.5) and car3 with order 4, L = 5 (9.6 at 0.5) did not; car3's
     sup |sigma| stays below 2e-7 at every ratio (measured 1.1e-7 at 2)."""
-    rows = st.output_robustness()
+    rows = chat.output_robustness()
     assert len(rows) == 8
     for case, ratio, got in rows:
         by = {label: (sup, ok) for label, sup, _tv, ok in got}
@@ -186,12 +187,12 @@ def test_the_plant_gain_above_g_n_rings_past_the_critical_ratio():
     kappa = 0.5) and sits at -1.655 at 1.5, whatever tau. The study's chain (r = 4,
     tau = 1e-2, 20 s, window [16, 20]) follows it: TV(u) 0.27 per s at g / g_n = 1.25 and
     2.3e3 at 1.3, where u alternates sign at every step."""
-    poles = sorted(st.linear_regime_poles(4, 1.0).real)
+    poles = sorted(chat.linear_regime_poles(4, 1.0).real)
     assert poles == pytest.approx([0.0, 0.5, 0.5, 0.5], abs=1e-4)
-    assert st.critical_gain_ratio(4) == pytest.approx(1.267, abs=1e-3)
-    assert st.critical_gain_ratio(4, 0.5) == pytest.approx(1.463, abs=1e-3)
+    assert chat.critical_gain_ratio(4) == pytest.approx(1.267, abs=1e-3)
+    assert chat.critical_gain_ratio(4, 0.5) == pytest.approx(1.463, abs=1e-3)
     for tau in (1e-2, 1e-3):
-        assert min(st.linear_regime_poles(4, 1.5, tau=tau).real) == pytest.approx(-1.655,
+        assert min(chat.linear_regime_poles(4, 1.5, tau=tau).real) == pytest.approx(-1.655,
                                                                                    abs=1e-3)
     below = st.chain_figures(4, 1e-2, "implicit", ratio=1.25)
     above = st.chain_figures(4, 1e-2, "implicit", ratio=1.3)

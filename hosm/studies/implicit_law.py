@@ -12,8 +12,9 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    (1e-2, 1e-3).
 2. **The plant's gain off from g_n** (:func:`gain_table`): the same chain, nested r = 4,
    tau = 1e-2, x^(4) = g u + 0.5 cos t with g / g_n in {0.5, 0.6, 0.7, 1.5, 2}. And the
-   linear regime's poles against g / g_n (:func:`linear_pole_table`): the critical ratio
-   above which u rings at period 2.
+   linear regime's poles against g / g_n
+   (:func:`hosm.studies.implicit_chattering.linear_pole_table`): the critical ratio above
+   which u rings at period 2.
 3. **The inner layers** (:func:`inner_layer_table`, docs/design/implicit-law.md): the same
    chain; the explicit law, the probe (the outer layer implicit, eq. (3)'s or [L05]'s inner
    terms evaluated at the predicted state, :func:`probe_law`), the implicit inner layers
@@ -28,10 +29,10 @@ component for the implicit law, :class:`ImplicitController`), and prints:
    differentiators fed g_n u: order 6 with n_f = 1, and order 5).
    Then **the output loops' chattering** (docs/design/implicit-law.md): the period-2 cycle
    of the implicit law and the implicit differentiator fed g_n u on the chain
-   sigma''' = g u, stepped by explicit Euler or exactly (:func:`cycle_table`), and the
-   output loops' differentiator variants against the explicit output loops, chain4 at
-   tau = 1e-2 and 1e-4 and car3 at 1e-3 (:func:`variant_table`), and the output loops at
-   g / g_n in {0.5, 0.7, 1.5, 2} (:func:`output_robustness_table`).
+   sigma''' = g u, stepped by explicit Euler or exactly, the output loops' differentiator
+   variants against the explicit output loops (chain4 at tau = 1e-2 and 1e-4, car3 at 1e-3),
+   and the output loops at g / g_n in {0.5, 0.7, 1.5, 2}: the tables of
+   :mod:`hosm.studies.implicit_chattering`.
 5. **The slopes** (:func:`slope_table`): sup |sigma^(j)| of implicit chain4 (exact
    derivatives) at tau = 1e-2 .. 1e-3 and the fitted log-log slopes; and
    (:func:`car_slope_table`) car3's sup |sigma| at tau = 2e-3 .. 2.5e-4 per law and per plant
@@ -70,7 +71,6 @@ from pathlib import Path
 
 import numpy as np
 
-from hosm import models
 from hosm import scenario as sc
 from hosm.report import exact_variant
 from hosm.studies import pyplot, save_figure
@@ -82,7 +82,6 @@ from hosm_core.controller import SlidingController
 from hosm_core.errors import ParameterError
 from hosm_core.metrics import chattering, loglog_slope, sup_abs
 from hosm_core.plants import IntegratorChain
-from hosm_core.zoh import chain_step
 
 #: g_n of the car: the largest d sigma'''/du = (v/l)(1 + tan^2 theta)(v cos phi + g'(x) v
 #: sin phi) over car3's window [25, 30] with the exact-derivative explicit loop at tau = 1e-3
@@ -420,55 +419,6 @@ def gain_table(r=4, tau=1e-2, ratios=GAIN_RATIOS):
                   "steps at |u| = alpha"), out)
 
 
-# --- the plant's gain above g_n: the linear regime's period-2 pole ------------------------------
-
-def linear_regime_poles(r, ratio, relaxation=1.0, tau=1e-2):
-    """The closed-loop poles of the shipped implicit nested law in its linear regime (every
-    clamp inside its bounds) on the ZOH chain x^(r) = g u with g = ratio g_n.
-
-    There psi_{r-1} = sum_j a_j x_j with a the products of the reach factors over tau
-    (:func:`hosm_core.implicit.reach_factors`), and the law solves
-    psi_{r-1}(A x + g_n B u) = (1 - kappa) psi_{r-1}(x) for u: u = -K x. The poles are the
-    eigenvalues of A - ratio g_n B K (g_n = 1 here; they do not depend on g_n, nor on tau).
-    At ratio 1 and kappa = 1 they are 1/2 (r - 1 times) and 0.
-    """
-    c = implicit.default_reach(r)
-    a = np.zeros(r)
-    a[0] = 1.0
-    for i in range(1, r):
-        a = a * c[i - 1] / tau
-        a[i] += 1.0
-    A = np.array([[tau ** (m - j) / math.factorial(m - j) if m >= j else 0.0
-                   for m in range(r)] for j in range(r)])
-    B = np.array([tau ** (r - j) / math.factorial(r - j) for j in range(r)])
-    K = (a @ A - (1.0 - relaxation) * a) / (a @ B)
-    return np.linalg.eigvals(A - ratio * np.outer(B, K))
-
-
-def critical_gain_ratio(r, relaxation=1.0):
-    """The g / g_n above which :func:`linear_regime_poles` leaves the unit disk (bisection
-    over [1, 10], 60 halvings)."""
-    lo, hi = 1.0, 10.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if np.abs(linear_regime_poles(r, mid, relaxation)).max() < 1.0:
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def linear_pole_table(orders=(2, 3, 4, 5)):
-    """Per r: the critical g / g_n (kappa = 1 and 0.5) and the most negative pole at 1.5."""
-    rows = []
-    for r in orders:
-        pole = min(linear_regime_poles(r, 1.5).real)
-        rows.append((r, f"{critical_gain_ratio(r):.3f}", f"{critical_gain_ratio(r, 0.5):.3f}",
-                     f"{pole:.3f}"))
-    return table(("r", "critical g / g_n, kappa = 1", "kappa = 0.5",
-                  "period-2 pole at g / g_n = 1.5"), rows)
-
-
 def inner_layer_table(cases):
     """The inner-layer candidates per (law, r, tau) of ``cases``."""
     out = []
@@ -545,199 +495,6 @@ def done_when(quick=False):
     return table(("case", "derivatives", "tau", "window", "sup |sigma^(j)|, j = 0.. "
                   "(explicit -> implicit)", "sigma ratio", "TV(u) / s", "steps at |u| = alpha"),
                  out)
-
-
-# --- the output loops' chattering: the period-2 cycle ------------------------------------------
-
-#: the r = 3 chain of the cycle's study: car3's alpha, tau and g_n, with g = g_n
-CYCLE_TAU, CYCLE_GAIN, CYCLE_ALPHA = 1e-3, 21.6, 20.0
-#: L of the linear regime: the implicit differentiator's dead zone lt_0 L tau^(n+1) is never left
-CYCLE_LINEAR_L = 1e6
-
-
-def cycle_loop(order, lipschitz, plant="euler", measured=False, steps=3000, x0=1e-30,
-               substeps=1):
-    """u and sigma of the implicit law (r = 3) on sigma''' = g u, g = g_n = 21.6,
-    tau = 1e-3, from sigma = x0, sigma' = sigma'' = 0 (a pure loop, in process).
-
-    The controller is the HosmController component (law_discretization = 1, input_gain
-    g_n): with ``measured`` it reads the plant's exact sigma', sigma'' (derivative_source =
-    1), otherwise the estimates of its arbitrary-order differentiator of ``order`` and
-    L = ``lipschitz``, implicit discretization 2, fed g_n u. The plant is stepped by
-    explicit Euler (``plant = "euler"``, ``substeps`` equal Euler steps per tau: the paper's
-    car's integrator) or exactly (``"zoh"``: the chain that the law's prediction and the
-    differentiator's known input assume). Returns ``(u, sigma)``, one value per step.
-    """
-    params = dict(r=3, alpha=CYCLE_ALPHA, law_discretization=1, input_gain=CYCLE_GAIN)
-    if measured:
-        params.update(derivative_source=1)
-    else:
-        params.update(differentiator=1, differentiator_order=order,
-                      differentiator_gain=lipschitz, discretization=2)
-    ctrl = models.component("HosmController")(**params)
-    tau, g = CYCLE_TAU, CYCLE_GAIN
-    x = [x0, 0.0, 0.0]
-    us, sig = np.empty(steps), np.empty(steps)
-    h = tau / substeps
-    for k in range(steps):
-        u = ctrl.do_step(k * tau, tau, {"sigma": x[0], "sigma_d1": x[1],
-                                        "sigma_d2": x[2]})["u"]
-        us[k], sig[k] = u, x[0]
-        if plant == "zoh":
-            x = list(chain_step(x, g * u, tau))
-        else:
-            for _ in range(substeps):
-                x = [x[0] + h * x[1], x[1] + h * x[2], x[2] + h * g * u]
-    return us, sig
-
-
-def alternating(u):
-    """The period-2 part of u: ``|u_k - (u_{k-1} + u_{k+1}) / 2| / 2`` at each inner step."""
-    return np.abs(u[1:-1] - 0.5 * (u[:-2] + u[2:])) / 2
-
-
-def cycle_figures(order, lipschitz, plant="euler", measured=False, substeps=1):
-    """The figures of :func:`cycle_loop`: ``growth``, the factor per step of u's period-2
-    part in the linear regime (L = :data:`CYCLE_LINEAR_L` from sigma = 1e-30, steps 10 to
-    30; NaN where that part is 0); ``amplitude``, its largest value over the last 300 of
-    3000 steps at L = ``lipschitz``; ``sigma``, sup |sigma| over the last 500."""
-    u, _ = cycle_loop(order, CYCLE_LINEAR_L, plant, measured, steps=40, substeps=substeps)
-    a = alternating(u)
-    growth = (a[30] / a[10]) ** (1 / 20) if a[10] > 0.0 else math.nan
-    u, sig = cycle_loop(order, lipschitz, plant, measured, substeps=substeps)
-    return dict(growth=growth, amplitude=float(alternating(u)[-300:].max()),
-                sigma=float(np.abs(sig[-500:]).max()))
-
-
-#: (label, order, L, plant, measured, Euler substeps)
-CYCLE_ROWS = (("exact ZOH chain, differentiator order 2", 2, 71.12, "zoh", False, 1),
-              ("Euler chain, exact derivatives", 2, 71.12, "euler", True, 1),
-              ("Euler chain, differentiator order 2", 2, 71.12, "euler", False, 1),
-              ("Euler chain, differentiator order 2", 2, 5.0, "euler", False, 1),
-              ("Euler chain in 2 steps per tau, order 2", 2, 71.12, "euler", False, 2),
-              ("Euler chain in 4 steps per tau, order 2", 2, 71.12, "euler", False, 4),
-              ("Euler chain, differentiator order 3", 3, 71.12, "euler", False, 1),
-              ("Euler chain, differentiator order 4", 4, 5.0, "euler", False, 1))
-
-
-def cycle_table(rows=CYCLE_ROWS):
-    """:func:`cycle_figures` per row of :data:`CYCLE_ROWS`."""
-    out = []
-    for label, order, lip, plant, measured, sub in rows:
-        f = cycle_figures(order, lip, plant, measured, sub)
-        out.append((label, "-" if measured else f"{lip:g}",
-                    "-" if math.isnan(f["growth"]) else f"{f['growth']:.3g}",
-                    f"{f['amplitude']:.3g}", f"{f['sigma']:.3g}"))
-    return table(("loop", "L", "growth per step of u's period-2 part (L = 1e6)",
-                  "period-2 amplitude of u (last 0.3 s)", "sup |sigma| (last 0.5 s)"), out)
-
-
-#: the output loops' variants: (case, label, controller settings, plant settings); no
-#: settings is the scenario as shipped, the others override it
-OLD_CHAIN4_DIFF = dict(differentiator=1, differentiator_order=4, filtering_order=0,
-                       differentiator_gain=20.0)
-OLD_CAR3_DIFF = dict(differentiator_order=2, differentiator_gain=71.12)
-OUTPUT_VARIANTS = (
-    ("chain4", "order 4, L = 20 (shipped before)", OLD_CHAIN4_DIFF, None),
-    ("chain4", "order 5, L = 20", dict(OLD_CHAIN4_DIFF, differentiator_order=5), None),
-    ("chain4", "order 4, n_f = 1, L = 20", dict(OLD_CHAIN4_DIFF, differentiator=2,
-                                                filtering_order=1), None),
-    ("chain4", "order 4, n_f = 1, L = 1000 (chain4-output-known's)",
-     dict(differentiator_order=4, differentiator_gain=1000.0), None),
-    ("chain4", "order 6, n_f = 1, L = 20", dict(differentiator_gain=20.0), None),
-    ("chain4", "order 6, n_f = 2, L = 20", dict(differentiator_gain=20.0, filtering_order=2),
-     None),
-    ("chain4", "order 6, n_f = 1, L = 100 (shipped)", None, None),
-    ("car3", "order 2, L = 71.12 (shipped before)", OLD_CAR3_DIFF, None),
-    ("car3", "order 2, L = 20", dict(OLD_CAR3_DIFF, differentiator_gain=20.0), None),
-    ("car3", "order 2, L = 71.12, g_n = 30", dict(OLD_CAR3_DIFF, input_gain=30.0), None),
-    ("car3", "order 2, L = 71.12, Taylor", dict(OLD_CAR3_DIFF, discretization=1), None),
-    ("car3", "order 2, L = 71.12, RK4 car", OLD_CAR3_DIFF, {"solver": 1}),
-    ("car3", "order 2, L = 71.12, car in 4 Euler substeps", OLD_CAR3_DIFF, {"substeps": 4}),
-    ("car3", "order 3, L = 20", dict(differentiator_order=3, differentiator_gain=20.0), None),
-    ("car3", "order 4, L = 20", dict(differentiator_order=4, differentiator_gain=20.0), None),
-    ("car3", "order 4, L = 5", dict(differentiator_order=4, differentiator_gain=5.0), None),
-    ("car3", "order 5, L = 30", dict(differentiator_gain=30.0), None),
-    ("car3", "order 5, L = 100 (shipped)", None, None))
-#: the taus of the variants' table (--quick: the first of each)
-VARIANT_TAUS = {"chain4": (1e-2, 1e-4), "car3": (1e-3,)}
-
-
-def output_variants(quick=False, variants=OUTPUT_VARIANTS):
-    """The implicit output loops' variants against the explicit output loop (chain4-output,
-    car3-output) at the same tau: rows ``(case, tau, label, window, sup |sigma|, its ratio,
-    TV(u) / s, its ratio, share of steps at |u| = alpha)``, ratios explicit / implicit."""
-    out = []
-    for case in ("chain4", "car3"):
-        rows = [v for v in variants if v[0] == case]
-        if not rows:
-            continue
-        for tau in VARIANT_TAUS[case][:1] if quick else VARIANT_TAUS[case]:
-            s, ex = run_loop(case, tau, "output", "explicit")
-            alpha = float(s.parameters["controller"]["alpha"])
-            fe = figures_of(s, ex, alpha)
-            for _, label, settings, plant in rows:
-                _, im = run_loop(case, tau, "output", "implicit", settings=settings,
-                                 plant=plant)
-                fi = figures_of(s, im, alpha)
-                out.append((case, tau, label, s.window, fi["sups"][0],
-                            fe["sups"][0] / fi["sups"][0], fi["u"]["tv_per_s"],
-                            fe["u"]["tv_per_s"] / fi["u"]["tv_per_s"],
-                            fi["u"]["saturated_share"]))
-    return out
-
-
-def variant_table(quick=False):
-    """:func:`output_variants` as a table."""
-    rows = [(case, f"{tau:g}", label, f"[{w[0]:g}, {w[1]:g}]", f"{sup:.3g}", f"{sr:.3g}",
-             f"{tv:.3g}", f"{tr:.3g}", _pct(sat))
-            for case, tau, label, w, sup, sr, tv, tr, sat in output_variants(quick)]
-    return table(("case", "tau", "implicit differentiator", "window", "sup |sigma|",
-                  "explicit / implicit", "TV(u) / s", "explicit / implicit",
-                  "steps at |u| = alpha"), rows)
-
-
-#: the output loops of the robustness check: (label, controller settings per case; None:
-#: the implicit scenario as shipped)
-OUTPUT_ROBUSTNESS_LOOPS = (("implicit, shipped before", {"chain4": OLD_CHAIN4_DIFF,
-                                                         "car3": OLD_CAR3_DIFF}),
-                           ("implicit, car3 order 4 L = 5 / chain4 L = 20",
-                            {"chain4": dict(differentiator_gain=20.0),
-                             "car3": dict(differentiator_order=4, differentiator_gain=5.0)}),
-                           ("implicit, shipped", {"chain4": None, "car3": None}))
-
-
-def output_robustness(ratios=RATIOS[:2] + RATIOS[3:]):
-    """The output loops at g = ratio g_n (:class:`PlantGain`; the differentiator is still fed
-    g_n u): chain4 at tau = 1e-2, car3 at 1e-3; rows ``(case, ratio, [(label, sup |sigma|,
-    TV(u) / s, converged)])``, the explicit output loop first, then
-    :data:`OUTPUT_ROBUSTNESS_LOOPS`; converged by ``hosm run``'s rule."""
-    out = []
-    for case in ("chain4", "car3"):
-        tau, band = TAUS[case][0], sc.load(case).converged_below
-        for ratio in ratios:
-            loops = [("explicit", "explicit", None)]
-            loops += [(label, "implicit", by_case[case])
-                      for label, by_case in OUTPUT_ROBUSTNESS_LOOPS]
-            got = []
-            for label, law, settings in loops:
-                s, res = run_loop(case, tau, "output", law, ratio=ratio, settings=settings)
-                f = figures_of(s, res, float(s.parameters["controller"]["alpha"]))
-                got.append((label, f["sups"][0], f["u"]["tv_per_s"],
-                            sc.convergence(res, s, band)[0]))
-            out.append((case, ratio, got))
-    return out
-
-
-def output_robustness_table():
-    """:func:`output_robustness` as a table: sup |sigma| (TV(u) / s) and converged."""
-    rows = []
-    for case, ratio, got in output_robustness():
-        rows.append((case, f"{ratio:g}", *(f"{sup:.2g} ({tv:.3g}) {'yes' if ok else 'no'}"
-                                           for _label, sup, tv, ok in got)))
-    labels = ["explicit"] + [label for label, _ in OUTPUT_ROBUSTNESS_LOOPS]
-    return table(("case", "g / g_n", *(f"{x}: sup |sigma| (TV(u) / s) converged"
-                                       for x in labels)), rows)
 
 
 def slope_table(taus=SLOPE_TAUS):
@@ -837,6 +594,7 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true",
                    help="tau = 1e-2 rows only for the chains, chain4 1e-2 and car3 1e-3 only")
     a = p.parse_args(argv)
+    from hosm.studies import implicit_chattering as chat  # it imports this module
     say(f"The issue's table: x^(r) = u + {CHAIN_DISTURBANCE:g} cos t from x = (1, ..., 1), "
         "exact derivatives, exact ZOH",
         issue_table(QUICK_ISSUE_ROWS if a.quick else ISSUE_ROWS),
@@ -846,7 +604,7 @@ def main(argv=None):
     say("The plant's gain off from g_n = 1 (nested, r = 4, tau = 1e-2, alpha = 40)",
         gain_table(), "Same chain, IC, horizon and window.")
     say("The plant's gain above g_n: the linear regime's poles (nested, shipped reach)",
-        linear_pole_table(), "Above the critical g / g_n a real pole passes -1 and u rings at "
+        chat.linear_pole_table(), "Above the critical g / g_n a real pole passes -1 and u rings at "
         "period 2, bounded by the clamps; the poles do not depend on tau.")
     cases = [(laws.NESTED, 2, 1e-2), (laws.NESTED, 3, 1e-2), (laws.NESTED, 4, 1e-2),
              (laws.QUASI_CONTINUOUS, 4, 1e-2)]
@@ -864,18 +622,18 @@ def main(argv=None):
         "car3-implicit-output (differentiators fed g_n u)." + (" --quick: chain4 at 1e-2 and car3 at 1e-3 only."
                                        if a.quick else ""))
     say("The output loops' chattering: the period-2 cycle (r = 3, sigma''' = g u, "
-        f"g = g_n = {CYCLE_GAIN:g}, alpha = {CYCLE_ALPHA:g}, tau = {CYCLE_TAU:g})",
-        cycle_table(),
+        f"g = g_n = {chat.CYCLE_GAIN:g}, alpha = {chat.CYCLE_ALPHA:g}, tau = {chat.CYCLE_TAU:g})",
+        chat.cycle_table(),
         "3000 steps from sigma = 1e-30, sigma' = sigma'' = 0; the implicit law; the implicit "
         "differentiator fed g_n u. Growth: steps 10 to 30 at L = 1e6 (the linear regime).")
     say("The output loops' variants (implicit law, implicit differentiator fed g_n u; "
         "against the explicit output loops chain4-output, car3-output at the same tau)",
-        variant_table(a.quick),
+        chat.variant_table(a.quick),
         "chain4: horizon 12 s, x = x' = x'' = x''' = 1, g_n = 1; car3: horizon 30 s, the car "
         "from rest, Euler unless said, g_n = 21.6." + (" --quick: chain4 at 1e-2 and car3 "
                                                          "at 1e-3 only." if a.quick else ""))
     say("The output loops at g = ratio g_n (the differentiator fed g_n u)",
-        output_robustness_table(),
+        chat.output_robustness_table(),
         "chain4 tau = 1e-2, car3 tau = 1e-3, windows and ICs as above; converged: hosm run's "
         "rule (chain4 1e-2, car3 5e-2).")
     if not a.quick:
