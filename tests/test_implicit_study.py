@@ -11,6 +11,7 @@ window [16, 20] (the study's chain):
   TV(u) / s above 10 at r = 4, the inner step brings it to 0.318.
 """
 import math
+from fractions import Fraction
 
 import pytest
 
@@ -200,3 +201,20 @@ def test_the_plant_gain_above_g_n_rings_past_the_critical_ratio():
     assert above["tv"] > 1e3
     u = above["u"][-100:]
     assert (u[1:] * u[:-1] < 0).all()
+
+
+@pytest.mark.slow
+def test_chain4_at_1e4_a_slower_pole_meets_both_goals():
+    """chain4, exact derivatives, tau = 1e-4 (12 s, window [10, 12]): the shipped poles 1/2
+    miss the TV(u) goal (8.6x below explicit; sup |sigma| 147x); poles 11/20 meet both
+    (sup |sigma| 124x, TV(u) 10.7x), and slower poles trade sigma for TV(u) monotonically
+    (9/10: 2.5x on sigma, 1.3e3x on TV). No variant puts |u| at alpha."""
+    fe, got = chat.rounding_variants(variants=((Fraction(1, 2), 1.0), (Fraction(11, 20), 1.0),
+                                               (Fraction(9, 10), 1.0)))
+    assert fe["u"]["saturated_share"] == pytest.approx(1.0)
+    (_, _, _, s_half, _, tv_half, _), (_, _, _, s_11, _, tv_11, _), \
+        (_, _, _, s_9, _, tv_9, _) = got
+    assert s_half >= 100 and tv_half < 10
+    assert s_11 >= 100 and tv_11 >= 10
+    assert s_9 < s_11 < s_half and tv_half < tv_11 < tv_9
+    assert all(sat == 0.0 for *_, sat in got)

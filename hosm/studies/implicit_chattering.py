@@ -13,12 +13,15 @@ chattering" (printed by ``python -m hosm.studies.implicit_law``, which runs them
   (tau = 1e-2, 1e-4) and car3-output (1e-3).
 - :func:`output_robustness_table`: the output loops at g = ratio g_n, ratio in
   {0.5, 0.7, 1.5, 2}, explicit and implicit (chain4 at 1e-2, car3 at 1e-3).
+- :func:`rounding_table`: chain4 at tau = 1e-4 with exact derivatives, where the TV(u) goal is
+  missed with the shipped poles 1/2: the poles and relaxation that trade sigma for TV(u).
 
 Settings: chain4 over 12 s from x = (1, 1, 1, 1), window [10, 12], g_n = 1; car3 over 30 s from
 rest, window [25, 30], the paper's Euler car unless said, g_n = 21.6; the implicit law with the
 default reach (poles 1/2) and relaxation 1.
 """
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -274,3 +277,42 @@ def output_robustness_table():
     labels = ["explicit"] + [label for label, _ in OUTPUT_ROBUSTNESS_LOOPS]
     return table(("case", "g / g_n", *(f"{x}: sup |sigma| (TV(u) / s) converged"
                                        for x in labels)), rows)
+
+
+# --- chain4 at tau = 1e-4, exact derivatives: the rounding the linear regime answers -----------
+
+#: the poles of the implicit law's linear regime screened for chain4 at 1e-4 (the shipped
+#: reach puts them at 1/2), with the relaxation kappa
+ROUNDING_VARIANTS = ((Fraction(1, 2), 1.0), (Fraction(1, 2), 0.5), (Fraction(11, 20), 1.0),
+                     (Fraction(3, 5), 1.0), (Fraction(7, 10), 1.0), (Fraction(4, 5), 1.0),
+                     (Fraction(9, 10), 1.0))
+
+
+def rounding_variants(tau=1e-4, variants=ROUNDING_VARIANTS):
+    """chain4 with exact derivatives at ``tau``, explicit, then the implicit law with the
+    reach factors of each pole (:func:`hosm_core.implicit.reach_factors`) and relaxation:
+    ``[(pole, kappa, sup |sigma|, explicit / implicit, TV(u) / s, explicit / implicit,
+    share at |u| = alpha)]``. The shipped FMU has the pole 1/2 and kappa 1; the others are
+    hosm_core's SlidingController(reach=..., relaxation=...) only."""
+    s, ex = run_loop("chain4", tau, "exact", "explicit")
+    fe = figures_of(s, ex, 40.0)
+    out = []
+    for pole, kappa in variants:
+        s, im = run_loop("chain4", tau, "exact", "implicit", implicit_options=dict(
+            reach=implicit.reach_factors(4, pole), relaxation=kappa))
+        fi = figures_of(s, im, 40.0)
+        out.append((pole, kappa, fi["sups"][0], fe["sups"][0] / fi["sups"][0],
+                    fi["u"]["tv_per_s"], fe["u"]["tv_per_s"] / fi["u"]["tv_per_s"],
+                    fi["u"]["saturated_share"]))
+    return fe, out
+
+
+def rounding_table(tau=1e-4):
+    """:func:`rounding_variants` as a table, the explicit loop first."""
+    fe, got = rounding_variants(tau)
+    rows = [("explicit", "-", f"{fe['sups'][0]:.3g}", "1", f"{fe['u']['tv_per_s']:.3g}", "1",
+             _percent(fe["u"]["saturated_share"]))]
+    rows += [(f"implicit, poles {pole}", f"{kappa:g}", f"{sup:.3g}", f"{sr:.3g}", f"{tv:.3g}",
+              f"{tr:.3g}", _percent(sat)) for pole, kappa, sup, sr, tv, tr, sat in got]
+    return table(("law", "kappa", "sup |sigma|", "explicit / implicit", "TV(u) / s",
+                  "explicit / implicit", "steps at |u| = alpha"), rows)
