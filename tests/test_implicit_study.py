@@ -218,3 +218,27 @@ def test_chain4_at_1e4_a_slower_pole_meets_both_goals():
     assert s_11 >= 100 and tv_11 >= 10
     assert s_9 < s_11 < s_half and tv_half < tv_11 < tv_9
     assert all(sat == 0.0 for *_, sat in got)
+
+
+def _car4_rk4_sups(name, tau):
+    """sup |sigma^(j)| of the scenario ``name`` on the RK4 car at ``tau``, in process, over
+    40 s with the window [35, 40] (the loop is steady from about 16 s on)."""
+    from hosm import scenario as sc
+    s = sc.load(name).with_overrides(tau=tau, stop=40.0,
+                                     sets=("plant.solver=1", "window=35:40"))
+    mon = sc.monitor(s)
+    sc.run_in_process(s, monitor=mon)
+    return sc.accuracy(mon, s)
+
+
+@pytest.mark.slow
+def test_car4_on_the_rk4_car_is_steady_after_16_s_and_the_implicit_law_far_below():
+    """car4 and car4-implicit on the RK4 car, tau = 4e-4, window [35, 40] of 40 s: the
+    explicit eq. (4) gives sup |sigma| 3.41e-5, the implicit law 4.22e-13 (below 1e-11, at
+    least 1e6x less); each sigma^(j) is no worse. Over [15, 20] both sups are set by the
+    tail of the transient in [15, 15.2] (measured at 1e-4: 6.97e-7 and 1.68e-6)."""
+    ex = _car4_rk4_sups("car4", 4e-4)
+    im = _car4_rk4_sups("car4-implicit", 4e-4)
+    assert ex[0] == pytest.approx(3.41e-5, rel=0.1)
+    assert im[0] < 1e-11 and ex[0] / im[0] >= 1e6
+    assert all(b <= a for a, b in zip(ex, im)), (ex, im)
