@@ -82,13 +82,16 @@ class SlidingController:
     reach : sequence of float, optional
         c_1..c_{r-1} > 0 of the implicit inner layers (default
         :func:`hosm_core.implicit.default_reach`).
+    pole : float, optional
+        The pole in [0, 1) of the implicit law's linear regime, instead of ``reach``: the
+        reach factors :func:`hosm_core.implicit.reach_of_pole` (the FMU's ``implicit_pole``).
     relaxation : float
         kappa in (0, 1] of the implicit law (1: the predicted sliding variable lands on 0).
     """
 
     def __init__(self, r, alpha, law=laws.NESTED, beta=None, p=None, time_scale=1.0,
                  discrete=False, control_integrators=0, law_discretization=implicit.EXPLICIT,
-                 input_gain=0.0, reach=None, relaxation=1.0):
+                 input_gain=0.0, reach=None, relaxation=1.0, pole=None):
         self.r = laws.check_order(r)
         self.law = laws.check_law(law)
         self.alpha = laws.check_alpha(alpha)
@@ -105,7 +108,10 @@ class SlidingController:
                                           0, self.r - 1)
         self.law_discretization = implicit.check_discretization(law_discretization)
         self.input_gain = implicit.check_input_gain(input_gain, self.law_discretization)
-        self.reach = implicit.check_reach(reach, self.r)
+        if pole is not None and reach is not None:
+            raise ParameterError(f"reach = {reach!r} and pole = {pole!r}: expected one of them")
+        self.reach = (implicit.check_reach(reach, self.r) if pole is None
+                      else implicit.reach_of_pole(self.r, pole))
         self.relaxation = implicit.check_relaxation(relaxation)
         self._implicit = self.law_discretization == implicit.IMPLICIT
         # derived: the applied magnitude lambda^r alpha (retuned with alpha, see retune) and

@@ -211,6 +211,80 @@ def default_reach(r):
     return reach_factors(laws.check_order(r))
 
 
+@lru_cache(maxsize=None)
+def shifted_numerators(r):
+    """The numerators of :func:`chain_numerators` in powers of w = z - 1, scaled:
+    S_j(w) = r! N_j(w + 1) / w^j, j = 0..r-1 (N_j has the factor (z - 1)^j), each with its
+    r - j coefficients of w^0, w^1, ... as integer-valued floats (exact: every one is a
+    positive integer below 2^53, and S_j(0) = r!), the table the C twin holds.
+
+    Parameters
+    ----------
+    r : int
+        The chain's length.
+    """
+    scale = math.factorial(r)
+    out = []
+    for j, poly in enumerate(chain_numerators(r)):
+        shifted = [sum((c * math.comb(n, k) for n, c in enumerate(poly) if n >= k), Fraction(0))
+                   for k in range(len(poly))]
+        row = [c * scale for c in shifted[j:]] + [Fraction(0)] * (r - len(poly))
+        if any(c != 0 for c in shifted[:j]) or len(row) != r - j or any(
+                c.denominator != 1 or not 0 < c < 2 ** 53 for c in row):
+            raise AssertionError(f"r! N_j(w + 1) / w^j is not exact for r = {r}, j = {j}")
+        out.append(tuple(float(c) for c in row))
+    return tuple(out)
+
+
+def check_pole(pole):
+    """The pole of the implicit law's linear regime: a finite number in [0, 1).
+
+    Parameters
+    ----------
+    pole : float
+    """
+    pole = as_real("implicit_pole", pole)
+    if not 0.0 <= pole < 1.0:
+        raise ParameterError(f"implicit_pole = {pole!r}: expected a number in [0, 1) (the "
+                             "pole of the implicit law's linear regime)")
+    return pole
+
+
+def reach_of_pole(r, pole):
+    """The reach factors c_1..c_{r-1} that put the linear regime's r - 1 poles at ``pole``,
+    in floating point: :func:`default_reach` at 1/2, elsewhere the condition of
+    :func:`surface_coefficients` in powers of w = z - 1, which is triangular. With d = 1 - pole,
+    ``sum_j a_j w^j S_j(w) = (w + d)^(r-1)`` (:func:`shifted_numerators`) gives, for
+    k = 0..r-1, ``a_k = (C(r-1, k) d^(r-1-k) - sum_{j<k} a_j S_j[k-j]) / S_k[0]`` (a up to a
+    factor, which the ratios drop), and ``c_i = a_{i-1} / a_i``. The C twin
+    (``hosm_implicit_reach_of_pole``) does the same operations in the same order. Within
+    4e-14 (relative) of :func:`reach_factors` for every pole k / 1000 in [0, 1), r <= 8.
+
+    Parameters
+    ----------
+    r : int
+        The relative degree, 1..8.
+    pole : float
+        In [0, 1) (:func:`check_pole`).
+    """
+    r = laws.check_order(r)
+    pole = check_pole(pole)
+    if pole == 0.5 or r == 1:
+        return default_reach(r)
+    s = shifted_numerators(r)
+    d = 1.0 - pole
+    dp = [1.0]
+    for _ in range(1, r):
+        dp.append(dp[-1] * d)
+    a = []
+    for k in range(r):
+        acc = float(math.comb(r - 1, k)) * dp[r - 1 - k]
+        for j in range(k):
+            acc = acc - a[j] * s[j][k - j]
+        a.append(acc / s[k][0])
+    return tuple(a[i - 1] / a[i] for i in range(1, r))
+
+
 def check_discretization(value):
     """The law's discretization: 0 explicit (eq. (3) / (4) as sampled), 1 implicit.
 

@@ -74,6 +74,29 @@ def test_chain4_implicit_through_the_native_fmus(tmp_path, fmu_dir):
     assert ex["chattering"]["tv_per_s"] / im["chattering"]["tv_per_s"] >= 100
 
 
+@pytest.mark.fmus
+def test_implicit_pole_meets_both_goals_on_chain4_at_1e4(tmp_path, fmu_dir):
+    """chain4 at tau = 1e-4, exact derivatives, native FMUs (12 s, window [10, 12]): with the
+    default implicit_pole = 0.5 the implicit law is 147x below the explicit one on sigma but
+    only 8.6x on TV(u) per second; implicit_pole = 0.55 meets both goals (measured 124x and
+    10.7x), with no step at abs(u) = alpha."""
+    figs = {}
+    for name, sets in (("chain4", ()), ("chain4-implicit", ()),
+                       ("chain4-implicit", ("--set", "controller.implicit_pole=0.55"))):
+        out = tmp_path / f"{name}{len(sets)}"
+        rc, _, err = hosm("--build-dir", str(fmu_dir), "run", name, "-q", "--no-build",
+                          "--backend", "native", "--tau", "1e-4", *sets, "--out", str(out))
+        assert rc == 0, err
+        figs[(name, bool(sets))] = json.loads((out / "summary.json").read_text())
+    ex = figs[("chain4", False)]
+    for pole, meets_tv in ((False, False), (True, True)):
+        im = figs[("chain4-implicit", pole)]
+        assert ex["ours"][0] / im["ours"][0] >= 100, pole
+        tv = ex["chattering"]["tv_per_s"] / im["chattering"]["tv_per_s"]
+        assert (tv >= 10) == meets_tv, (pole, tv)
+        assert im["chattering"]["saturated_share"] == 0.0
+
+
 def test_reproduce_puts_the_implicit_rows_beside_their_explicit_twins():
     """In process (hosm_core's components), chain4-implicit at the paper's taus 1e-2, 1e-4:
     the twin rows are chain4's, and the records carry both chattering figures."""

@@ -154,6 +154,31 @@ def test_reach_puts_the_linear_poles_at_one_half(r):
         implicit.surface_coefficients(r)[:-1], implicit.surface_coefficients(r)[1:]))
 
 
+def test_reach_of_a_pole_is_the_exact_reach_to_rounding():
+    """implicit.reach_of_pole (floating point, the FMU's implicit_pole) is within 4e-14
+    (relative) of the exact reach_factors at every pole k / 1000 in [0, 1), r = 1..8; at 1/2
+    it is default_reach itself; and its poles are those asked (characteristic polynomial of
+    the closed loop z (z - pole)^(r - 1), r = 4, pole 11/20)."""
+    from fractions import Fraction
+    worst = 0.0
+    for r in range(1, 9):
+        assert implicit.reach_of_pole(r, 0.5) == implicit.default_reach(r)
+        for k in range(1000):
+            got, want = implicit.reach_of_pole(r, k / 1000), implicit.reach_factors(
+                r, Fraction(k / 1000))
+            assert len(got) == r - 1 and all(c > 0.0 for c in got)
+            worst = max([worst] + [abs(x - y) / y for x, y in zip(got, want)])
+    assert worst < 4e-14, worst
+    c = implicit.reach_of_pole(4, 0.55)
+    a = [math.prod(c[j:]) for j in range(4)]
+    A = np.array([[1.0 / math.factorial(m - j) if m >= j else 0.0 for m in range(4)]
+                  for j in range(4)])
+    B = np.array([1.0 / math.factorial(4 - j) for j in range(4)])
+    K = (np.array(a) @ A) / (np.array(a) @ B)
+    np.testing.assert_allclose(np.poly(A - np.outer(B, K)), np.poly([0.0] + [0.55] * 3),
+                               atol=1e-10)
+
+
 def test_r_1_is_the_implicit_first_order_law_and_r_2_reach():
     assert implicit.default_reach(1) == ()
     assert implicit.default_reach(2) == (2.0 / 3.0,)
@@ -174,6 +199,12 @@ def test_r_1_is_the_implicit_first_order_law_and_r_2_reach():
     (dict(relaxation=1.5), r"relaxation = 1\.5"),
     (dict(reach=(1.0,)), r"reach"),
     (dict(reach=(1.0, -1.0, 1.0)), r"reach"),
+    (dict(pole=1.0), r"^implicit_pole = 1\.0: expected a number in \[0, 1\) \(the pole of the "
+                     r"implicit law's linear regime\)$"),
+    (dict(pole=-0.1), r"implicit_pole = -0\.1: expected a number in \[0, 1\)"),
+    (dict(pole=float("nan")), r"implicit_pole = nan"),
+    (dict(pole=0.6, reach=(1.0, 1.0, 1.0)), r"^reach = \(1\.0, 1\.0, 1\.0\) and pole = 0\.6: "
+                                            r"expected one of them$"),
 ])
 def test_controller_checks_implicit_parameters(bad, match):
     with pytest.raises(ParameterError, match=match):

@@ -159,3 +159,15 @@ def test_default_reach_table(check_exe):
     out = _run(check_exe, [f"reach {r}" for r in range(1, 9)])
     for r, line in zip(range(1, 9), out):
         assert tuple(float.fromhex(f) for f in line.split()) == implicit.default_reach(r)
+
+
+def test_reach_of_a_pole(check_exe):
+    """hosm_implicit_reach_of_pole equals implicit.reach_of_pole bit for bit: every r = 1..8
+    at poles k / 40 (k = 0..39, 1/2 from the table) and 300 random poles in [0, 1)."""
+    rng = random.Random(29)
+    cases = [(r, k / 40) for r in range(1, 9) for k in range(40)]
+    cases += [(rng.randint(1, 8), rng.random()) for _ in range(300)]
+    out = _run(check_exe, [f"pole {r} {z.hex()}" for r, z in cases])
+    for (r, z), line in zip(cases, out):
+        got = tuple(float.fromhex(f) for f in line.split())
+        assert got == implicit.reach_of_pole(r, z), (r, z)

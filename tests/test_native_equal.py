@@ -299,20 +299,22 @@ def test_filtering_differentiator_bit_equal(nd, nf, disc, native_dir):
     assert same_bits(runs[0], runs[1]), max_rel_diff(runs[0], runs[1])
 
 
-#: (r, law, discrete_delta, control_integrators, lambda_time, law_discretization, input_gain)
-#: of the law-output test: every k of r = 4 with the nested law, eq. (4), the quasi-continuous
-#: law, a time scale and the implicit law; k = 0 (law_output is u) on the plain nested law,
-#: the one path that does not store the held output
-LAW_OUTPUT_CASES = [(4, 0, False, 1, 1.0, 0, 0.0), (4, 0, False, 2, 1.0, 0, 0.0),
-                    (4, 0, True, 3, 1.0, 0, 0.0), (4, 1, False, 2, 2.0, 0, 0.0),
-                    (3, 0, True, 1, 1.0, 1, 2.0), (5, 1, False, 4, 0.5, 1, 1.0),
-                    (3, 0, False, 0, 1.0, 0, 0.0), (3, 1, False, 0, 1.0, 0, 0.0)]
+#: (r, law, discrete_delta, control_integrators, lambda_time, law_discretization, input_gain,
+#: implicit_pole) of the law-output test: every k of r = 4 with the nested law, eq. (4), the
+#: quasi-continuous law, a time scale and the implicit law (at the default pole and two
+#: others); k = 0 (law_output is u) on the plain nested law, the one path that does not store
+#: the held output
+LAW_OUTPUT_CASES = [(4, 0, False, 1, 1.0, 0, 0.0, 0.5), (4, 0, False, 2, 1.0, 0, 0.0, 0.5),
+                    (4, 0, True, 3, 1.0, 0, 0.0, 0.5), (4, 1, False, 2, 2.0, 0, 0.0, 0.5),
+                    (3, 0, True, 1, 1.0, 1, 2.0, 0.5), (5, 1, False, 4, 0.5, 1, 1.0, 0.5),
+                    (3, 0, False, 0, 1.0, 0, 0.0, 0.5), (3, 1, False, 0, 1.0, 0, 0.0, 0.5),
+                    (4, 0, False, 0, 1.0, 1, 1.0, 0.55), (5, 1, False, 1, 1.0, 1, 3.0, 0.8)]
 
 
-@pytest.mark.parametrize("r,law,discrete,k,lam,disc,gain", LAW_OUTPUT_CASES,
+@pytest.mark.parametrize("r,law,discrete,k,lam,disc,gain,pole", LAW_OUTPUT_CASES,
                          ids=[f"r{c[0]}-law{c[1]}-d{int(c[2])}-k{c[3]}-lam{c[4]:g}-impl{c[5]}"
-                              for c in LAW_OUTPUT_CASES])
-def test_law_output_is_the_cores_u_k_bit_for_bit(r, law, discrete, k, lam, disc, gain,
+                              f"-pole{c[7]:g}" for c in LAW_OUTPUT_CASES])
+def test_law_output_is_the_cores_u_k_bit_for_bit(r, law, discrete, k, lam, disc, gain, pole,
                                                  fmu_dir):
     """The HosmController output law_output is the law's output v = u^(k) of hosm_core's
     SlidingController, bit for bit, in the native FMI 2.0 and 3.0 FMUs and the pythonfmu FMU,
@@ -324,10 +326,10 @@ def test_law_output_is_the_cores_u_k_bit_for_bit(r, law, discrete, k, lam, disc,
     alpha = 5.0
     params = {"r": r, "law": law, "discrete_delta": discrete, "control_integrators": k,
               "lambda_time": lam, "law_discretization": disc, "input_gain": gain,
-              "alpha": alpha, "derivative_source": 1, "t_enable": t_enable}
+              "implicit_pole": pole, "alpha": alpha, "derivative_source": 1, "t_enable": t_enable}
     core = SlidingController(r, alpha, law=law, beta=laws.default_beta(r, law),
                              time_scale=lam, discrete=discrete, control_integrators=k,
-                             law_discretization=disc, input_gain=gain)
+                             law_discretization=disc, input_gain=gain, pole=pole)
 
     def derivative(j, t):   # sigma^(j) of sin 3t + 0.2 cos 7t
         return (3.0 ** j * math.sin(3.0 * t + j * math.pi / 2)

@@ -239,7 +239,8 @@ static void set_input_gain(hosm_err *e, ModelData *m, double gain)
 static void model_setup(ModelData *m, double *v, hosm_err *e)
 {
     int r = (int)v[VR_r], law = (int)v[VR_law], j, needed, disc;
-    double lambda = v[VR_lambda_time], gain;
+    double lambda = v[VR_lambda_time], gain, reach[HOSM_IMPLICIT_MAX_R];
+    char num[HOSM_NUM_SIZE];
     for (j = 0; j < r - 1; j++) {
         double b = v[VR_beta_1 + j];
         m->beta[j] = b != 0.0 ? b : (law == NESTED ? NESTED_BETA : QC_BETA)[r][j];
@@ -272,7 +273,13 @@ static void model_setup(ModelData *m, double *v, hosm_err *e)
     for (j = 0; j < r; j++) m->weights[j] = py_pow(e, lambda, (double)(-j));
     if (e->failed) return;
     set_input_gain(e, m, v[VR_input_gain]);
-    hosm_implicit_setup(&m->il, r, m->p, m->beta, HOSM_IMPLICIT_REACH[r]);
+    if (!(v[VR_implicit_pole] < 1.0)) { /* implicit.check_pole (>= 0: the table's check) */
+        hosm_fail(e, "implicit_pole = %s: expected a number in [0, 1) (the pole of the implicit "
+                  "law's linear regime)", hosm_num(v[VR_implicit_pole], num));
+        return;
+    }
+    hosm_implicit_reach_of_pole(r, v[VR_implicit_pole], reach);
+    hosm_implicit_setup(&m->il, r, m->p, m->beta, reach);
     if (e->failed) return;
     /* the rest of HosmController.setup */
     m->source = (int)v[VR_derivative_source];

@@ -68,7 +68,8 @@ class HosmController(Component, table=table_beside(__file__)):
         self.controller = SlidingController(
             r, p["alpha"], law=law, beta=beta, p=p["p"] or None, time_scale=p["lambda_time"],
             discrete=p["discrete_delta"], control_integrators=p["control_integrators"],
-            law_discretization=p["law_discretization"], input_gain=p["input_gain"])
+            law_discretization=p["law_discretization"], input_gain=p["input_gain"],
+            pole=p["implicit_pole"])
         self.derivative_source = p["derivative_source"]
         self.t_enable = p["t_enable"]
         self.used = self.controller.needed_derivatives  # sigma .. sigma^(used-1)

@@ -3,6 +3,7 @@
    the powers of hosm_powers.c planned as laws.nested_powers and laws.qc_powers plan them), so
    that both give the same doubles (tests/test_implicit_native.py).
 
+   - hosm_implicit_reach_of_pole: the reach factors of a pole (implicit.reach_of_pole);
    - hosm_implicit_setup: r, p, beta, reach and the power plans of (r, p);
    - hosm_implicit_prediction: x^(u) = base + slope u (implicit.prediction);
    - hosm_implicit_reconstructed_top: sigma^(r-1) for the implicit eq. (4) (reconstructed_top);
@@ -43,6 +44,75 @@ static const double HOSM_IMPLICIT_REACH[HOSM_IMPLICIT_MAX_R + 1][HOSM_IMPLICIT_M
     {0x1.8618618618618p-4, 0x1.c25875f298cbcp-3, 0x1.8f26a94602170p-2,
      0x1.44eccc20c7a41p-1, 0x1.049ce81bc47b7p+0, 0x1.b62ab5a432211p+0,
      0x1.bcdd2b30105e6p+1}};
+
+/* implicit.shifted_numerators(r), r = 0..8: S_j(w) = r! N_j(w + 1) / w^j, the r - j
+   coefficients of w^0, w^1, ... of row j (exact integers; tests/test_implicit_native.py
+   holds hosm_implicit_reach_of_pole equal to implicit.reach_of_pole, which reads them) */
+static const double
+    HOSM_IMPLICIT_SHIFTED[HOSM_IMPLICIT_MAX_R + 1][HOSM_IMPLICIT_MAX_R][HOSM_IMPLICIT_MAX_R] = {
+    {{0.0}},
+    {{1.0}},
+    {{2.0, 1.0},
+     {2.0}},
+    {{6.0, 6.0, 1.0},
+     {6.0, 3.0},
+     {6.0}},
+    {{24.0, 36.0, 14.0, 1.0},
+     {24.0, 24.0, 4.0},
+     {24.0, 12.0},
+     {24.0}},
+    {{120.0, 240.0, 150.0, 30.0, 1.0},
+     {120.0, 180.0, 70.0, 5.0},
+     {120.0, 120.0, 20.0},
+     {120.0, 60.0},
+     {120.0}},
+    {{720.0, 1800.0, 1560.0, 540.0, 62.0, 1.0},
+     {720.0, 1440.0, 900.0, 180.0, 6.0},
+     {720.0, 1080.0, 420.0, 30.0},
+     {720.0, 720.0, 120.0},
+     {720.0, 360.0},
+     {720.0}},
+    {{5040.0, 15120.0, 16800.0, 8400.0, 1806.0, 126.0, 1.0},
+     {5040.0, 12600.0, 10920.0, 3780.0, 434.0, 7.0},
+     {5040.0, 10080.0, 6300.0, 1260.0, 42.0},
+     {5040.0, 7560.0, 2940.0, 210.0},
+     {5040.0, 5040.0, 840.0},
+     {5040.0, 2520.0},
+     {5040.0}},
+    {{40320.0, 141120.0, 191520.0, 126000.0, 40824.0, 5796.0, 254.0, 1.0},
+     {40320.0, 120960.0, 134400.0, 67200.0, 14448.0, 1008.0, 8.0},
+     {40320.0, 100800.0, 87360.0, 30240.0, 3472.0, 56.0},
+     {40320.0, 80640.0, 50400.0, 10080.0, 336.0},
+     {40320.0, 60480.0, 23520.0, 1680.0},
+     {40320.0, 40320.0, 6720.0},
+     {40320.0, 20160.0},
+     {40320.0}}};
+
+/* implicit.reach_of_pole: c_1..c_{r-1} putting the linear regime's r - 1 poles at pole, r in
+   1..8 and pole in [0, 1) (the caller's checks): the table at 1/2, elsewhere the triangular
+   system in w = z - 1, a_k = (C(r-1, k) d^(r-1-k) - sum_{j<k} a_j S_j[k-j]) / S_k[0] with
+   d = 1 - pole, and c_i = a_{i-1} / a_i */
+HOSM_HELPER static void hosm_implicit_reach_of_pole(int r, double pole, double *reach)
+{
+    double a[HOSM_IMPLICIT_MAX_R], dp[HOSM_IMPLICIT_MAX_R], d, acc;
+    long binom;
+    int i, j, k;
+    if (pole == 0.5 || r == 1) {
+        for (i = 0; i < r - 1; i++) reach[i] = HOSM_IMPLICIT_REACH[r][i];
+        return;
+    }
+    d = 1.0 - pole;
+    dp[0] = 1.0;
+    for (i = 1; i < r; i++) dp[i] = dp[i - 1] * d;
+    binom = 1;  /* C(r - 1, k) */
+    for (k = 0; k < r; k++) {
+        if (k > 0) binom = binom * (r - k) / k;
+        acc = (double)binom * dp[r - 1 - k];
+        for (j = 0; j < k; j++) acc = acc - a[j] * HOSM_IMPLICIT_SHIFTED[r][j][k - j];
+        a[k] = acc / HOSM_IMPLICIT_SHIFTED[r][k][0];
+    }
+    for (i = 1; i < r; i++) reach[i - 1] = a[i - 1] / a[i];
+}
 
 /* implicit.max_evaluations */
 static int hosm_implicit_budget(int r)

@@ -290,16 +290,16 @@ ROUNDING_VARIANTS = ((Fraction(1, 2), 1.0), (Fraction(1, 2), 0.5), (Fraction(11,
 
 def rounding_variants(tau=1e-4, variants=ROUNDING_VARIANTS):
     """chain4 with exact derivatives at ``tau``, explicit, then the implicit law with the
-    reach factors of each pole (:func:`hosm_core.implicit.reach_factors`) and relaxation:
-    ``[(pole, kappa, sup |sigma|, explicit / implicit, TV(u) / s, explicit / implicit,
-    share at |u| = alpha)]``. The shipped FMU has the pole 1/2 and kappa 1; the others are
-    hosm_core's SlidingController(reach=..., relaxation=...) only."""
+    reach factors of each pole (:func:`hosm_core.implicit.reach_of_pole`, the FMU's
+    ``implicit_pole``) and relaxation: ``[(pole, kappa, sup |sigma|, explicit / implicit,
+    TV(u) / s, explicit / implicit, share at |u| = alpha)]``. The FMU's default is the pole
+    1/2; its kappa is 1 (kappa < 1 is hosm_core's SlidingController(relaxation=...) only)."""
     s, ex = run_loop("chain4", tau, "exact", "explicit")
     fe = figures_of(s, ex, 40.0)
     out = []
     for pole, kappa in variants:
         s, im = run_loop("chain4", tau, "exact", "implicit", implicit_options=dict(
-            reach=implicit.reach_factors(4, pole), relaxation=kappa))
+            pole=float(pole), relaxation=kappa))
         fi = figures_of(s, im, 40.0)
         out.append((pole, kappa, fi["sups"][0], fe["sups"][0] / fi["sups"][0],
                     fi["u"]["tv_per_s"], fe["u"]["tv_per_s"] / fi["u"]["tv_per_s"],

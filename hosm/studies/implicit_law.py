@@ -105,8 +105,9 @@ class ImplicitController:
     ----------
     input_gain : float
         g_n of the prediction, > 0.
-    reach, relaxation
-        As in :class:`SlidingController`.
+    reach, relaxation, pole
+        As in :class:`SlidingController` (``pole`` also from the parameter
+        ``implicit_pole``, as the FMU reads it).
     **params
         The HosmController parameters of a scenario (the subset this component reads:
         r, law, alpha, beta_j, p, lambda_time, discrete_delta, control_integrators,
@@ -118,8 +119,10 @@ class ImplicitController:
 
     OUTPUTS = ("u", "w", "phi")
 
-    def __init__(self, input_gain, reach=None, relaxation=1.0, **params):
+    def __init__(self, input_gain, reach=None, relaxation=1.0, pole=None, **params):
         q = dict(params)
+        if pole is None and reach is None and "implicit_pole" in q:
+            pole = q["implicit_pole"]
         r = laws.check_order(q.get("r", 3))
         law = laws.check_law(q.get("law", 0))
         beta = [float(q.get(f"beta_{j}", 0.0)) or laws.default_beta(r, law)[j - 1]
@@ -129,7 +132,7 @@ class ImplicitController:
             time_scale=q.get("lambda_time", 1.0), discrete=bool(q.get("discrete_delta")),
             control_integrators=q.get("control_integrators", 0),
             law_discretization=implicit.IMPLICIT, input_gain=input_gain, reach=reach,
-            relaxation=relaxation)
+            relaxation=relaxation, pole=pole)
         self.used = self.controller.needed_derivatives
         self.measured = int(q.get("derivative_source", 0)) == 1
         self.t_enable = float(q.get("t_enable", 0.0))

@@ -38,6 +38,9 @@ BAD_PARAMETERS = [
     ("HosmController", {"law_discretization": 1}),         # the implicit law without g_n
     ("HosmController", {"law_discretization": 2}),
     ("HosmController", {"input_gain": -1.0}),
+    ("HosmController", {"implicit_pole": 1.0}), ("HosmController", {"implicit_pole": -0.25}),
+    ("HosmController", {"implicit_pole": INF}),
+    ("HosmController", {"law_discretization": 1, "input_gain": 1.0, "implicit_pole": 1.5}),
     ("HosmController", {"law_discretization": 1, "input_gain": NAN}),
     ("KinematicCar", {"v": NAN}), ("KinematicCar", {"l": 0.0}), ("KinematicCar", {"l": -1.0}),
     ("KinematicCar", {"path_amplitude": INF}), ("KinematicCar", {"path_wavenumber": NAN}),

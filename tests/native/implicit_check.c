@@ -7,6 +7,8 @@
    and prints "u phi evaluations" (qc: "u phi"), with %a, or "ERROR <message>";
        reach R
    prints the default reach factors of the C table for r = R;
+       pole R Z
+   prints the reach factors of the pole Z (hosm_implicit_reach_of_pole);
        repeat N nested|qc ...
    computes that case N times and prints it once (benchmarks/implicit_instructions.py);
        loop R LAW DISCRETE K LAMBDA ALPHA GAIN RELAX P TAU STEPS beta.. reach.. x_0..x_{R-K-1}
@@ -134,6 +136,16 @@ int main(void)
                 continue;
             }
             for (j = 0; j < r - 1; j++) printf("%s%a", j ? " " : "", HOSM_IMPLICIT_REACH[r][j]);
+            printf("\n");
+        } else if (!strcmp(op, "pole")) { /* pole R Z: hosm_implicit_reach_of_pole */
+            double z, reach[HOSM_IMPLICIT_MAX_R];
+            int r, j;
+            if (sscanf(line + used, "%d %la", &r, &z) != 2 || r < 1 || r > HOSM_IMPLICIT_MAX_R) {
+                printf("BAD %s", line);
+                continue;
+            }
+            hosm_implicit_reach_of_pole(r, z, reach);
+            for (j = 0; j < r - 1; j++) printf("%s%a", j ? " " : "", reach[j]);
             printf("\n");
         } else if (!strcmp(op, "repeat")) { /* repeat N nested|qc ...: the case N times */
             long n;
