@@ -23,7 +23,6 @@ What is asserted:
 import hashlib
 import math
 import random
-import re
 import shutil
 import struct
 import subprocess
@@ -480,14 +479,7 @@ def test_c_twin_fails_as_python(known_check):
         d = RobustExactDifferentiator(2, 1.0, TAYLOR)
         d.estimate(0.5, 2.0**-7)
         d.hold(3.0)
-    assert _numbers_as_floats(out[1]) == _numbers_as_floats(f"ERROR {err.value}")
-
-
-def _numbers_as_floats(text):
-    """The text with each number written as Python's float repr: C prints the shortest %g
-    ("3"), Python the repr ("3.0") since the native messages use hosm_num."""
-    return re.sub(r"(?<![\w.])-?\d+(\.\d+)?(e[-+]?\d+)?(?![\w.])",
-                  lambda m: repr(float(m.group())), text)
+    assert out[1] == f"ERROR {err.value}"
 
 
 SANITIZERS = ["-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",

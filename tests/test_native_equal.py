@@ -17,9 +17,10 @@
 - the FMI cross-check experiment of every native model (fmpy's step times, the inputs held):
   the native FMU gives the in-process reference bit for bit;
 - every parameter check and step failure: the native FMU fails in the same call as the
-  pythonfmu FMU, and its logged line, "<model> '<instance>': <call> failed: <reason>", names
-  the same thing (:func:`harness.gist`: the parameter, the input, the error); the digits of a
-  value are each backend's own.
+  pythonfmu FMU, and its logged line, "<model> '<instance>': <call> failed: <reason>", gives
+  the same reason word for word (:func:`harness.same_reason`; the C messages write numbers as
+  Python's repr, held equal on 400000 doubles); an overflow in a power names the same error
+  in each backend's words.
 """
 import math
 
@@ -29,8 +30,8 @@ import pytest
 
 from helpers.native_cases import BAD_PARAMETERS, BAD_STEPS
 from helpers.harness import (LOOP_SIGNALS, Failure, NativeComponent, PyComponent,  # noqa: E402
-                             gist, max_rel_diff, random_config, random_linear_config,
-                             same_bits)
+                             max_rel_diff, random_config, random_linear_config,
+                             same_bits, same_reason)
 from helpers.harness import controller_loop as _loop  # noqa: E402
 
 from hosm import models, scenario as sc  # noqa: E402
@@ -71,7 +72,7 @@ def _compare_loops(native_dir, configs):
         py, py_err = _python_loop(config)
         nat, nat_err = _loop(native, config)
         if py_err or nat_err:
-            if gist(py_err) == gist(nat_err):
+            if same_reason(py_err, nat_err):
                 failed_alike += 1
             else:
                 problems.append(f"seed {seed}: python {py_err!r} vs native {nat_err!r}")
@@ -209,7 +210,7 @@ def test_reproduce_scenarios_bit_equal(name, ordering, fmu_dir, native_dir):
                               for m, p in BAD_PARAMETERS])
 def test_parameter_messages_equal(model, params, native_dir):
     """fmi2ExitInitializationMode fails (or succeeds) exactly when the Python component does,
-    and the logged line names the same parameter (FMI 2.0 and 3.0)."""
+    and the logged line gives the same reason word for word (FMI 2.0 and 3.0)."""
     def attempt(make):
         try:
             c = make()
@@ -222,7 +223,7 @@ def test_parameter_messages_equal(model, params, native_dir):
     py = attempt(lambda: PyComponent(model, params))
     nat = attempt(lambda: NativeComponent(native_dir / f"{model}.fmu", params))
     nat3 = attempt(lambda: NativeComponent(native_dir / "fmi3" / f"{model}.fmu", params))
-    assert gist(nat) == gist(py) and gist(nat3) == gist(py), (py, nat, nat3)
+    assert same_reason(nat, py) and same_reason(nat3, py), (py, nat, nat3)
     if params not in ({"alpha": 1e-320},):
         assert py is not None and py.startswith(f"{model} 'c': fmi2ExitInitializationMode "
                                                 "failed: ")
@@ -232,7 +233,7 @@ def test_parameter_messages_equal(model, params, native_dir):
                          ids=[f"{m}-{k}" for k, (m, *_) in enumerate(BAD_STEPS)])
 def test_step_failures_equal(model, params, tau, inputs, native_dir):
     """Runtime failures (non-finite inputs and estimates, a state that leaves the doubles):
-    the same step fails naming the same thing, and the outputs before it are the same bits."""
+    the same step fails with the same reason, and the outputs before it are the same bits."""
     def run(c):
         seen = []
         try:
@@ -248,7 +249,7 @@ def test_step_failures_equal(model, params, tau, inputs, native_dir):
 
     py_seen, py_err = run(PyComponent(model, params))
     nat_seen, nat_err = run(NativeComponent(native_dir / f"{model}.fmu", params))
-    assert gist(nat_err) == gist(py_err), (py_err, nat_err)
+    assert same_reason(nat_err, py_err), (py_err, nat_err)
     assert py_err is not None and " fmi2DoStep at t = " in py_err
     assert same_bits(nat_seen, py_seen)
 

@@ -143,8 +143,8 @@ def test_misuse_fails_with_one_logged_line(native_dir):
     expected = {
         "setReal on an output": f"fmi2SetReal failed: u (value reference {vr['u']}) is an "
                                 "output",
-        "zero step": "communicationStepSize = 0: expected a finite number > 0",
-        "time goes back": "currentCommunicationPoint = -5: expected 0.001",
+        "zero step": "communicationStepSize = 0.0: expected a finite number > 0",
+        "time goes back": "currentCommunicationPoint = -5.0: expected 0.001",
         "fixed parameter changed": "r = 4: expected no change after fmi2ExitInitializationMode",
         "enter init twice": "fmi2EnterInitializationMode failed: not allowed in state step "
                             "complete",

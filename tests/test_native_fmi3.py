@@ -131,7 +131,7 @@ def test_misuse_fails_with_one_logged_line(fmi3_dir):
                                          "r = 3: expected no change after "
                                          "fmi3ExitInitializationMode"),
         "zero step": (lambda f: f.doStep(0.0, 0.0),
-                      "communicationStepSize = 0: expected a finite number > 0"),
+                      "communicationStepSize = 0.0: expected a finite number > 0"),
         "skipped step": (lambda f: (f.doStep(0.0, 1e-3), f.doStep(2e-3, 1e-3)),
                          "currentCommunicationPoint = 0.002: expected 0.001"),
         "event mode": (lambda f: f.enterEventMode(), "fmi3EnterEventMode failed: not allowed "

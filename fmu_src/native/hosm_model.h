@@ -107,19 +107,82 @@ HOSM_HELPER static int hosm_isfinite(double x)
 /* The size of a buffer for hosm_num. */
 #define HOSM_NUM_SIZE 40
 
-/* x for a message: the shortest %g text that reads back as x ("0.1", "1e-300", "nan"). */
+/* The digits of the %e text sci and the position of its decimal point (the number is
+   0.<digits> * 10^point), raised by one unit in the last digit if up; whether that number
+   reads back as x. */
+HOSM_HELPER static int hosm_num_digits(const char *sci, char *digits, int *n, int *point,
+                                       double x, int up)
+{
+    char text[HOSM_NUM_SIZE];
+    const char *p = sci + (*sci == '-');
+    int k;
+    *n = 0;
+    for (; *p != 'e'; p++)
+        if (*p != '.') digits[(*n)++] = *p;
+    *point = atoi(p + 1) + 1;
+    if (up) {
+        for (k = *n - 1; k >= 0 && digits[k] == '9'; k--) digits[k] = '0';
+        if (k >= 0) {
+            digits[k]++;
+        } else {
+            memmove(digits + 1, digits, (size_t)*n - 1);
+            digits[0] = '1';
+            (*point)++;
+        }
+    }
+    snprintf(text, sizeof text, "%s0.%.*se%d", x < 0.0 ? "-" : "", *n, digits, *point);
+    return strtod(text, NULL) == x;
+}
+
+/* x for a message as Python's repr(x) writes it: the shortest digits that read back as x,
+   in positional notation from 1e-4 up to 1e16 with ".0" after an integer ("1.0", "0.0001",
+   "1e-05", "1e+16", "-0.0", "nan", "inf"), so that both backends print the same line. */
 HOSM_HELPER static const char *hosm_num(double x, char *buf)
 {
-    int digits;
+    char sci[HOSM_NUM_SIZE], digits[20], *out = buf;
+    int precision, n = 0, point = 0, k;
     if (!hosm_isfinite(x)) {
         snprintf(buf, HOSM_NUM_SIZE, "%s", x != x ? "nan" : x > 0.0 ? "inf" : "-inf");
         return buf;
     }
-    for (digits = 1; digits < 17; digits++) {
-        snprintf(buf, HOSM_NUM_SIZE, "%.*g", digits, x);
-        if (strtod(buf, NULL) == x) return buf;
+    if (x == 0.0) {
+        snprintf(buf, HOSM_NUM_SIZE, "%s", signbit(x) ? "-0.0" : "0.0");
+        return buf;
     }
-    snprintf(buf, HOSM_NUM_SIZE, "%.17g", x);
+    for (precision = 0; precision <= 16; precision++) {
+        snprintf(sci, sizeof sci, "%.*e", precision, x);
+        if (hosm_num_digits(sci, digits, &n, &point, x, 0)) break;
+        /* above a power of 2 the doubles are twice as far apart as below it: the shortest
+           text that reads back can be the one a unit above the nearest */
+        if (hosm_num_digits(sci, digits, &n, &point, x, 1)) break;
+    }
+    while (n > 1 && digits[n - 1] == '0') n--;
+    if (x < 0.0) *out++ = '-';
+    if (point > -4 && point <= 16) {
+        if (point <= 0) {
+            *out++ = '0';
+            *out++ = '.';
+            for (k = 0; k < -point; k++) *out++ = '0';
+        }
+        for (k = 0; k < n || k < point; k++) {
+            if (k == point && k > 0) *out++ = '.';
+            *out++ = k < n ? digits[k] : '0';
+        }
+        if (point >= n) {
+            *out++ = '.';
+            *out++ = '0';
+        }
+        *out = '\0';
+    } else {
+        *out++ = digits[0];
+        if (n > 1) {
+            *out++ = '.';
+            memcpy(out, digits + 1, (size_t)n - 1);
+            out += n - 1;
+        }
+        snprintf(out, (size_t)(HOSM_NUM_SIZE - (out - buf)), "e%c%02d",
+                 point - 1 < 0 ? '-' : '+', abs(point - 1));
+    }
     return buf;
 }
 

@@ -50,6 +50,24 @@ def gist(line):
     return re.sub(r"^fmi[23]", "", call), re.split(r" = |: | \(", reason, maxsplit=1)[0]
 
 
+def same_reason(a, b):
+    """Whether two logged failure lines (or None) give the same reason word for word, the text
+    after " failed: ". An overflow in a power is the exception: Python's ``**`` says CPython's
+    words and the C twin names abs(x) and y, so only the :func:`gist` is compared there.
+
+    Parameters
+    ----------
+    a, b : str or None
+        Logged lines, or None (no failure).
+    """
+    if a is None or b is None:
+        return a is b
+    reasons = a.partition(" failed: ")[2], b.partition(" failed: ")[2]
+    if all(r.startswith("OverflowError: ") for r in reasons):
+        return gist(a) == gist(b)
+    return reasons[0] == reasons[1]
+
+
 def _python_reason(exc):
     if isinstance(exc, (HosmError, ValueError)):
         return str(exc)
