@@ -242,3 +242,21 @@ def test_car4_on_the_rk4_car_is_steady_after_16_s_and_the_implicit_law_far_below
     assert ex[0] == pytest.approx(3.41e-5, rel=0.1)
     assert im[0] < 1e-11 and ex[0] / im[0] >= 1e6
     assert all(b <= a for a, b in zip(ex, im)), (ex, im)
+
+
+def test_chain4_output_loop_at_half_the_gain_converges_later_to_the_same_floor():
+    """chain4 at tau = 1e-2, g = g_n / 2, over 40 s: in the scenario's window [10, 12] the
+    implicit output loop's sup |sigma| is more than 5x the explicit one's (5.9e-3 against
+    7.8e-4), but over [20, 40] it is within 1.5x (1.4e-3 against 1.1e-3): it enters the band
+    |sigma| < 2e-3 later (12.25 s against 8.43 s), it does not settle higher. With exact
+    derivatives the implicit law stays below the explicit one at both ratios and both
+    windows."""
+    rows = {(ratio, d, law): (window, late, times)
+            for ratio, d, law, window, late, times in chat.late_window()}
+    ex, im = rows[(0.5, "output", "explicit")], rows[(0.5, "output", "implicit")]
+    assert im[0] > 5.0 * ex[0]
+    assert im[1] < 1.5 * ex[1]
+    assert im[2][1] > ex[2][1] + 2.0
+    for ratio in (0.5, 2.0):
+        ex, im = rows[(ratio, "exact", "explicit")], rows[(ratio, "exact", "implicit")]
+        assert im[0] < ex[0] and im[1] < ex[1], ratio

@@ -13,6 +13,9 @@ chattering" (printed by ``python -m hosm.studies.implicit_law``, which runs them
   (tau = 1e-2, 1e-4) and car3-output (1e-3).
 - :func:`output_robustness_table`: the output loops at g = ratio g_n, ratio in
   {0.5, 0.7, 1.5, 2}, explicit and implicit (chain4 at 1e-2, car3 at 1e-3).
+- :func:`late_window_table`: chain4 at g / g_n = 0.5 and 2 over 40 s, where the window [10, 12]
+  makes the implicit output loop look 7.6x less accurate: a later convergence, not a higher
+  floor.
 - :func:`rounding_table`: chain4 at tau = 1e-4 with exact derivatives, where the TV(u) goal is
   missed with the shipped poles 1/2: the poles and relaxation that trade sigma for TV(u).
 
@@ -30,6 +33,7 @@ from hosm import scenario as sc
 from hosm.studies.car_study import table
 from hosm.studies.implicit_law import RATIOS, TAUS, figures_of, run_loop
 from hosm_core import implicit
+from hosm_core.metrics import convergence_time, sup_abs
 from hosm_core.zoh import chain_step
 
 
@@ -277,6 +281,42 @@ def output_robustness_table():
     labels = ["explicit"] + [label for label, _ in OUTPUT_ROBUSTNESS_LOOPS]
     return table(("case", "g / g_n", *(f"{x}: sup |sigma| (TV(u) / s) converged"
                                        for x in labels)), rows)
+
+
+# --- chain4 at g / g_n = 0.5 and 2 over 40 s: when the loops converge, and to what ----------
+
+#: the bands of abs(sigma) whose entry time :func:`late_window` reports (the first is chain4's
+#: convergence band)
+LATE_BANDS = (1e-2, 2e-3)
+
+
+def late_window(ratios=(0.5, 2.0), stop=40.0, late=(20.0, 40.0)):
+    """chain4 at tau = 1e-2 and g = ratio g_n (:class:`PlantGain`) over ``stop`` s from
+    x = (1, 1, 1, 1), the four loops (exact derivatives and output feedback, each explicit
+    and implicit): rows ``(ratio, derivatives, law, sup |sigma| over the scenario's window
+    [10, 12], sup |sigma| over late, [time from which |sigma| stays inside each of
+    LATE_BANDS])`` (None: not inside at the end)."""
+    out = []
+    for ratio in ratios:
+        for derivatives in ("exact", "output"):
+            for law in ("explicit", "implicit"):
+                s, res = run_loop("chain4", TAUS["chain4"][0], derivatives, law, ratio=ratio,
+                                  stop=stop)
+                t, sigma = res["time"], res[s.metrics[0]]
+                out.append((ratio, derivatives, law, sup_abs(t, sigma, s.window),
+                            sup_abs(t, sigma, late),
+                            [convergence_time(t, sigma, band) for band in LATE_BANDS]))
+    return out
+
+
+def late_window_table():
+    """:func:`late_window` as a table."""
+    rows = [(f"{ratio:g}", derivatives, law, f"{window:.2g}", f"{late:.2g}",
+             *("-" if tc is None else f"{tc:.2f}" for tc in times))
+            for ratio, derivatives, law, window, late, times in late_window()]
+    return table(("g / g_n", "derivatives", "law", "sup |sigma| [10, 12]",
+                  "sup |sigma| [20, 40]", *(f"|sigma| < {b:g} from t [s]" for b in LATE_BANDS)),
+                 rows)
 
 
 # --- chain4 at tau = 1e-4, exact derivatives: the rounding the linear regime answers -----------

@@ -639,12 +639,16 @@ def main(argv=None):
         chat.output_robustness_table(),
         "chain4 tau = 1e-2, car3 tau = 1e-3, windows and ICs as above; converged: hosm run's "
         "rule (chain4 1e-2, car3 5e-2).")
+    say("chain4 at g = ratio g_n over 40 s: when the loops converge, and to what",
+        chat.late_window_table(),
+        "tau = 1e-2, x = (1, 1, 1, 1), g_n = 1; the implicit output loop is "
+        "chain4-implicit-output as shipped.")
     if not a.quick:
         say("chain4 at tau = 1e-4, exact derivatives: the poles of the implicit law's linear "
             "regime (reach factors) and its relaxation", chat.rounding_table(),
             "Horizon 12 s, window [10, 12], x = (1, 1, 1, 1), g_n = g = 1; the shipped law "
-            "has poles 1/2 and kappa 1 (the others: SlidingController(reach=..., "
-            "relaxation=...) in hosm_core only).")
+            "has poles 1/2 and kappa 1; the pole is the FMU's implicit_pole, kappa < 1 "
+            "SlidingController(relaxation=...) in hosm_core only.")
         say("Slopes: implicit chain4, exact derivatives (horizon 12 s, window [10, 12])",
             slope_table())
     if not a.quick:
