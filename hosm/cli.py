@@ -272,8 +272,9 @@ def cmd_reproduce(args):
               "beside the same loop with the explicit law; sup |sigma^(j)| over the window, "
               "explicit / implicit (above 1: the implicit law is more accurate) with its goal "
               "(sigma: 100x for chain4-implicit, no worse for car4-implicit, 10x for the "
-              "others; each derivative: no worse), the chattering of u over the window, and how the plant is stepped "
-              "(the car: explicit Euler as the paper, or classical RK4; the chain: exactly)")
+              "others; each derivative: no worse), the chattering of u over the window, and "
+              "how the plant is stepped (the car: explicit Euler as the paper, or classical "
+              "RK4; the chain: exactly)")
         print(format_implicit_table(implicit))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -421,6 +422,7 @@ def _scenario_options(q):
 
 
 def _add_run_and_reproduce(sub, common):
+    from . import reproduce
     r = sub.add_parser("run", parents=[common],
                        help="co-simulate one scenario; print the accuracy table, write the "
                             "CSV and the figures")
@@ -450,10 +452,8 @@ def _add_run_and_reproduce(sub, common):
                          "own tau): " + _scenario_help())
     rp.add_argument("--json", metavar="FILE", help="write the JSON report (schema in README)")
     rp.add_argument("--only", action="append", metavar="CASE",
-                    help="only these cases (chain4, car4, car3, car3-output, chain4-output, "
-                         "car3-output-known, chain4-output-known, chain4-implicit, "
-                         "car3-implicit, car3-implicit-rk4, chain4-implicit-output, "
-                         "car3-implicit-output); repeatable")
+                    help=f"only these cases ({', '.join(reproduce.case_names())}); "
+                         "repeatable")
     rp.add_argument("--paper-only", action="store_true",
                     help="only the paper's rows (not the output-feedback rows)")
     rp.add_argument("--figures", metavar="DIR",

@@ -73,6 +73,14 @@ def rows_of(scenario):
     return [Row(scenario, t, "paper", figures=True) for t in taus]
 
 
+def case_names():
+    """The case names of the default report, in its order: the paper's cases, the
+    output-feedback rows' and the implicit-law rows' (what ``--only`` takes)."""
+    from .report import IMPLICIT_ROWS, OUTPUT_ROWS
+    names = list(PAPER_CASES) + [c for c, _ in OUTPUT_ROWS] + [c for c, _, _ in IMPLICIT_ROWS]
+    return list(dict.fromkeys(names))
+
+
 def plan(scenarios=(), only=(), paper_only=False):
     """The rows of a report.
 
@@ -82,13 +90,18 @@ def plan(scenarios=(), only=(), paper_only=False):
         Scenario names or files: their rows (:func:`rows_of`); if empty, the paper's cases
         and the output-feedback rows.
     only : sequence of str
-        Only these case names (of the paper's cases and output rows).
+        Only these case names (:func:`case_names`; another name raises
+        :class:`~hosm_core.errors.ScenarioError`).
     paper_only : bool
         No output-feedback rows and no implicit-law rows.
     """
+    from hosm_core.errors import ScenarioError
     from .report import IMPLICIT_ROWS, OUTPUT_ROWS
     if scenarios:
         return [r for s in scenarios for r in rows_of(s)]
+    unknown = [case for case in only if case not in case_names()]
+    if unknown:
+        raise ScenarioError(f"--only {unknown[0]}: expected one of {', '.join(case_names())}")
     rows = [r for case in PAPER_CASES if not only or case in only for r in rows_of(case)]
     if not paper_only:
         for case, tau in OUTPUT_ROWS:

@@ -38,6 +38,10 @@ def hosm_in_process(capsys, *argv):
      r"--fmi 3 with --backend python: the python backend's FMUs are FMI 2\.0 only"),
     (["reproduce", "--fmi", "3", "--backend", "python"], r"--fmi 3 with --backend python"),
     (["bench", "--fmi", "3", "--backend", "python"], r"--fmi 3 with --backend python"),
+    (["reproduce", "--only", "car3-implcit", "--in-process"],
+     r"--only car3-implcit: expected one of chain4, car4, car3, car3-output, "
+     r"car3-output-known, chain4-output, chain4-output-known, chain4-implicit, car3-implicit, "
+     r"car3-implicit-rk4, chain4-implicit-output, car3-implicit-output, car4-implicit$"),
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, args, pattern):
     rc, out, err = hosm_in_process(capsys, *args, *(["--out", str(tmp_path)] if args[0] == "run"
